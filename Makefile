@@ -1,0 +1,30 @@
+# Two commands on a fresh clone (README's quick start):
+#   make run    set up .venv and run the main job on its defaults
+#   make test   set up .venv and run the test suite
+PY ?= python3
+VENV ?= .venv
+BIN := $(VENV)/bin
+# extras installed by the set-up; torch is pinned in pyproject.toml (2.13.0, the CPU build)
+EXTRAS ?= all
+
+.PHONY: setup run test bench clean
+
+$(BIN)/prosthesis: pyproject.toml
+	$(PY) -m venv $(VENV)
+	$(BIN)/pip install --quiet --upgrade pip
+	$(BIN)/pip install --quiet -e ".[$(EXTRAS)]"
+	touch $@
+
+setup: $(BIN)/prosthesis
+
+run: setup
+	$(BIN)/prosthesis stand --seconds 5
+
+test: setup
+	$(BIN)/python -m pytest -q
+
+bench: setup
+	$(BIN)/prosthesis bench
+
+clean:
+	rm -rf $(VENV) build *.egg-info

@@ -1,0 +1,88 @@
+"""``prosthesis stand``: the biped stands under PD posture control (the paper's §4 setting)."""
+
+from __future__ import annotations
+
+import json
+import time
+
+import numpy as np
+
+
+def run_stand(seconds: float = 2.0, backend: str = "lcp", overrides=None, config=None,
+              clearance: float = 0.0, h: float = 1e-3) -> dict:
+    from ..gait.stand import StandingController
+    from ..model.biped import IDX, BipedConfig
+    from ..physics.backend import PhysicsError, make_backend
+
+    cfg = BipedConfig.load(config, overrides)
+    model = cfg.build()
+    sim = make_backend(backend, model, h=h)
+    ctrl = StandingController(sim)
+    q0, v0 = ctrl.initial_state(clearance)
+    sim.reset(q0, v0)
+    tau, K, B, qref = ctrl.inputs()
+    chunk = max(1, int(round(0.01 / h)))
+    nchunks = max(1, int(round(seconds / (chunk * h))))
+    max_pen = 0.0
+    support = []
+    fallbacks = regularized = 0
+    error = None
+    t0 = time.perf_counter()
+    for i in range(nchunks):
+        try:
+            info = sim.step(tau, K, B, qref, nsteps=chunk)
+        except PhysicsError as exc:
+            error = str(exc)
+            break
+        fallbacks += info.fallbacks
+        regularized += info.regularized
+        max_pen = max(max_pen, -float(sim.vertex_positions()[:, 1].min()))
+        if i >= nchunks // 2:
+            support.append(float(info.normal_force.sum()))
+    wall = time.perf_counter() - t0
+    weight = model.total_mass * model.gravity
+    out = {
+        "backend": backend,
+        "seconds": sim.time,
+        "pelvis_height_m": float(sim.q[IDX["base_y"]]),
+        "spring_length_m": float(sim.q[IDX["pylon"]]),
+        "max_penetration_mm": 1e3 * max(max_pen, 0.0),
+        "lcp_fallbacks": fallbacks,
+        "lcp_regularized": regularized,
+        "support_force_n": float(np.mean(support)) if support else float("nan"),
+        "weight_n": weight,
+        "support_over_weight": float(np.mean(support)) / weight if support else float("nan"),
+        "sim_s_per_wall_s": sim.time / wall if wall > 0 else float("inf"),
+        "physics_error": error,
+    }
+    return out
+
+
+def add_cli(sub):
+    p = sub.add_parser("stand", help="the biped stands under PD posture control (paper §4)",
+                       description="Stand the patient on both feet under a PD posture controller with "
+                                   "gravity compensation and a PD loop on the prosthesis spring q2; print "
+                                   "final pelvis height, penetration, LCP fallbacks, support force vs weight, "
+                                   "and speed. Exit status 1 on a physics failure.")
+    p.add_argument("--seconds", type=float, default=2.0, help="simulated time (s), default 2")
+    p.add_argument("--backend", default="lcp", help="physics backend: lcp (default) or pybullet")
+    p.add_argument("--config", default=None, help="patient YAML (default: built-in default patient)")
+    p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                   help="dotted override of the patient config, e.g. patient.mass_kg=95 (repeatable)")
+    p.add_argument("--clearance", type=float, default=0.0, help="start with the feet this high (m)")
+    p.add_argument("--h", type=float, default=1e-3, help="time step (s), default 0.001")
+    p.add_argument("--json", action="store_true", help="print JSON instead of a table")
+    p.set_defaults(func=_run)
+
+
+def _run(args) -> int:
+    from ..model.config import parse_assignments
+
+    out = run_stand(args.seconds, args.backend, parse_assignments(args.overrides), args.config,
+                    args.clearance, args.h)
+    if args.json:
+        print(json.dumps(out, indent=2))
+    else:
+        for k, v in out.items():
+            print(f"{k:>22}: {v:.6g}" if isinstance(v, float) else f"{k:>22}: {v}")
+    return 1 if out["physics_error"] else 0

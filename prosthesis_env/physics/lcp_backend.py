@@ -1,0 +1,188 @@
+"""The in-house backend: the compiled velocity–impulse LCP stepper (``physics.stepper``)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from . import dynamics as dyn
+from .backend import PhysicsError, StepInfo
+from .stepper import STATUS_NAMES, make_workspace, step_n_kernel
+
+POSITION_UPDATES = ("semi-implicit", "explicit")
+
+
+class LcpBackend:
+    """Velocity–impulse time-stepping of a :class:`MultibodyModel` with a Lemke LCP per step.
+
+    Arguments: ``h`` step (s, default 1 ms); ``position_update`` "semi-implicit" (q⁺ = q + h v⁺,
+    default) or "explicit" (the paper's q⁺ = q + h v); ``gap_tol`` (m) how close a vertex or joint
+    limit must be (or come within the step) to enter the LCP; ``erp`` fraction of a penetration
+    corrected per step (1 = the full φ/h of MODEL.md §3); ``raise_on_failure``: raise
+    :class:`PhysicsError` on a failed step (else only report it in :class:`StepInfo`).
+    """
+
+    name = "lcp"
+
+    def __init__(self, model, h: float = 1e-3, position_update: str = "semi-implicit",
+                 gap_tol: float = 1e-3, erp: float = 1.0, lcp_tol: float = 1e-9,
+                 max_pivots: int | None = None, raise_on_failure: bool = True):
+        if not (np.isfinite(h) and h > 0):
+            raise ValueError(f"h: time step must be finite and > 0, got {h!r}")
+        if position_update not in POSITION_UPDATES:
+            raise ValueError(f"position_update: choose one of {POSITION_UPDATES}, got {position_update!r}")
+        self.model = model
+        self.arrays = model.arrays()
+        a = self.arrays
+        self.n, self.nv = model.ndof, len(model.vertices)
+        self.h = float(h)
+        self.explicit = position_update == "explicit"
+        self.gap_tol, self.erp, self.lcp_tol = float(gap_tol), float(erp), float(lcp_tol)
+        lmax = self.nv + 2 * self.n + 3 * self.nv
+        self.max_pivots = int(max_pivots) if max_pivots else 10 * lmax + 20
+        self.raise_on_failure = raise_on_failure
+        self._model_tuple = (a.parent, a.jtype, a.origin, a.axis, a.mass, a.com, a.inertia, a.lower,
+                             a.upper, a.vbody, a.vpos, a.gravity, a.mu, a.restitution)
+        self._ws = make_workspace(self.n, self.nv)
+        self.q = np.zeros(self.n)
+        self.v = np.zeros(self.n)
+        self.time = 0.0
+        # the model's passive elements (prosthesis spring–damper) as a base impedance
+        self.passive_K = np.zeros(self.n)
+        self.passive_B = np.zeros(self.n)
+        self.passive_ref = np.zeros(self.n)
+        for j, k, beta, rest in model.passive:
+            self.passive_K[j], self.passive_B[j], self.passive_ref[j] = k, beta, rest
+        self._zeros = np.zeros(self.n)
+        self._pn = np.zeros(self.nv)
+        self._pt = np.zeros(self.nv)
+        self._plim = np.zeros(self.n)
+        self._pn_sum = np.zeros(self.nv)
+        self._pt_sum = np.zeros(self.nv)
+        self._counts = np.zeros(6, np.int64)
+        self.stats = np.zeros(4)  # running max: LCP residual, penetration (m), cone violation
+        self.total_counts = np.zeros(6, np.int64)
+
+    # ---- state ---------------------------------------------------------------------------
+    def reset(self, q, v=None, time: float = 0.0):
+        q = np.asarray(q, float)
+        v = np.zeros(self.n) if v is None else np.asarray(v, float)
+        if q.shape != (self.n,) or v.shape != (self.n,):
+            raise ValueError(f"state must be two arrays of shape ({self.n},)")
+        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))):
+            raise ValueError("state must be finite")
+        self.q[:] = q
+        self.v[:] = v
+        self.time = float(time)
+        self.total_counts[:] = 0
+        self.stats[:] = 0.0
+        self._pn[:] = 0.0
+        self._pt[:] = 0.0
+
+    def get_state(self):
+        return self.q.copy(), self.v.copy()
+
+    # ---- stepping ------------------------------------------------------------------------
+    def step(self, tau=None, stiffness=None, damping=None, q_ref=None, v_ref=None, nsteps: int = 1,
+             include_passive: bool = True) -> StepInfo:
+        """Advance ``nsteps`` sub-steps of h under these inputs (each (n,) or None for zeros).
+
+        ``include_passive`` adds the model's passive elements (the prosthesis spring–damper) to
+        the given impedance; pass False when the caller sets that coordinate's K, B, q_ref itself.
+        """
+        z = self._zeros
+        tau = z if tau is None else np.asarray(tau, float)
+        K = z if stiffness is None else np.asarray(stiffness, float)
+        B = z if damping is None else np.asarray(damping, float)
+        qr = z if q_ref is None else np.asarray(q_ref, float)
+        vr = z if v_ref is None else np.asarray(v_ref, float)
+        if include_passive:
+            K, B, qr = self.combine_passive(K, B, qr)
+        self._counts[:] = 0
+        st = step_n_kernel(self._model_tuple, self._ws, self.q, self.v, tau, K, B, qr, vr, self.h,
+                           self.gap_tol, self.erp, self.explicit, self.max_pivots, self.lcp_tol,
+                           int(nsteps), self._pn, self._pt, self._plim, self._pn_sum, self._pt_sum,
+                           self._counts, self.stats)
+        c = self._counts
+        self.total_counts[:4] += c[:4]
+        self.total_counts[4] = max(self.total_counts[4], c[4])
+        done = int(c[0])
+        self.time += done * self.h
+        status = STATUS_NAMES[int(st)]
+        denom = max(done, 1) * self.h
+        info = StepInfo(status, done, int(c[1]), int(c[2]), int(c[3]),
+                        self._pn_sum / denom, self._pt_sum / denom)
+        if not info.ok and self.raise_on_failure:
+            raise PhysicsError(f"physics step failed at t = {self.time:.4f} s: {status}", status, self.time)
+        return info
+
+    def combine_passive(self, K, B, qr):
+        """Add the passive elements to an impedance (K, B, q_ref), keeping the combined equilibrium."""
+        Kp, Bp, rp = self.passive_K, self.passive_B, self.passive_ref
+        Kt = K + Kp
+        with np.errstate(invalid="ignore", divide="ignore"):
+            ref = np.where(Kt > 0, (K * qr + Kp * rp) / np.where(Kt > 0, Kt, 1.0), qr)
+        return Kt, B + Bp, ref
+
+    # ---- named quantities ----------------------------------------------------------------
+    def _fk(self, q=None):
+        a = self.arrays
+        q = self.q if q is None else np.asarray(q, float)
+        pos, ang = np.zeros((self.n, 2)), np.zeros(self.n)
+        dyn.forward_kinematics(a.parent, a.jtype, a.origin, a.axis, q, pos, ang)
+        return pos, ang
+
+    def body_poses(self, q=None):
+        """(n, 3): x, y (m) of each body frame origin and its angle (rad)."""
+        pos, ang = self._fk(q)
+        return np.column_stack([pos, ang])
+
+    def vertex_positions(self, q=None):
+        return self.vertex_jacobians(q)[0]
+
+    def vertex_jacobians(self, q=None):
+        """Vertex positions (nv, 2), Jn (nv, n) = d height/dq, Jt (nv, n) = d x/dq."""
+        a = self.arrays
+        pos, ang = self._fk(q)
+        vxy, Jn, Jt = np.zeros((self.nv, 2)), np.zeros((self.nv, self.n)), np.zeros((self.nv, self.n))
+        dyn.vertex_state(a.parent, a.jtype, a.axis, pos, ang, a.vbody, a.vpos, vxy, Jn, Jt)
+        return vxy, Jn, Jt
+
+    def mass_matrix_and_bias(self, q=None, v=None):
+        """A(q) (n, n) and H(q, v) (n,) such that A v̇ + H = τ + Jᵀ f."""
+        a = self.arrays
+        q = self.q if q is None else np.asarray(q, float)
+        v = self.v if v is None else np.asarray(v, float)
+        pos, ang = self._fk(q)
+        A, H = np.zeros((self.n, self.n)), np.zeros(self.n)
+        s = np.zeros(self.n)
+        dyn.mass_matrix_and_bias(a.parent, a.jtype, a.origin, a.axis, a.mass, a.com, a.inertia, a.gravity,
+                                 q, v, pos, ang, A, H, s.copy(), s.copy(), s.copy(),
+                                 np.zeros((self.n, 2)), np.zeros((self.n, 2)))
+        return A, H
+
+    def gravity_vector(self, q=None):
+        return self.mass_matrix_and_bias(q, np.zeros(self.n))[1]
+
+    def center_of_mass(self, q=None):
+        a = self.arrays
+        pos, ang = self._fk(q)
+        x, y, _ = dyn.com_position(a.jtype, a.mass, a.com, pos, ang)
+        return np.array([x, y])
+
+    def energy(self, q=None, v=None):
+        """(kinetic, potential) mechanical energy in J (passive springs not included)."""
+        a = self.arrays
+        q = self.q if q is None else np.asarray(q, float)
+        v = self.v if v is None else np.asarray(v, float)
+        A, _ = self.mass_matrix_and_bias(q, v)
+        pos, ang = self._fk(q)
+        return 0.5 * float(v @ A @ v), float(dyn.potential_energy(a.mass, a.com, a.gravity, pos, ang))
+
+    @property
+    def last_impulses(self):
+        """Normal and tangential impulse (N·s) of each vertex in the last sub-step."""
+        return self._pn.copy(), self._pt.copy()
+
+    @property
+    def joint_limit_impulses(self):
+        return self._plim.copy()

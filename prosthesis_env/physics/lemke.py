@@ -1,0 +1,565 @@
+"""Numba kernels for the contact LCP: Lemke's method, verification, fallbacks.
+
+Everything here is ``@njit(cache=True)`` and allocation free: the caller owns
+all buffers, so the kernels can be called every time step from compiled code.
+The user-facing documentation (statuses, tolerances, retry ladder) lives in
+:mod:`prosthesis_env.lcp`; the constants below are the single source of truth.
+
+Variable numbering inside the Lemke tableau (n = problem size)::
+
+    0 .. n-1      w_0 .. w_{n-1}
+    n             z0 (artificial variable, covering vector e = ones)
+    n+1 .. 2n     z_0 .. z_{n-1}
+    2n+1          right-hand side column
+
+Tableau (n rows, 2n+2 columns): ``[I, -e, -(M + reg I), q]``.  Its first n
+columns always hold the current basis inverse B^-1, which the lexicographic
+ratio test uses to break ties.
+"""
+
+import numpy as np
+from numba import njit
+
+# ----------------------------------------------------------------------------
+# statuses (plain ints so that numba code can use them)
+SOLVED = 0
+SOLVED_REGULARIZED = 1
+FALLBACK = 2
+FAILED = 3
+
+# ----------------------------------------------------------------------------
+# tolerances (all relative, see prosthesis_env.lcp for the rationale)
+PIV_TOL = 1e-11      # entering-column entry c_i counts as positive iff c_i > PIV_TOL * max|c|
+TIE_TOL = 1e-11      # ratio tie: theta_i <= theta_min + TIE_TOL * max|x| / max|c|
+                     # (so a tie choice makes no basic variable more negative than
+                     #  TIE_TOL * max|x|); same rule, column-wise, for B^-1 ties
+RES_FLOOR = 1e-3     # global floor of the residual's row scale (see _residual)
+REG_LADDER_FIRST = 1e-6   # regularisation retries: reg = 1e-6, 1e-5, 1e-4 * scale(M)
+REG_LADDER_STEPS = 3
+PROX_ITERS = 10      # proximal refinements per regularised retry (see _try_regularized)
+PSOR_ITERS = 500     # projected Gauss-Seidel sweeps of the generic fallback
+PSOR_CHECK = 25      # PSOR checks its residual every PSOR_CHECK sweeps
+PSOR_DIAG_FLOOR = 1e-3    # PSOR divisor d_i = max(M_ii, PSOR_DIAG_FLOOR * scale(M))
+PSOR_OMEGA = 1.0     # relaxation (1.0 = plain projected Gauss-Seidel)
+
+
+# ----------------------------------------------------------------------------
+# helpers
+
+@njit(cache=True)
+def _pivot(T, n, r, c):
+    """Gauss-Jordan pivot of the n x (2n+2) tableau on entry (r, c)."""
+    ncol = 2 * n + 2
+    inv = 1.0 / T[r, c]
+    for j in range(ncol):
+        T[r, j] *= inv
+    T[r, c] = 1.0
+    for i in range(n):
+        if i == r:
+            continue
+        f = T[i, c]
+        if f != 0.0:
+            for j in range(ncol):
+                T[i, j] -= f * T[r, j]
+            T[i, c] = 0.0
+
+
+@njit(cache=True)
+def _complement(v, n):
+    if v < n:
+        return v + n + 1
+    return v - n - 1
+
+
+@njit(cache=True)
+def _ratio_test(T, n, c, cand, z0row):
+    """Lexicographic minimum-ratio test on entering column c.
+
+    ``cand`` is an n-float scratch array.  If z0's row (``z0row``) is among
+    the rows tied at the minimum ratio it is chosen (this ends Lemke).
+    Returns the pivot row, or -1 on a ray (no entry > PIV_TOL * max|c|).
+    """
+    rhs = 2 * n + 1
+    cmax = 0.0
+    xmax = 0.0
+    for i in range(n):
+        a = abs(T[i, c])
+        if a > cmax:
+            cmax = a
+        b = abs(T[i, rhs])
+        if b > xmax:
+            xmax = b
+    if not (cmax > 0.0) or not np.isfinite(cmax) or not np.isfinite(xmax):
+        return -1
+    ptol = PIV_TOL * cmax
+    tmin = np.inf
+    for i in range(n):
+        ci = T[i, c]
+        if ci > ptol:
+            x = T[i, rhs]
+            if x < 0.0:          # round-off below zero: treat as degenerate 0
+                x = 0.0
+            t = x / ci
+            if t < tmin:
+                tmin = t
+    if tmin == np.inf:
+        return -1
+    ttol = TIE_TOL * xmax / cmax
+    ncand = 0
+    last = -1
+    z0row = -1
+    for i in range(n):
+        cand[i] = 0.0
+        ci = T[i, c]
+        if ci > ptol:
+            x = T[i, rhs]
+            if x < 0.0:
+                x = 0.0
+            if x / ci <= tmin + ttol:
+                cand[i] = 1.0
+                ncand += 1
+                last = i
+    if ncand == 1:
+        return last
+    if z0row >= 0 and cand[z0row] != 0.0:
+        return z0row
+    # lexicographic tie-breaking with the rows of B^-1 (columns 0..n-1)
+    for j in range(n):
+        if ncand <= 1:
+            break
+        vmin = np.inf
+        amax = 0.0
+        for i in range(n):
+            if cand[i] != 0.0:
+                v = T[i, j] / T[i, c]
+                if v < vmin:
+                    vmin = v
+                a = abs(T[i, j])
+                if a > amax:
+                    amax = a
+        vtol = TIE_TOL * amax / cmax
+        ncand = 0
+        for i in range(n):
+            if cand[i] != 0.0:
+                if T[i, j] / T[i, c] <= vmin + vtol:
+                    ncand += 1
+                    last = i
+                else:
+                    cand[i] = 0.0
+    if ncand == 1:
+        return last
+    # still tied within tolerance: take the largest pivot
+    best = -1
+    bc = -1.0
+    for i in range(n):
+        if cand[i] != 0.0 and T[i, c] > bc:
+            bc = T[i, c]
+            best = i
+    return best
+
+
+@njit(cache=True)
+def _lemke_core(M, q, n, z, T, basis, max_pivots, reg, shift):
+    """Lemke on LCP(M + reg I, q - shift * z_in).  Writes z only (not w).
+
+    ``z`` is read on entry when shift != 0 (proximal step) and is otherwise
+    scratch; on return it holds the basic solution (clamped at 0).
+    Returns (status, pivots) with status 0 (solved) or 3 (ray / pivot cap /
+    non-finite data).
+    """
+    rhs = 2 * n + 1
+    z0 = n
+    # right-hand side and the most negative entry (largest index on exact ties,
+    # which is the lexicographic choice for B^-1 = I)
+    qmin = np.inf
+    r = -1
+    finite = True
+    for i in range(n):
+        qi = q[i]
+        if shift != 0.0:
+            qi -= shift * z[i]
+        T[i, rhs] = qi
+        if not np.isfinite(qi):
+            finite = False
+        if qi <= qmin:
+            qmin = qi
+            r = i
+    if not finite:
+        for i in range(n):
+            z[i] = 0.0
+        return FAILED, 0
+    if qmin >= 0.0:
+        for i in range(n):
+            z[i] = 0.0
+        return SOLVED, 0
+    for i in range(n):
+        for j in range(n):
+            T[i, j] = 0.0
+            T[i, n + 1 + j] = -M[i, j]
+        T[i, i] = 1.0
+        T[i, n + 1 + i] -= reg
+        T[i, n] = -1.0
+        basis[i] = i
+    # first pivot: z0 enters, w_r leaves
+    _pivot(T, n, r, z0)
+    basis[r] = z0
+    z0row = r
+    pivots = 1
+    entering = _complement(r, n)
+    status = FAILED
+    while True:
+        if pivots >= max_pivots:
+            break
+        row = _ratio_test(T, n, entering, z, z0row)
+        if row < 0:
+            break
+        _pivot(T, n, row, entering)
+        pivots += 1
+        leaving = basis[row]
+        basis[row] = entering
+        if leaving == z0:
+            status = SOLVED
+            break
+        entering = _complement(leaving, n)
+    if status != SOLVED:
+        # ray or pivot cap with z0 basic at (round-off) zero: the current
+        # basis is complementary with z0 = 0, i.e. already a solution
+        xmax = 0.0
+        for i in range(n):
+            a = abs(T[i, rhs])
+            if a > xmax:
+                xmax = a
+        if T[z0row, rhs] <= TIE_TOL * xmax:
+            status = SOLVED
+    for i in range(n):
+        z[i] = 0.0
+    for i in range(n):
+        b = basis[i]
+        if b > n:
+            x = T[i, rhs]
+            z[b - n - 1] = x if x > 0.0 else 0.0
+    return status, pivots
+
+
+@njit(cache=True)
+def _compute_w(M, q, n, z, w):
+    for i in range(n):
+        s = q[i]
+        for j in range(n):
+            s += M[i, j] * z[j]
+        w[i] = s
+
+
+@njit(cache=True)
+def _residual(M, q, n, z):
+    """Scaled residual of z for LCP(M, q) without writing anything.
+
+    With w = M z + q, zs = max_j |z_j| and the row scale
+
+        s_i = |q_i| + sum_j |M_ij z_j| + RES_FLOOR * (max|q| + max_j |M_ij| * zs)
+
+    the residual is::
+
+        r = max_i max( max(-z_i, 0) / zs,
+                       max(-w_i, 0) / s_i,
+                       min(z_i / zs, |w_i| / s_i)  for z_i > 0 )
+
+    i.e. each w_i is measured against the size of the terms that form it
+    (a per-row backward error, unit-consistent for mixed velocity / impulse
+    rows such as the friction-cone rows) and each z_i against the largest z.
+    The RES_FLOOR term keeps round-off-level entries of z (~1e-17 * zs) from
+    making an otherwise empty row count as violated.  0/0 counts as 0;
+    +inf if any z or w is non-finite.
+    """
+    zs = 0.0
+    qs = 0.0
+    for j in range(n):
+        zj = z[j]
+        if not np.isfinite(zj):
+            return np.inf
+        a = abs(zj)
+        if a > zs:
+            zs = a
+        a = abs(q[j])
+        if a > qs:
+            qs = a
+    r = 0.0
+    for i in range(n):
+        wi = q[i]
+        si = abs(wi)
+        mi = 0.0
+        for j in range(n):
+            mij = M[i, j]
+            t = mij * z[j]
+            wi += t
+            si += abs(t)
+            a = abs(mij)
+            if a > mi:
+                mi = a
+        si += RES_FLOOR * (qs + mi * zs)
+        if not np.isfinite(wi) or not np.isfinite(si):
+            return np.inf
+        zi = z[i]
+        if zi < 0.0:
+            v = -zi / zs
+            if v > r:
+                r = v
+        if wi < 0.0:
+            v = -wi / si
+            if v > r:
+                r = v
+        if zi > 0.0 and wi != 0.0:
+            a = zi / zs
+            b = abs(wi) / si
+            v = a if a < b else b
+            if v > r:
+                r = v
+    return r
+
+
+# ----------------------------------------------------------------------------
+# public kernels
+
+@njit(cache=True)
+def lemke(M, q, n, z, w, T, basis, max_pivots, reg):
+    """Lemke's method for w = (M + reg I) z + q, z >= 0, w >= 0, z.w = 0.
+
+    Uses the leading n x n block of M and q[:n].  Writes z[:n] and
+    w[:n] = M z + q (ORIGINAL M, without reg).  T: float64 workspace of shape
+    >= (n, 2n+2); basis: int64 workspace of length >= n.
+    Returns (status, pivots): status SOLVED (0) when z0 left the basis (or
+    q >= 0, 0 pivots), FAILED (3) on a ray, on pivots > max_pivots or on
+    non-finite q.  The result is NOT verified here (see verify/solve_kernel).
+    """
+    status, pivots = _lemke_core(M, q, n, z, T, basis, max_pivots, reg, 0.0)
+    _compute_w(M, q, n, z, w)
+    return status, pivots
+
+
+@njit(cache=True)
+def verify(M, q, n, z, w, tol):
+    """Recompute w[:n] = M z + q (written into w) and return the scaled residual.
+
+    See :func:`_residual` for the scaling; ``residual <= tol`` means OK
+    (``tol`` is not used for anything else).  +inf on non-finite values.
+    """
+    _compute_w(M, q, n, z, w)
+    return _residual(M, q, n, z)
+
+
+@njit(cache=True)
+def _scale(M, n):
+    """max |M_ii|, or max |M_ij| if the diagonal is all zero, or 1.0 if M == 0."""
+    d = 0.0
+    for i in range(n):
+        a = abs(M[i, i])
+        if a > d:
+            d = a
+    if d == 0.0:
+        for i in range(n):
+            for j in range(n):
+                a = abs(M[i, j])
+                if a > d:
+                    d = a
+    if d == 0.0 or not np.isfinite(d):
+        d = 1.0
+    return d
+
+
+@njit(cache=True)
+def _try_regularized(M, q, n, z, T, basis, max_pivots, tol, reg):
+    """One rung of the regularisation ladder with proximal refinement.
+
+    Solves LCP(M + reg I, q) by Lemke, then up to PROX_ITERS proximal steps
+    z_{k+1} = LCP(M + reg I, q - reg z_k) (the proximal-point method: a fixed
+    point solves the ORIGINAL LCP(M, q) exactly, and the original residual of
+    z_{k+1} is governed by reg * |z_{k+1} - z_k|).  Stops as soon as the
+    residual on the ORIGINAL M is <= tol.
+    Returns (accepted, pivots, residual_on_original_M).
+    """
+    st, piv = _lemke_core(M, q, n, z, T, basis, max_pivots, reg, 0.0)
+    total = piv
+    if st != SOLVED:
+        return False, total, np.inf
+    res = _residual(M, q, n, z)
+    k = 0
+    while res > tol and k < PROX_ITERS:
+        st, piv = _lemke_core(M, q, n, z, T, basis, max_pivots, reg, reg)
+        total += piv
+        if st != SOLVED:
+            return False, total, np.inf
+        res = _residual(M, q, n, z)
+        k += 1
+    return res <= tol, total, res
+
+
+@njit(cache=True)
+def _psor(M, q, n, z, floor, iters, tol):
+    """Projected Gauss-Seidel / SOR on LCP(M, q), warm-started from z.
+
+    z_i <- max(0, z_i - omega * (M z + q)_i / d_i), d_i = max(M_ii, floor):
+    rows with a ~0 (or negative) diagonal get the regularisation ``floor`` as
+    divisor.  Its fixed points are exactly the solutions of the ORIGINAL LCP.
+    Returns (sweeps, residual).
+    """
+    res = np.inf
+    k = 0
+    while k < iters:
+        for i in range(n):
+            wi = q[i]
+            for j in range(n):
+                wi += M[i, j] * z[j]
+            d = M[i, i]
+            if not (d > floor):
+                d = floor
+            v = z[i] - PSOR_OMEGA * wi / d
+            z[i] = v if v > 0.0 else 0.0
+        k += 1
+        if k % PSOR_CHECK == 0 or k == iters:
+            res = _residual(M, q, n, z)
+            if res <= tol or not np.isfinite(res):
+                break
+    return k, res
+
+
+@njit(cache=True)
+def solve_kernel(M, q, n, z, w, T, basis, max_pivots, tol):
+    """Verified LCP solve: Lemke -> regularised Lemke ladder -> PSOR fallback.
+
+    Returns (status, pivots, reg_used, residual); writes z[:n] and
+    w[:n] = M z + q (original M).  ``pivots`` is summed over all attempts.
+
+    1. Lemke with reg = 0; SOLVED if verify(original M) <= tol.
+    2. for reg = 1e-6, 1e-5, 1e-4 times _scale(M): Lemke on M + reg I plus up
+       to PROX_ITERS proximal refinements; SOLVED_REGULARIZED as soon as the
+       residual on the ORIGINAL M is <= tol (strict: ``ok`` always means
+       verified at tol on the problem that was posed).
+    3. PSOR on the original M (divisor floor PSOR_DIAG_FLOOR * scale),
+       warm-started from the best candidate of steps 1-2 (if any); the better
+       of PSOR's result and that candidate is returned with status FALLBACK
+       (residual reported, may be > tol), or FAILED (z = 0, w = q,
+       residual = inf) if nothing finite came out.
+    While the ladder runs, ``w`` holds the best candidate z so far (no
+    allocation); it is overwritten with M z + q at the end.
+    """
+    best = np.inf
+    best_reg = 0.0
+    st, piv = _lemke_core(M, q, n, z, T, basis, max_pivots, 0.0, 0.0)
+    total = piv
+    res = _residual(M, q, n, z)
+    if st == SOLVED and res <= tol:
+        _compute_w(M, q, n, z, w)
+        return SOLVED, total, 0.0, res
+    if res < best:
+        best = res
+        for i in range(n):
+            w[i] = z[i]
+    scale = _scale(M, n)
+    reg = REG_LADDER_FIRST * scale
+    for _k in range(REG_LADDER_STEPS):
+        acc, piv, res = _try_regularized(M, q, n, z, T, basis, max_pivots, tol, reg)
+        total += piv
+        if acc:
+            _compute_w(M, q, n, z, w)
+            return SOLVED_REGULARIZED, total, reg, res
+        if res < best:
+            best = res
+            best_reg = reg
+            for i in range(n):
+                w[i] = z[i]
+        reg *= 10.0
+    # generic fallback: PSOR from the best candidate (or from 0)
+    if best < np.inf:
+        for i in range(n):
+            z[i] = w[i]
+    else:
+        for i in range(n):
+            z[i] = 0.0
+    floor = PSOR_DIAG_FLOOR * scale
+    _it, pres = _psor(M, q, n, z, floor, PSOR_ITERS, tol)
+    if pres <= best:
+        best = pres
+        best_reg = floor
+    else:
+        for i in range(n):
+            z[i] = w[i]
+    if not np.isfinite(best):
+        for i in range(n):
+            z[i] = 0.0
+        _compute_w(M, q, n, z, w)
+        return FAILED, total, 0.0, np.inf
+    _compute_w(M, q, n, z, w)
+    return FALLBACK, total, best_reg, best
+
+
+@njit(cache=True)
+def pgs_box_friction(W, b, nn, nc, mu, p, iters, tol):
+    """Projected Gauss-Seidel on the Delassus form of the contact problem.
+
+    Rows 0..nn-1: normal rows (the first nc are contacts with friction, the
+    rest joint-limit rows without friction); rows nn..nn+nc-1: the tangent
+    rows of the nc contacts.  W (m x m, m = nn + nc) = J Ai J^T, b = J v* +
+    bias.  Finds p with p_n >= 0 _|_ (W p + b)_n >= 0 and
+    |p_t,c| <= mu_c p_n,c (tangent row c: p_t minimises its row's velocity
+    within the box, i.e. (W p + b)_t = 0 when sticking, sliding otherwise).
+    Each sweep updates all normal rows, then all tangent rows (clamped to the
+    box of the CURRENT normal impulse).  Warm-started from p's incoming
+    values; rows with non-positive diagonal are set to 0 and skipped.
+
+    Returns (iterations_used, residual) with residual = max_i |dp_i| of the
+    last sweep divided by max_i |p_i| (relative change; 0 if p stays 0);
+    stops when residual <= tol or after ``iters`` sweeps.
+    """
+    m = nn + nc
+    for i in range(m):
+        if not (W[i, i] > 0.0):
+            p[i] = 0.0
+    res = np.inf
+    k = 0
+    while k < iters:
+        dmax = 0.0
+        for i in range(m):
+            if not (W[i, i] > 0.0):
+                continue
+            v = b[i]
+            for j in range(m):
+                v += W[i, j] * p[j]
+            x = p[i] - v / W[i, i]
+            if i < nn:
+                if x < 0.0:
+                    x = 0.0
+            else:
+                c = i - nn
+                lim = mu[c] * p[c]
+                if lim < 0.0:
+                    lim = 0.0
+                if x > lim:
+                    x = lim
+                elif x < -lim:
+                    x = -lim
+            d = abs(x - p[i])
+            if d > dmax:
+                dmax = d
+            p[i] = x
+        k += 1
+        pmax = 0.0
+        for i in range(m):
+            a = abs(p[i])
+            if a > pmax:
+                pmax = a
+        if pmax > 0.0:
+            res = dmax / pmax
+        elif dmax == 0.0:
+            res = 0.0
+        else:
+            res = np.inf
+        if res <= tol or not np.isfinite(res):
+            break
+    return k, res
+
+
+def workspace(nmax):
+    """Allocate (T, basis) for problems up to size nmax (call once, reuse)."""
+    T = np.zeros((nmax, 2 * nmax + 2), dtype=np.float64)
+    basis = np.zeros(nmax, dtype=np.int64)
+    return T, basis

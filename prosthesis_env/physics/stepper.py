@@ -1,0 +1,334 @@
+"""The velocity–impulse LCP time-stepper (Stewart–Trinkle / Anitescu–Potra), compiled with numba.
+
+One step of size h (MODEL.md §3), with the impedance of every joint treated implicitly:
+
+    (A + h² K + h B) v⁺ = A v + h (τ − H + K (q_ref − q) + B v_ref) + Jnᵀ pn + D β
+    q⁺ = q + h v⁺            (semi-implicit, default)   or   q + h v   (the paper's explicit form)
+
+K, B, q_ref, v_ref are per-coordinate stiffness, damping, equilibrium and reference velocity: the
+prosthesis spring–damper (K = k, B = β, q_ref = l0) and any stiff PD loop of a controller enter
+here, so any k and β of the device stay stable at a fixed h.  τ holds the explicit generalized
+forces.
+
+Unilateral rows: each contact vertex with gap φ + h·min(0, Jn v*) < ``gap_tol`` (it touches or
+would close within the step), and each joint limit that is reached or would be within the step.
+Contacts carry Coulomb friction with the planar cone written exactly as two directions, so the LCP
+in z = [pn; β⁺; β⁻; λ] is
+
+    0 ≤ pn ⟂ Jn v⁺ + φ/h (+ ε Jn v) ≥ 0,   0 ≤ β± ⟂ ±Jt v⁺ + λ ≥ 0,   0 ≤ λ ⟂ μ pn − β⁺ − β⁻ ≥ 0
+
+(limit rows are normal rows without friction).  It is solved by Lemke (``physics.lemke``) with a
+verified answer and a regularised retry; if that fails, a box-friction projected Gauss–Seidel on
+the same contact problem is the fallback and the step's status says so.  A non-finite state ends
+the step with status ``NONFINITE``; nothing is silently clipped.
+
+Everything writes into a preallocated workspace (:func:`make_workspace`): no allocation per step.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from .dynamics import forward_kinematics, mass_matrix_and_bias, vertex_state
+from .lemke import FAILED, FALLBACK, SOLVED, SOLVED_REGULARIZED, pgs_box_friction, solve_kernel
+
+NONFINITE = 4
+NOT_SPD = 5
+STATUS_NAMES = {
+    SOLVED: "solved",
+    SOLVED_REGULARIZED: "solved_regularized",
+    FALLBACK: "fallback",
+    FAILED: "failed",
+    NONFINITE: "nonfinite",
+    NOT_SPD: "not_spd",
+}
+
+
+def make_workspace(n: int, nv: int):
+    """Buffers for :func:`step_kernel` (a tuple; shapes fixed by n coordinates, nv vertices)."""
+    mrows = nv + 2 * n + nv  # normal rows (contacts + both limits of each joint) + tangent rows
+    lmax = nv + 2 * n + 3 * nv
+    f = np.zeros
+    return (
+        f((n, 2)), f(n),  # 0 pos, 1 ang
+        f((n, n)), f(n),  # 2 A, 3 H
+        f(n), f(n), f(n), f((n, 2)), f((n, 2)),  # 4 Jx, 5 Jy, 6 om, 7 vo, 8 ao
+        f((nv, 2)), f((nv, n)), f((nv, n)),  # 9 vxy, 10 Jn, 11 Jt
+        f((n, n)), f(n), f(n), f(n),  # 12 L, 13 rhs, 14 vstar, 15 tmp
+        f((mrows, n)), f((mrows, n)), f(mrows), f((mrows, mrows)),  # 16 J rows, 17 X, 18 b, 19 W
+        f((lmax, lmax)), f(lmax), f(lmax), f(lmax), f((lmax, 2 * lmax + 2)),  # 20 M, 21 q, 22 z, 23 w, 24 T
+        np.zeros(lmax, np.int64), np.zeros(nv, np.int64), np.zeros(2 * n, np.int64),  # 25 basis, 26 cidx, 27 lidx
+        f(mrows), f(nv),  # 28 p (impulses by row), 29 mu per row
+    )
+
+
+@njit(cache=True)
+def _cholesky(L, n):
+    for j in range(n):
+        s = L[j, j]
+        for k in range(j):
+            s -= L[j, k] * L[j, k]
+        if not (s > 0.0):
+            return False
+        d = np.sqrt(s)
+        L[j, j] = d
+        for i in range(j + 1, n):
+            t = L[i, j]
+            for k in range(j):
+                t -= L[i, k] * L[j, k]
+            L[i, j] = t / d
+        for i in range(j):
+            L[i, j] = 0.0
+    return True
+
+
+@njit(cache=True)
+def _forward(L, b, x, n):  # L x = b
+    for i in range(n):
+        s = b[i]
+        for k in range(i):
+            s -= L[i, k] * x[k]
+        x[i] = s / L[i, i]
+
+
+@njit(cache=True)
+def _backward(L, b, x, n):  # L^T x = b
+    for i in range(n - 1, -1, -1):
+        s = b[i]
+        for k in range(i + 1, n):
+            s -= L[k, i] * x[k]
+        x[i] = s / L[i, i]
+
+
+@njit(cache=True)
+def step_kernel(model, ws, q, v, tau, K, B, qref, vref, h, gap_tol, erp, explicit,
+                max_pivots, lcp_tol, pn_out, pt_out, plim_out):
+    """Advance (q, v) in place by one step.  Returns (status, pivots, active rows, residual).
+
+    residual: the scaled complementarity residual of the LCP answer (0 with no active row).
+
+    pn_out, pt_out (nv,): normal and tangential impulse of each vertex (N·s); plim_out (n,): the
+    net joint-limit impulse on each coordinate (N·s or N·m·s).
+    """
+    parent, jtype, origin, axis, mass, com, inertia, lower, upper, vbody, vpos, gravity, mu, eps = model
+    (pos, ang, A, H, Jx, Jy, om, vo, ao, vxy, Jn, Jt, L, rhs, vstar, tmp,
+     J, X, b, W, M, ql, z, w, T, basis, cidx, lidx, p, murow) = ws
+    n = q.shape[0]
+    nv = vbody.shape[0]
+    forward_kinematics(parent, jtype, origin, axis, q, pos, ang)
+    mass_matrix_and_bias(parent, jtype, origin, axis, mass, com, inertia, gravity, q, v,
+                         pos, ang, A, H, Jx, Jy, om, vo, ao)
+    vertex_state(parent, jtype, axis, pos, ang, vbody, vpos, vxy, Jn, Jt)
+    for i in range(n):
+        s = 0.0
+        for k in range(n):
+            L[i, k] = A[i, k]
+            s += A[i, k] * v[k]
+        L[i, i] += h * h * K[i] + h * B[i]
+        rhs[i] = s + h * (tau[i] - H[i] + K[i] * (qref[i] - q[i]) + B[i] * vref[i])
+    for c in range(nv):
+        pn_out[c] = 0.0
+        pt_out[c] = 0.0
+    for i in range(n):
+        plim_out[i] = 0.0
+    if not _cholesky(L, n):
+        return NOT_SPD, 0, 0, np.inf
+    _forward(L, rhs, tmp, n)
+    _backward(L, tmp, vstar, n)
+
+    # ---- active set: contacts first, then joint limits (normal rows), then contact tangents
+    nc = 0
+    for c in range(nv):
+        vn = 0.0
+        for k in range(n):
+            vn += Jn[c, k] * vstar[k]
+        gap = vxy[c, 1]
+        if gap + h * min(vn, 0.0) < gap_tol:
+            cidx[nc] = c
+            nc += 1
+    nl = 0
+    for j in range(n):
+        if lower[j] > -np.inf:
+            gap = q[j] - lower[j]
+            if gap + h * min(vstar[j], 0.0) < gap_tol:
+                lidx[nl] = j  # +: lower limit
+                nl += 1
+        if upper[j] < np.inf:
+            gap = upper[j] - q[j]
+            if gap + h * min(-vstar[j], 0.0) < gap_tol:
+                lidx[nl] = -(j + 1)  # -: upper limit
+                nl += 1
+    nn = nc + nl
+    m = nn + nc
+    if m == 0:
+        for i in range(n):
+            if explicit:
+                q[i] += h * v[i]
+            else:
+                q[i] += h * vstar[i]
+            v[i] = vstar[i]
+        for i in range(n):
+            if not (np.isfinite(q[i]) and np.isfinite(v[i])):
+                return NONFINITE, 0, 0, np.inf
+        return SOLVED, 0, 0, 0.0
+    for r in range(nc):
+        c = cidx[r]
+        vn_pre = 0.0
+        for k in range(n):
+            J[r, k] = Jn[c, k]
+            J[nn + r, k] = Jt[c, k]
+            vn_pre += Jn[c, k] * v[k]
+        gap = vxy[c, 1]
+        bias = gap / h if gap > 0.0 else erp * gap / h
+        if eps > 0.0 and vn_pre < 0.0 and gap < gap_tol:
+            bias += eps * vn_pre
+        b[r] = bias
+        b[nn + r] = 0.0
+        murow[r] = mu
+    for r in range(nl):
+        code = lidx[r]
+        for k in range(n):
+            J[nc + r, k] = 0.0
+        if code >= 0:
+            J[nc + r, code] = 1.0
+            gap = q[code] - lower[code]
+        else:
+            J[nc + r, -code - 1] = -1.0
+            gap = upper[-code - 1] - q[-code - 1]
+        b[nc + r] = gap / h if gap > 0.0 else erp * gap / h
+    # X = L^-1 J^T (row r of X is L^-1 J[r]); W = X X^T = J A^-1 J^T; free velocities J v*
+    for r in range(m):
+        _forward(L, J[r], X[r], n)
+    for r in range(m):
+        s = 0.0
+        for k in range(n):
+            s += J[r, k] * vstar[k]
+        b[r] += s
+        for t in range(r + 1):
+            s = 0.0
+            for k in range(n):
+                s += X[r, k] * X[t, k]
+            W[r, t] = s
+            W[t, r] = s
+    # ---- LCP in z = [pn (nn); beta+ (nc); beta- (nc); lambda (nc)]
+    ls = nn + 3 * nc
+    for a in range(ls):
+        for c2 in range(ls):
+            M[a, c2] = 0.0
+    for a in range(nn):
+        ql[a] = b[a]
+        for c2 in range(nn):
+            M[a, c2] = W[a, c2]
+        for t in range(nc):
+            M[a, nn + t] = W[a, nn + t]
+            M[a, nn + nc + t] = -W[a, nn + t]
+    for t in range(nc):
+        ql[nn + t] = b[nn + t]
+        ql[nn + nc + t] = -b[nn + t]
+        ql[nn + 2 * nc + t] = 0.0
+        for c2 in range(nn):
+            M[nn + t, c2] = W[nn + t, c2]
+            M[nn + nc + t, c2] = -W[nn + t, c2]
+        for u in range(nc):
+            wtt = W[nn + t, nn + u]
+            M[nn + t, nn + u] = wtt
+            M[nn + t, nn + nc + u] = -wtt
+            M[nn + nc + t, nn + u] = -wtt
+            M[nn + nc + t, nn + nc + u] = wtt
+        M[nn + t, nn + 2 * nc + t] = 1.0
+        M[nn + nc + t, nn + 2 * nc + t] = 1.0
+        M[nn + 2 * nc + t, t] = murow[t]
+        M[nn + 2 * nc + t, nn + t] = -1.0
+        M[nn + 2 * nc + t, nn + nc + t] = -1.0
+    status, pivots, reg, resid = solve_kernel(M, ql, ls, z, w, T, basis, max_pivots, lcp_tol)
+    if status == SOLVED or status == SOLVED_REGULARIZED:
+        for r in range(nn):
+            p[r] = z[r]
+        for t in range(nc):
+            p[nn + t] = z[nn + t] - z[nn + nc + t]
+    else:
+        # physical fallback: projected Gauss–Seidel with a box friction law on the same rows
+        for r in range(m):
+            p[r] = 0.0
+        _it, resid = pgs_box_friction(W, b, nn, nc, murow, p, 200, 1e-10)
+        status = FALLBACK
+        for r in range(m):
+            if not np.isfinite(p[r]):
+                return FAILED, pivots, m, np.inf
+    # v+ = v* + A^-1 J^T p = v* + L^-T (X^T p)
+    for k in range(n):
+        s = 0.0
+        for r in range(m):
+            s += X[r, k] * p[r]
+        tmp[k] = s
+    _backward(L, tmp, rhs, n)
+    for i in range(n):
+        vnew = vstar[i] + rhs[i]
+        if explicit:
+            q[i] += h * v[i]
+        else:
+            q[i] += h * vnew
+        v[i] = vnew
+    for r in range(nc):
+        pn_out[cidx[r]] = p[r]
+        pt_out[cidx[r]] = p[nn + r]
+    for r in range(nl):
+        code = lidx[r]
+        if code >= 0:
+            plim_out[code] += p[nc + r]
+        else:
+            plim_out[-code - 1] -= p[nc + r]
+    for i in range(n):
+        if not (np.isfinite(q[i]) and np.isfinite(v[i])):
+            return NONFINITE, pivots, m, np.inf
+    return status, pivots, m, resid
+
+
+@njit(cache=True)
+def step_n_kernel(model, ws, q, v, tau, K, B, qref, vref, h, gap_tol, erp, explicit,
+                  max_pivots, lcp_tol, nsteps, pn_out, pt_out, plim_out, pn_sum, pt_sum, counts,
+                  fstats):
+    """``nsteps`` steps under constant inputs (zero-order hold).
+
+    pn_sum, pt_sum (nv,): impulses summed over the steps (divide by nsteps·h for mean force).
+    counts (6,) int64, accumulated: [steps, fallbacks, regularised solves, pivots, max rows, 0].
+    fstats (4,) float64: [max LCP residual, max penetration (m), max |ft|/(mu fn) - 1, 0], max over
+    the steps (running: the caller resets them).
+    Stops early on a failed, non-finite or non-SPD step and returns its status; else the worst
+    status seen (SOLVED < SOLVED_REGULARIZED < FALLBACK).
+    """
+    worst = SOLVED
+    for c in range(pn_sum.shape[0]):
+        pn_sum[c] = 0.0
+        pt_sum[c] = 0.0
+    for s in range(nsteps):
+        st, piv, rows, res = step_kernel(model, ws, q, v, tau, K, B, qref, vref, h, gap_tol, erp,
+                                         explicit, max_pivots, lcp_tol, pn_out, pt_out, plim_out)
+        if res > fstats[0]:
+            fstats[0] = res
+        vxy = ws[9]
+        mu = model[12]
+        for c in range(pn_out.shape[0]):
+            if -vxy[c, 1] > fstats[1]:
+                fstats[1] = -vxy[c, 1]
+            if pn_out[c] > 0.0:
+                cone = abs(pt_out[c]) / (mu * pn_out[c]) - 1.0 if mu > 0.0 else 0.0
+                if cone > fstats[2]:
+                    fstats[2] = cone
+        counts[0] += 1
+        counts[3] += piv
+        if rows > counts[4]:
+            counts[4] = rows
+        if st == FALLBACK:
+            counts[1] += 1
+        elif st == SOLVED_REGULARIZED:
+            counts[2] += 1
+        for c in range(pn_sum.shape[0]):
+            pn_sum[c] += pn_out[c]
+            pt_sum[c] += pt_out[c]
+        if st >= FAILED:
+            return st
+        if st > worst:
+            worst = st
+    return worst
