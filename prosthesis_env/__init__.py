@@ -5,3 +5,20 @@ pybullet are only imported by the parts that need them (optional extras ``train`
 """
 
 __version__ = "0.1.0"
+
+
+# --- environment registration (entry-point strings: nothing is imported until gymnasium.make) ---
+
+
+def _register_drop_env() -> None:
+    from gymnasium.envs.registration import register, registry
+
+    if "ProsthesisDrop-v0" not in registry:
+        register(
+            id="ProsthesisDrop-v0",
+            entry_point="prosthesis_env.envs.drop_env:ProsthesisDropEnv",
+            max_episode_steps=100,  # 1 s at the default 10 ms control period
+        )
+
+
+_register_drop_env()

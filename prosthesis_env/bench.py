@@ -63,8 +63,8 @@ def bench_lcp_stand(steps=20000, repeats=3):
             "pivots_per_step": float(np.mean(pivots)), "sim_s_per_wall_s": steps * sim.h / dt}
 
 
-def bench_lcp_flight(steps=20000, repeats=3):
-    sim, ctrl = _standing(clearance=50.0)  # 50 m up: free fall, no contacts within the run
+def bench_lcp_flight(steps=4000, repeats=5):
+    sim, ctrl = _standing(clearance=100.0)  # 100 m up: 4 s of free fall touch nothing
     state = sim.get_state()
     args = ctrl.inputs()
     sim.step(*args, nsteps=10)
@@ -100,7 +100,9 @@ SCENARIOS = {
     "lcp_stand_python_10ms": bench_lcp_stand_python,
 }
 # name -> "module:function" of peer measurements; each returns a dict or raises ImportError
-PEERS: dict[str, str] = {}
+PEERS: dict[str, str] = {
+    "pybullet_stand_4contacts": "prosthesis_env.physics.pybullet_backend:bench_pybullet_stand",
+}
 
 
 def run_bench(quick: bool = False) -> dict:

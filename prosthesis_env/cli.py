@@ -16,6 +16,7 @@ _COMMAND_MODULES = (
     "prosthesis_env.commands.stand",
     "prosthesis_env.bench",
     "prosthesis_env.drop_cli",
+    "prosthesis_env.commands.walk",
 )
 
 

@@ -24,7 +24,12 @@ The damper's dissipation ``∫ β (q1' - q0')² dt`` is integrated as a fifth st
 balance ``E(0) - E(t_end) = dissipated + impact losses`` is a check of the whole run
 (:meth:`DropResult.energy_balance_error`).
 
-``simulate_lcp`` is the placeholder of the second method (a time-stepping LCP), not built yet.
+The second method, :func:`simulate_lcp`, runs the same drop on the in-house velocity–impulse LCP
+time-stepper (:class:`~prosthesis_env.physics.lcp_backend.LcpBackend`, MODEL.md §3) built from the
+drop's :class:`~prosthesis_env.model.multibody.MultibodyModel`
+(:func:`~prosthesis_env.model.drop_multibody.drop_multibody`) at a fixed step ``h``; it returns
+the same :class:`DropResult` structure (an :class:`LcpDropResult`) and the same metric keys, with
+the stump's acceleration measured like an accelerometer (:class:`LowPass2`).
 """
 
 from __future__ import annotations
@@ -48,6 +53,9 @@ __all__ = [
     "DropResult",
     "simulate_event",
     "simulate_lcp",
+    "LcpDropResult",
+    "LowPass2",
+    "STUMP_ACCEL_FILTER_HZ",
     "simulate",
     "METHODS",
 ]
@@ -487,10 +495,279 @@ def _sample(p: DropParams, model: _Model, segments, events, grid_dt: float) -> D
     )
 
 
-def simulate_lcp(params: DropParams | None = None) -> DropResult:
-    """The drop by velocity–impulse time stepping with an LCP (paper §4.1). Not built yet."""
-    raise NotImplementedError(
-        "the LCP time-stepping method of the drop is not implemented yet; use --method event"
+# --- the LCP time-stepping method -------------------------------------------------------------
+
+#: Hz. Cut-off of the accelerometer filter applied to the stump acceleration of time-stepped runs.
+STUMP_ACCEL_FILTER_HZ = 30.0
+
+
+class LowPass2:
+    """Causal 2nd-order Butterworth low-pass filter of a signal sampled every ``dt`` seconds.
+
+    The digital filter is the bilinear transform of the analogue Butterworth prototype with the
+    cut-off pre-warped, i.e. the same coefficients as ``scipy.signal.butter(2, cutoff_hz,
+    fs=1/dt)``; it runs as one biquad in transposed direct form II, one sample at a time
+    (:meth:`__call__`) or over an array (:meth:`filter`).  Unit gain at DC, -3 dB at the cut-off,
+    about ``√2 / (2π f_c)`` (7.5 ms at 30 Hz) of group delay at low frequency.
+
+    Plain floats only: copies and pickles exactly.
+
+    Parameters
+    ----------
+    cutoff_hz : float
+        Hz, > 0 and below the Nyquist frequency ``1 / (2 dt)``.
+    dt : float
+        s, the sampling interval, > 0.
+    """
+
+    def __init__(self, cutoff_hz: float, dt: float):
+        if not (math.isfinite(dt) and dt > 0.0):
+            raise ValueError(f"dt: sampling interval must be finite and > 0 s, got {dt!r}")
+        nyquist = 0.5 / dt
+        if not (math.isfinite(cutoff_hz) and 0.0 < cutoff_hz < nyquist):
+            raise ValueError(
+                f"cutoff_hz: must be in (0, {nyquist:g}) Hz (the Nyquist frequency of dt = {dt:g} s), "
+                f"got {cutoff_hz!r}"
+            )
+        self.cutoff_hz, self.dt = float(cutoff_hz), float(dt)
+        w = math.tan(math.pi * cutoff_hz * dt)
+        norm = 1.0 / (1.0 + math.sqrt(2.0) * w + w * w)
+        self.b0 = w * w * norm
+        self.b1 = 2.0 * self.b0
+        self.b2 = self.b0
+        self.a1 = 2.0 * (w * w - 1.0) * norm
+        self.a2 = (1.0 - math.sqrt(2.0) * w + w * w) * norm
+        self.reset(0.0)
+
+    def reset(self, x0: float = 0.0) -> None:
+        """Put the filter in its steady state for a constant input ``x0`` (output ``x0``)."""
+        x0 = float(x0)
+        self._z2 = (self.b2 - self.a2) * x0
+        self._z1 = (1.0 - self.b0) * x0
+        self.y = x0
+
+    def __call__(self, x: float) -> float:
+        """Feed one sample; returns the filtered value (also kept as :attr:`y`)."""
+        x = float(x)
+        y = self.b0 * x + self._z1
+        self._z1 = self.b1 * x - self.a1 * y + self._z2
+        self._z2 = self.b2 * x - self.a2 * y
+        self.y = y
+        return y
+
+    def filter(self, xs, x0: float | None = None) -> np.ndarray:
+        """Filter an array from the steady state of ``x0`` (default: its first sample)."""
+        xs = np.asarray(xs, dtype=float)
+        self.reset(xs[0] if x0 is None and xs.size else (x0 or 0.0))
+        return np.array([self(x) for x in xs])
+
+
+@dataclasses.dataclass
+class LcpDropResult(DropResult):
+    """A drop simulated by :func:`simulate_lcp`: a :class:`DropResult` on the stepper's grid.
+
+    Differences from the event method's result: the grid is the time step ``h`` (``t[i] = i h``);
+    ``a1`` is the stump acceleration *as an accelerometer measures it*: the one-step finite
+    difference ``a1_raw`` passed through a causal 2nd-order Butterworth low-pass at
+    ``filter_hz`` (:class:`LowPass2`, started in its steady state for the first sample);
+    ``f_n`` is the contact impulse of the step ending at ``t[i]`` divided by ``h``; ``phase[i]`` is
+    :data:`CONTACT` when that impulse is positive.  The events are read off the series (see
+    :func:`simulate_lcp`).
+
+    Extra attributes
+    ----------------
+    h : float
+        s. The time step.
+    filter_hz : float
+        Hz. Cut-off of the accelerometer filter.
+    a1_raw : ndarray, shape (n,)
+        m/s². ``(q1'(t[i]) - q1'(t[i-1])) / h`` (``a1_raw[0] = a1_raw[1]``).
+    solver : dict
+        Counts over the run: ``steps``, ``regularized`` (Lemke solved after a regularised retry),
+        ``fallbacks`` (projected Gauss–Seidel used), ``pivots`` (Lemke pivots in total).
+    """
+
+    h: float = 1e-3
+    filter_hz: float = STUMP_ACCEL_FILTER_HZ
+    a1_raw: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(0))
+    solver: dict = dataclasses.field(default_factory=dict)
+
+    def metrics(self) -> dict[str, Any]:
+        """The keys of :meth:`DropResult.metrics`, with these definitions for time stepping, plus
+        a few more.
+
+        ``peak_stump_decel_g``, ``peak_stump_decel_time_s``
+            Largest *filtered* stump acceleration ``a1 / g`` at or after the first impact (the
+            accelerometer reading: ``a1_raw`` low-passed at ``filter_hz``, causal) and when.
+        ``impact_time_s``, ``impact_speed_m_per_s``
+            Interpolated inside the step in which the base first reaches the ground (see
+            :func:`simulate_lcp`).
+        ``impact_energy_loss_j``
+            ``Σ ½ m0 (v0⁻² - v0⁺²)`` over the impacts, ``v0⁻`` the interpolated speed at touch-down
+            and ``v0⁺`` the base velocity once the contact has stopped (or bounced) it.
+        ``energy_balance_error``
+            As for the event method; here it also holds the scheme's numerical dissipation (the
+            implicit update loses ``½ Δvᵀ A Δv + ½ k Δx²`` a step), which vanishes as ``h → 0``.
+
+        Extra keys: ``h_s`` (the step), ``stump_accel_filter_hz``,
+        ``peak_stump_decel_raw_g`` and ``peak_stump_decel_raw_time_s`` (the same peak from the
+        unfiltered one-step difference ``a1_raw``: an impulse divided by ``h`` at an impact, so it
+        depends on ``h``), ``lcp_steps``, ``lcp_regularized_steps``, ``lcp_fallback_steps``,
+        ``lcp_pivots``.
+        """
+        out = super().metrics()
+        p = self.params
+        out["h_s"] = float(self.h)
+        out["stump_accel_filter_hz"] = float(self.filter_hz)
+        impacts = self.impacts
+        raw = raw_t = None
+        if impacts:
+            after = self.t >= impacts[0].t
+            i = int(np.argmax(np.where(after, self.a1_raw, -np.inf)))
+            raw, raw_t = float(self.a1_raw[i] / p.g), float(self.t[i])
+        out["peak_stump_decel_raw_g"] = raw
+        out["peak_stump_decel_raw_time_s"] = raw_t
+        out["lcp_steps"] = int(self.solver.get("steps", 0))
+        out["lcp_regularized_steps"] = int(self.solver.get("regularized", 0))
+        out["lcp_fallback_steps"] = int(self.solver.get("fallbacks", 0))
+        out["lcp_pivots"] = int(self.solver.get("pivots", 0))
+        return out
+
+
+def simulate_lcp(
+    params: DropParams | None = None,
+    h: float = 1e-3,
+    *,
+    filter_hz: float = STUMP_ACCEL_FILTER_HZ,
+    rest_speed: float = BOUNCE_REST_SPEED,
+    **backend_options,
+) -> LcpDropResult:
+    """Simulate the drop by velocity–impulse time stepping with an LCP (paper §4.1, MODEL.md §3).
+
+    The drop's :class:`~prosthesis_env.model.multibody.MultibodyModel`
+    (:func:`~prosthesis_env.model.drop_multibody.drop_multibody`: base on a prismatic joint along
+    y, stump on a prismatic joint along y relative to it, the spring–damper as the model's
+    passive element, one contact vertex ``d1`` below the base's centre of mass) runs on
+    :class:`~prosthesis_env.physics.lcp_backend.LcpBackend` at the fixed step ``h``: one Lemke
+    LCP per step for the ground contact (Signorini, Newton restitution ``eps``), the
+    spring–damper implicit, the semi-implicit position update ``q⁺ = q + h v⁺``.  No events are
+    located: the contact is whatever the LCP gives.
+
+    What is read off the stepped series (grid ``t[i] = i h``, state after step ``i``):
+
+    * **stump acceleration**, like an accelerometer: the one-step difference
+      ``a1_raw[i] = (q1'[i] - q1'[i-1]) / h`` is, at the impact, an impulse divided by ``h`` (it
+      grows without bound as ``h → 0`` for a stiff contact), so the metric
+      ``peak_stump_decel_g`` is taken from ``a1`` = ``a1_raw`` through a causal 2nd-order
+      Butterworth low-pass at ``filter_hz`` (default 30 Hz; :class:`LowPass2`).  The raw peak is
+      reported as ``peak_stump_decel_raw_g``.
+    * **impacts**: a step with a positive normal impulse after a sample in flight.  Its time is
+      interpolated inside the step, ``t[i-1] + φ / (-v0*)``, from the gap ``φ`` at ``t[i-1]`` and
+      the base's free velocity ``v0* ≈ 2 q0'[i-1] - q0'[i-2]`` (extrapolated one step); its speed
+      is that velocity at the interpolated time.  The post-impact velocity ``v0⁺`` is the base
+      velocity at the first sample of the run of contact steps with ``q0' >= -rest_speed`` (or at
+      its last sample): the velocity–impulse scheme may take two steps to stop the base, one to
+      close the gap and one to stop it.  ``|v0⁺| <= rest_speed`` counts as 0.
+    * **lift-off**: the first sample in flight after a sample resting in contact.
+    * **damper dissipation**: ``Σ h β (q1'⁺ - q0'⁺)²``, the exact work of the implicit damper.
+
+    Parameters
+    ----------
+    params : DropParams, optional
+        The drop; the paper's numbers if omitted.
+    h : float
+        s. The time step (default 1 ms).
+    filter_hz : float
+        Hz. Cut-off of the accelerometer filter (below the Nyquist frequency ``1 / (2h)``).
+    rest_speed : float
+        m/s. A base velocity above ``-rest_speed`` after a contact step counts as stopped (or
+        bouncing, if above ``+rest_speed``).
+    **backend_options
+        Passed to :class:`LcpBackend` (``position_update``, ``gap_tol``, ``erp``, ...).
+
+    Returns
+    -------
+    LcpDropResult
+
+    Raises
+    ------
+    PhysicsError
+        If a step fails (non-finite state, LCP failure beyond its fallback).
+    """
+    from prosthesis_env.model.drop_multibody import drop_initial_state, drop_multibody
+    from prosthesis_env.physics.lcp_backend import LcpBackend
+
+    p = params if params is not None else DropParams()
+    if isinstance(h, bool) or not (isinstance(h, (int, float)) and math.isfinite(h) and h > 0.0):
+        raise ValueError(f"h: time step must be a finite number > 0 s, got {h!r}")
+    if not (math.isfinite(rest_speed) and rest_speed >= 0.0):
+        raise ValueError(f"rest_speed: must be >= 0 m/s, got {rest_speed!r}")
+    h = float(h)
+    accel_filter = LowPass2(filter_hz, h)  # validates filter_hz against h
+    n = max(1, int(round(p.t_end / h)))
+    backend = LcpBackend(drop_multibody(p), h=h, **backend_options)
+    q, v = drop_initial_state(p)
+    backend.reset(q, v)
+
+    t = np.arange(n + 1, dtype=float) * h
+    q0 = np.empty(n + 1)
+    q1 = np.empty(n + 1)
+    v0 = np.empty(n + 1)
+    v1 = np.empty(n + 1)
+    pn = np.zeros(n + 1)
+    ed = np.zeros(n + 1)
+    q0[0], q1[0], v0[0], v1[0] = q[0], q[0] + q[1], v[0], v[0] + v[1]
+    beta = p.beta_value
+    for i in range(1, n + 1):
+        backend.step()
+        qs, vs = backend.q, backend.v
+        q0[i], q1[i], v0[i], v1[i] = qs[0], qs[0] + qs[1], vs[0], vs[0] + vs[1]
+        pn[i] = backend.last_impulses[0][0]
+        ed[i] = ed[i - 1] + h * beta * vs[1] * vs[1]
+
+    phase = np.where(pn > 0.0, CONTACT, FLIGHT).astype(np.int8)
+    phase[0] = FLIGHT if p.q0 > p.d1 else CONTACT
+    a1_raw = np.empty(n + 1)
+    a1_raw[1:] = np.diff(v1) / h
+    a1_raw[0] = a1_raw[1] if n >= 1 else -p.g
+    a1 = accel_filter.filter(a1_raw)
+
+    events: list[DropEvent] = []
+    i = 1
+    while i <= n:
+        if phase[i] == CONTACT and phase[i - 1] == FLIGHT:
+            gap = max(q0[i - 1] - p.d1, 0.0)
+            v_prev = v0[i - 2] if i >= 2 else v0[i - 1]
+            v_free = 2.0 * v0[i - 1] - v_prev
+            tau = min(gap / -v_free, h) if v_free < 0.0 else 0.0
+            v_minus = v0[i - 1] + (v0[i - 1] - v_prev) * tau / h
+            j = i
+            while j < n and phase[j + 1] == CONTACT and v0[j] < -rest_speed:
+                j += 1
+            v_plus = float(v0[j]) if abs(v0[j]) > rest_speed else 0.0
+            after = FLIGHT if (j < n and phase[j + 1] == FLIGHT) or v_plus > 0.0 else CONTACT
+            events.append(DropEvent(
+                "impact", float(t[i - 1] + tau), p.d1, float(q1[i - 1] + tau * v1[i - 1]),
+                float(v_minus), float(v_plus), float(v1[i - 1] + (v1[i] - v1[i - 1]) * tau / h),
+                float(a1[i]), float(0.5 * p.m0 * max(v_minus * v_minus - v_plus * v_plus, 0.0)),
+                after,
+            ))
+            i = j + 1
+            continue
+        if phase[i] == FLIGHT and phase[i - 1] == CONTACT and abs(v0[i - 1]) <= rest_speed:
+            events.append(DropEvent(
+                "lift_off", float(t[i - 1]), float(q0[i - 1]), float(q1[i - 1]), 0.0,
+                float(v0[i]), float(v1[i - 1]), float(a1[i]), 0.0, FLIGHT,
+            ))
+        i += 1
+
+    c = backend.total_counts
+    solver = {"steps": int(c[0]), "fallbacks": int(c[1]), "regularized": int(c[2]),
+              "pivots": int(c[3])}
+    return LcpDropResult(
+        params=p, method="lcp", t=t, q0=q0, q1=q1, v0=v0, v1=v1, a1=a1, phase=phase,
+        f_n=pn / h, dissipated=ed, events=events, h=h, filter_hz=float(filter_hz),
+        a1_raw=a1_raw, solver=solver,
     )
 
 
@@ -498,10 +775,13 @@ def simulate_lcp(params: DropParams | None = None) -> DropResult:
 METHODS = {"event": "simulate_event", "lcp": "simulate_lcp"}
 
 
-def simulate(params: DropParams | None = None, method: str = "event") -> DropResult:
-    """Simulate with ``method`` (a key of :data:`METHODS`); an unknown name is a ValueError."""
+def simulate(params: DropParams | None = None, method: str = "event", **options) -> DropResult:
+    """Simulate with ``method`` (a key of :data:`METHODS`); an unknown name is a ValueError.
+
+    ``options`` go to the method's function (e.g. ``h=5e-4`` for ``"lcp"``).
+    """
     try:
         name = METHODS[method]
     except KeyError:
         raise ValueError(f"unknown drop method {method!r} (known: {', '.join(METHODS)})") from None
-    return globals()[name](params)
+    return globals()[name](params, **options)

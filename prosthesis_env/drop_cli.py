@@ -5,12 +5,14 @@ Examples::
     prosthesis drop                          # the paper's case, a table of metrics
     prosthesis drop --json                   # the same as JSON
     prosthesis drop --set eps=0.5 --set xi=1.0 --plot fig5.png
+    prosthesis drop --method lcp --h 0.0005 --json   # the same drop on the LCP time-stepper
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import sys
 import tempfile
@@ -38,7 +40,17 @@ def add_cli(subparsers) -> None:
         choices=("event", "lcp"),
         default="event",
         help="event: hybrid event-driven simulation with scipy solve_ivp (eqs. 1-7); "
-        "lcp: velocity-impulse time stepping with an LCP (not implemented yet); default: event",
+        "lcp: velocity-impulse time stepping with a Lemke LCP per step on the in-house stepper "
+        "(paper section 4.1; its peak_stump_decel_g is the stump acceleration low-passed at 30 Hz, "
+        "like an accelerometer, the raw one-step figure is peak_stump_decel_raw_g); default: event",
+    )
+    parser.add_argument(
+        "--h",
+        dest="h",
+        type=float,
+        default=None,
+        metavar="SECONDS",
+        help="time step of --method lcp in s (default 0.001); not accepted with --method event",
     )
     parser.add_argument(
         "--set",
@@ -71,11 +83,29 @@ def run(args: argparse.Namespace) -> int:
 
     params = DropParams.from_overrides(parse_assignments(args.overrides))
     simulate = getattr(drop, drop.METHODS[args.method])
+    options = {}
+    h = getattr(args, "h", None)
+    if h is not None:
+        if args.method != "lcp":
+            print(f"prosthesis drop: --h applies to --method lcp only (got --method {args.method})",
+                  file=sys.stderr)
+            return 2
+        if not (math.isfinite(h) and h > 0.0):
+            print(f"prosthesis drop: --h: time step must be a finite number > 0 s, got {h!r}",
+                  file=sys.stderr)
+            return 2
+        options["h"] = h
     try:
-        result = simulate(params)
+        result = simulate(params, **options)
     except NotImplementedError as exc:
         print(f"prosthesis drop: --method {args.method}: {exc}", file=sys.stderr)
         return 2
+    except ValueError as exc:  # e.g. a step too coarse for the accelerometer filter
+        print(f"prosthesis drop: --method {args.method}: {exc}", file=sys.stderr)
+        return 2
+    except RuntimeError as exc:  # PhysicsError or an integrator failure
+        print(f"prosthesis drop: --method {args.method}: simulation failed: {exc}", file=sys.stderr)
+        return 1
     metrics = result.metrics()
     if args.plot:
         try:

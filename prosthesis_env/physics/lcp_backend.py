@@ -6,9 +6,18 @@ import numpy as np
 
 from . import dynamics as dyn
 from .backend import PhysicsError, StepInfo
-from .stepper import STATUS_NAMES, make_workspace, step_n_kernel
+from .stepper import STATUS_NAMES, make_workspace, pack_model, step_n_kernel
 
 POSITION_UPDATES = ("semi-implicit", "explicit")
+
+
+def _vec(x, n, name):
+    if type(x) is np.ndarray and x.dtype == np.float64 and x.shape == (n,):
+        return x
+    x = np.asarray(x, dtype=float)
+    if x.shape != (n,):
+        raise ValueError(f"{name}: expected shape ({n},), got {x.shape}")
+    return x
 
 
 class LcpBackend:
@@ -40,9 +49,8 @@ class LcpBackend:
         lmax = self.nv + 2 * self.n + 3 * self.nv
         self.max_pivots = int(max_pivots) if max_pivots else 10 * lmax + 20
         self.raise_on_failure = raise_on_failure
-        self._model_tuple = (a.parent, a.jtype, a.origin, a.axis, a.mass, a.com, a.inertia, a.lower,
-                             a.upper, a.vbody, a.vpos, a.gravity, a.mu, a.restitution)
-        self._ws = make_workspace(self.n, self.nv)
+        self._mf, self._mi = pack_model(a)
+        self._wsf, self._wsi = make_workspace(self.n, self.nv)
         self.q = np.zeros(self.n)
         self.v = np.zeros(self.n)
         self.time = 0.0
@@ -52,6 +60,7 @@ class LcpBackend:
         self.passive_ref = np.zeros(self.n)
         for j, k, beta, rest in model.passive:
             self.passive_K[j], self.passive_B[j], self.passive_ref[j] = k, beta, rest
+        self._passive_idx = [j for j, *_ in model.passive]
         self._zeros = np.zeros(self.n)
         self._pn = np.zeros(self.nv)
         self._pt = np.zeros(self.nv)
@@ -90,15 +99,15 @@ class LcpBackend:
         the given impedance; pass False when the caller sets that coordinate's K, B, q_ref itself.
         """
         z = self._zeros
-        tau = z if tau is None else np.asarray(tau, float)
-        K = z if stiffness is None else np.asarray(stiffness, float)
-        B = z if damping is None else np.asarray(damping, float)
-        qr = z if q_ref is None else np.asarray(q_ref, float)
-        vr = z if v_ref is None else np.asarray(v_ref, float)
+        tau = z if tau is None else _vec(tau, self.n, "tau")
+        K = z if stiffness is None else _vec(stiffness, self.n, "stiffness")
+        B = z if damping is None else _vec(damping, self.n, "damping")
+        qr = z if q_ref is None else _vec(q_ref, self.n, "q_ref")
+        vr = z if v_ref is None else _vec(v_ref, self.n, "v_ref")
         if include_passive:
             K, B, qr = self.combine_passive(K, B, qr)
         self._counts[:] = 0
-        st = step_n_kernel(self._model_tuple, self._ws, self.q, self.v, tau, K, B, qr, vr, self.h,
+        st = step_n_kernel(self._mf, self._mi, self._wsf, self._wsi, self.q, self.v, tau, K, B, qr, vr, self.h,
                            self.gap_tol, self.erp, self.explicit, self.max_pivots, self.lcp_tol,
                            int(nsteps), self._pn, self._pt, self._plim, self._pn_sum, self._pt_sum,
                            self._counts, self.stats)
@@ -117,11 +126,13 @@ class LcpBackend:
 
     def combine_passive(self, K, B, qr):
         """Add the passive elements to an impedance (K, B, q_ref), keeping the combined equilibrium."""
-        Kp, Bp, rp = self.passive_K, self.passive_B, self.passive_ref
-        Kt = K + Kp
-        with np.errstate(invalid="ignore", divide="ignore"):
-            ref = np.where(Kt > 0, (K * qr + Kp * rp) / np.where(Kt > 0, Kt, 1.0), qr)
-        return Kt, B + Bp, ref
+        Kt = K + self.passive_K
+        Bt = B + self.passive_B
+        ref = np.array(qr, dtype=float)
+        for j in self._passive_idx:
+            if Kt[j] > 0:
+                ref[j] = (K[j] * qr[j] + self.passive_K[j] * self.passive_ref[j]) / Kt[j]
+        return Kt, Bt, ref
 
     # ---- named quantities ----------------------------------------------------------------
     def _fk(self, q=None):

@@ -33,11 +33,14 @@ PIV_TOL = 1e-11      # entering-column entry c_i counts as positive iff c_i > PI
 TIE_TOL = 1e-11      # ratio tie: theta_i <= theta_min + TIE_TOL * max|x| / max|c|
                      # (so a tie choice makes no basic variable more negative than
                      #  TIE_TOL * max|x|); same rule, column-wise, for B^-1 ties
-RES_FLOOR = 1e-3     # global floor of the residual's row scale (see _residual)
+RES_FLOOR = 1e-3     # floor of the residual's row scale, x a-priori row size (see _residual)
+RES_CAP = 1e4        # cap of the residual's row / variable scales, x a-priori size
 REG_LADDER_FIRST = 1e-6   # regularisation retries: reg = 1e-6, 1e-5, 1e-4 * scale(M)
 REG_LADDER_STEPS = 3
-PROX_ITERS = 10      # proximal refinements per regularised retry (see _try_regularized)
-PSOR_ITERS = 500     # projected Gauss-Seidel sweeps of the generic fallback
+PROX_ITERS = 10      # proximal-point restarts per regularised retry (see _try_regularized)
+REFINE_ITERS = 20    # iterative-refinement steps on a terminal basis (see _refine)
+REFINE_CONTRACT = 0.5     # ... which stops once |dx_k| > REFINE_CONTRACT * |dx_k-1|
+PSOR_ITERS = 300     # projected Gauss-Seidel sweeps of the generic fallback
 PSOR_CHECK = 25      # PSOR checks its residual every PSOR_CHECK sweeps
 PSOR_DIAG_FLOOR = 1e-3    # PSOR divisor d_i = max(M_ii, PSOR_DIAG_FLOOR * scale(M))
 PSOR_OMEGA = 1.0     # relaxation (1.0 = plain projected Gauss-Seidel)
@@ -92,6 +95,7 @@ def _ratio_test(T, n, c, cand, z0row):
     if not (cmax > 0.0) or not np.isfinite(cmax) or not np.isfinite(xmax):
         return -1
     ptol = PIV_TOL * cmax
+    # cand[i] = ratio theta_i >= 0 for rows with a positive entry, else -1
     tmin = np.inf
     for i in range(n):
         ci = T[i, c]
@@ -100,28 +104,26 @@ def _ratio_test(T, n, c, cand, z0row):
             if x < 0.0:          # round-off below zero: treat as degenerate 0
                 x = 0.0
             t = x / ci
+            cand[i] = t
             if t < tmin:
                 tmin = t
+        else:
+            cand[i] = -1.0
     if tmin == np.inf:
         return -1
-    ttol = TIE_TOL * xmax / cmax
+    tlim = tmin + TIE_TOL * xmax / cmax
     ncand = 0
     last = -1
-    z0row = -1
     for i in range(n):
-        cand[i] = 0.0
-        ci = T[i, c]
-        if ci > ptol:
-            x = T[i, rhs]
-            if x < 0.0:
-                x = 0.0
-            if x / ci <= tmin + ttol:
-                cand[i] = 1.0
+        if cand[i] >= 0.0:
+            if cand[i] <= tlim:
                 ncand += 1
                 last = i
+            else:
+                cand[i] = -1.0
     if ncand == 1:
         return last
-    if z0row >= 0 and cand[z0row] != 0.0:
+    if z0row >= 0 and cand[z0row] >= 0.0:
         return z0row
     # lexicographic tie-breaking with the rows of B^-1 (columns 0..n-1)
     for j in range(n):
@@ -130,29 +132,29 @@ def _ratio_test(T, n, c, cand, z0row):
         vmin = np.inf
         amax = 0.0
         for i in range(n):
-            if cand[i] != 0.0:
+            if cand[i] >= 0.0:
                 v = T[i, j] / T[i, c]
                 if v < vmin:
                     vmin = v
                 a = abs(T[i, j])
                 if a > amax:
                     amax = a
-        vtol = TIE_TOL * amax / cmax
+        vlim = vmin + TIE_TOL * amax / cmax
         ncand = 0
         for i in range(n):
-            if cand[i] != 0.0:
-                if T[i, j] / T[i, c] <= vmin + vtol:
+            if cand[i] >= 0.0:
+                if T[i, j] / T[i, c] <= vlim:
                     ncand += 1
                     last = i
                 else:
-                    cand[i] = 0.0
+                    cand[i] = -1.0
     if ncand == 1:
         return last
     # still tied within tolerance: take the largest pivot
     best = -1
     bc = -1.0
     for i in range(n):
-        if cand[i] != 0.0 and T[i, c] > bc:
+        if cand[i] >= 0.0 and T[i, c] > bc:
             bc = T[i, c]
             best = i
     return best
@@ -189,8 +191,14 @@ def _lemke_core(M, q, n, z, T, basis, max_pivots, reg, shift):
             z[i] = 0.0
         return FAILED, 0
     if qmin >= 0.0:
+        # z = 0; leave a consistent all-w basis behind (B^-1 = I, x = q) so
+        # that _refine sees a valid terminal tableau
         for i in range(n):
             z[i] = 0.0
+            basis[i] = i
+            for j in range(n):
+                T[i, j] = 0.0
+            T[i, i] = 1.0
         return SOLVED, 0
     for i in range(n):
         for j in range(n):
@@ -251,103 +259,6 @@ def _compute_w(M, q, n, z, w):
 
 
 @njit(cache=True)
-def _residual(M, q, n, z):
-    """Scaled residual of z for LCP(M, q) without writing anything.
-
-    With w = M z + q, zs = max_j |z_j| and the row scale
-
-        s_i = |q_i| + sum_j |M_ij z_j| + RES_FLOOR * (max|q| + max_j |M_ij| * zs)
-
-    the residual is::
-
-        r = max_i max( max(-z_i, 0) / zs,
-                       max(-w_i, 0) / s_i,
-                       min(z_i / zs, |w_i| / s_i)  for z_i > 0 )
-
-    i.e. each w_i is measured against the size of the terms that form it
-    (a per-row backward error, unit-consistent for mixed velocity / impulse
-    rows such as the friction-cone rows) and each z_i against the largest z.
-    The RES_FLOOR term keeps round-off-level entries of z (~1e-17 * zs) from
-    making an otherwise empty row count as violated.  0/0 counts as 0;
-    +inf if any z or w is non-finite.
-    """
-    zs = 0.0
-    qs = 0.0
-    for j in range(n):
-        zj = z[j]
-        if not np.isfinite(zj):
-            return np.inf
-        a = abs(zj)
-        if a > zs:
-            zs = a
-        a = abs(q[j])
-        if a > qs:
-            qs = a
-    r = 0.0
-    for i in range(n):
-        wi = q[i]
-        si = abs(wi)
-        mi = 0.0
-        for j in range(n):
-            mij = M[i, j]
-            t = mij * z[j]
-            wi += t
-            si += abs(t)
-            a = abs(mij)
-            if a > mi:
-                mi = a
-        si += RES_FLOOR * (qs + mi * zs)
-        if not np.isfinite(wi) or not np.isfinite(si):
-            return np.inf
-        zi = z[i]
-        if zi < 0.0:
-            v = -zi / zs
-            if v > r:
-                r = v
-        if wi < 0.0:
-            v = -wi / si
-            if v > r:
-                r = v
-        if zi > 0.0 and wi != 0.0:
-            a = zi / zs
-            b = abs(wi) / si
-            v = a if a < b else b
-            if v > r:
-                r = v
-    return r
-
-
-# ----------------------------------------------------------------------------
-# public kernels
-
-@njit(cache=True)
-def lemke(M, q, n, z, w, T, basis, max_pivots, reg):
-    """Lemke's method for w = (M + reg I) z + q, z >= 0, w >= 0, z.w = 0.
-
-    Uses the leading n x n block of M and q[:n].  Writes z[:n] and
-    w[:n] = M z + q (ORIGINAL M, without reg).  T: float64 workspace of shape
-    >= (n, 2n+2); basis: int64 workspace of length >= n.
-    Returns (status, pivots): status SOLVED (0) when z0 left the basis (or
-    q >= 0, 0 pivots), FAILED (3) on a ray, on pivots > max_pivots or on
-    non-finite q.  The result is NOT verified here (see verify/solve_kernel).
-    """
-    status, pivots = _lemke_core(M, q, n, z, T, basis, max_pivots, reg, 0.0)
-    _compute_w(M, q, n, z, w)
-    return status, pivots
-
-
-@njit(cache=True)
-def verify(M, q, n, z, w, tol):
-    """Recompute w[:n] = M z + q (written into w) and return the scaled residual.
-
-    See :func:`_residual` for the scaling; ``residual <= tol`` means OK
-    (``tol`` is not used for anything else).  +inf on non-finite values.
-    """
-    _compute_w(M, q, n, z, w)
-    return _residual(M, q, n, z)
-
-
-@njit(cache=True)
 def _scale(M, n):
     """max |M_ii|, or max |M_ij| if the diagonal is all zero, or 1.0 if M == 0."""
     d = 0.0
@@ -367,28 +278,236 @@ def _scale(M, n):
 
 
 @njit(cache=True)
-def _try_regularized(M, q, n, z, T, basis, max_pivots, tol, reg):
-    """One rung of the regularisation ladder with proximal refinement.
+def _residual(M, q, n, z):
+    """Scaled residual of z for LCP(M, q) without writing anything.
 
-    Solves LCP(M + reg I, q) by Lemke, then up to PROX_ITERS proximal steps
-    z_{k+1} = LCP(M + reg I, q - reg z_k) (the proximal-point method: a fixed
-    point solves the ORIGINAL LCP(M, q) exactly, and the original residual of
-    z_{k+1} is governed by reg * |z_{k+1} - z_k|).  Stops as soon as the
-    residual on the ORIGINAL M is <= tol.
+    Notation: w = M z + q, qs = max|q|, zs = max|z|, Zp = qs / scale(M)
+    (an a-priori size of z: what it takes to change w by qs), and for row i
+    mi = max_j |M_ij|, for column i ci = max_j |M_ji|.  Per row / variable:
+
+        prior_i = qs + mi * Zp                       a-priori size of w_i
+        s_i     = min(|q_i| + sum_j |M_ij z_j| + RES_FLOOR * prior_i,
+                      RES_CAP * prior_i)             scale of w_i
+        zh_i    = min(zs, RES_CAP * qs / ci)         scale of z_i
+
+        r = max_i max( max(-z_i, 0) / zh_i,
+                       max(-w_i, 0) / s_i,
+                       min(z_i / zh_i, |w_i| / s_i)  for z_i > 0 )
+
+    So each w_i is measured against the size of the terms that form it (a
+    per-row backward error: unit-consistent for mixed velocity / impulse
+    rows such as the friction-cone rows mu pn - beta+ - beta-), each z_i
+    against the largest z.  RES_FLOOR keeps round-off-level entries of z
+    (~1e-17 zs) from making an otherwise empty row count as violated; the
+    RES_CAP caps stop a garbage z with huge, cancelling entries (e.g. on a
+    ray) from inflating the scales until anything passes: a result whose
+    rows grow beyond RES_CAP times their a-priori size is judged against
+    that cap (so tol must be << 1/RES_CAP).  0/0 counts as 0; +inf if any
+    z or w is non-finite.
+    """
+    zs = 0.0
+    qs = 0.0
+    for j in range(n):
+        zj = z[j]
+        if not np.isfinite(zj):
+            return np.inf
+        a = abs(zj)
+        if a > zs:
+            zs = a
+        a = abs(q[j])
+        if a > qs:
+            qs = a
+    zp = qs / _scale(M, n)
+    r = 0.0
+    for i in range(n):
+        wi = q[i]
+        si = abs(wi)
+        mi = 0.0
+        ci = 0.0
+        for j in range(n):
+            mij = M[i, j]
+            t = mij * z[j]
+            wi += t
+            si += abs(t)
+            a = abs(mij)
+            if a > mi:
+                mi = a
+            a = abs(M[j, i])
+            if a > ci:
+                ci = a
+        if not np.isfinite(wi) or not np.isfinite(si):
+            return np.inf
+        prior = qs + mi * zp
+        si += RES_FLOOR * prior
+        cap = RES_CAP * prior
+        if cap > 0.0 and si > cap:
+            si = cap
+        zh = zs
+        if ci > 0.0:
+            cap = RES_CAP * qs / ci
+            if cap > 0.0 and zh > cap:
+                zh = cap
+        zi = z[i]
+        if zi < 0.0:
+            v = -zi / zh
+            if v > r:
+                r = v
+        if wi < 0.0:
+            v = -wi / si
+            if v > r:
+                r = v
+        if zi > 0.0 and wi != 0.0:
+            a = zi / zh
+            b = abs(wi) / si
+            v = a if a < b else b
+            if v > r:
+                r = v
+    return r
+
+
+# ----------------------------------------------------------------------------
+# public kernels
+
+@njit(cache=True)
+def lemke(M, q, n, z, w, T, basis, max_pivots, reg):
+    """Lemke's method for w = (M + reg I) z + q, z >= 0, w >= 0, z.w = 0.
+
+    Uses the leading n x n block of M and q[:n].  Writes z[:n] and
+    w[:n] = M z + q (ORIGINAL M, without reg).  T: float64 workspace of shape
+    >= (n, 2n+2); basis: int64 workspace of length >= n.
+    Returns (status, pivots): status SOLVED (0) when z0 left the basis (or
+    q >= 0: z = 0, 0 pivots; or a ray / the cap was hit with z0 basic at
+    round-off zero, which is a complementary solution), FAILED (3) on a ray,
+    after max_pivots pivots, or on non-finite q.  The result is NOT verified
+    or refined here (see verify / solve_kernel).
+    """
+    status, pivots = _lemke_core(M, q, n, z, T, basis, max_pivots, reg, 0.0)
+    _compute_w(M, q, n, z, w)
+    return status, pivots
+
+
+@njit(cache=True)
+def verify(M, q, n, z, w, tol):
+    """Recompute w[:n] = M z + q (written into w) and return the scaled residual.
+
+    See :func:`_residual` for the scaling; ``residual <= tol`` means OK
+    (``tol`` is not used for anything else).  +inf on non-finite values.
+    """
+    _compute_w(M, q, n, z, w)
+    return _residual(M, q, n, z)
+
+
+@njit(cache=True)
+def _basis_to_z(T, n, basis, z, clamp):
+    rhs = 2 * n + 1
+    for j in range(n):
+        z[j] = 0.0
+    for k in range(n):
+        b = basis[k]
+        if b > n:
+            x = T[k, rhs]
+            if clamp and x < 0.0:
+                x = 0.0
+            z[b - n - 1] = x
+    return
+
+
+@njit(cache=True)
+def _refine(M, q, n, z, T, basis, iters, tol):
+    """Iterative refinement of a terminal Lemke basis against the ORIGINAL M.
+
+    After Lemke on M + reg I ended with z0 non-basic, T[:, :n] holds the
+    inverse of the (regularised) basis matrix B_reg and T[:, rhs] the basic
+    values x.  With B the same basis matrix built from the original M, this
+    iterates  x <- x + B_reg^-1 (q - B x)  (column n, z0's, is scratch for
+    the residual q - B x), i.e. it solves the original equations of the
+    final active set (a singular but consistent B is fine: the iteration
+    does not move along its null space).  Checks the LCP residual after
+    every step and undoes a step that did not lower it, then stops; also
+    stops once the corrections stop contracting (|dx_k| > REFINE_CONTRACT *
+    |dx_k-1|, Wilkinson's rule: an inconsistent system would otherwise let
+    z drift off to infinity).  z holds the best iterate (clamped at 0).
+    Returns (steps, residual).  Also used for reg = 0, where it is plain
+    iterative refinement of an ill-conditioned basis.
+    """
+    rhs = 2 * n + 1
+    for k in range(n):
+        if basis[k] == n:   # z0 still basic (degenerate termination): skip
+            _basis_to_z(T, n, basis, z, True)
+            return 0, _residual(M, q, n, z)
+    _basis_to_z(T, n, basis, z, True)
+    res = _residual(M, q, n, z)
+    k = 0
+    dxprev = np.inf
+    while k < iters and res > tol:
+        _basis_to_z(T, n, basis, z, False)
+        # r = q + M z - w_basic  (stored in column n)
+        for i in range(n):
+            s = q[i]
+            for j in range(n):
+                s += M[i, j] * z[j]
+            T[i, n] = s
+        for kk in range(n):
+            b = basis[kk]
+            if b < n:
+                T[b, n] -= T[kk, rhs]
+        # x += B_reg^-1 r
+        dxn = 0.0
+        for kk in range(n):
+            s = 0.0
+            for j in range(n):
+                s += T[kk, j] * T[j, n]
+            T[kk, rhs] += s
+            a = abs(s)
+            if a > dxn:
+                dxn = a
+        k += 1
+        _basis_to_z(T, n, basis, z, True)
+        r2 = _residual(M, q, n, z)
+        if k > 1 and not (dxn <= REFINE_CONTRACT * dxprev):
+            # corrections do not contract (inconsistent / too ill-conditioned
+            # system): keep this step only if it helped, then stop
+            if r2 < res:
+                return k, r2
+            r2 = np.inf
+        dxprev = dxn
+        if not (r2 < res):
+            # no progress: undo this step (r is still in column n) and stop
+            for kk in range(n):
+                s = 0.0
+                for j in range(n):
+                    s += T[kk, j] * T[j, n]
+                T[kk, rhs] -= s
+            _basis_to_z(T, n, basis, z, True)
+            return k, _residual(M, q, n, z)
+        res = r2
+    return k, res
+
+
+@njit(cache=True)
+def _try_regularized(M, q, n, z, T, basis, max_pivots, tol, reg):
+    """One rung of the regularisation ladder.
+
+    Solves LCP(M + reg I, q) by Lemke and refines the final basis against the
+    original M (:func:`_refine`).  If that does not verify, up to PROX_ITERS
+    proximal-point steps follow: z_{k+1} = LCP(M + reg I, q - reg z_k), each
+    refined the same way (a fixed point of the proximal map solves the
+    ORIGINAL LCP(M, q) exactly).  Stops as soon as the residual on the
+    ORIGINAL M is <= tol.
     Returns (accepted, pivots, residual_on_original_M).
     """
     st, piv = _lemke_core(M, q, n, z, T, basis, max_pivots, reg, 0.0)
     total = piv
     if st != SOLVED:
         return False, total, np.inf
-    res = _residual(M, q, n, z)
+    _k, res = _refine(M, q, n, z, T, basis, REFINE_ITERS, tol)
     k = 0
     while res > tol and k < PROX_ITERS:
         st, piv = _lemke_core(M, q, n, z, T, basis, max_pivots, reg, reg)
         total += piv
         if st != SOLVED:
             return False, total, np.inf
-        res = _residual(M, q, n, z)
+        _k, res = _refine(M, q, n, z, T, basis, REFINE_ITERS, tol)
         k += 1
     return res <= tol, total, res
 
@@ -429,9 +548,11 @@ def solve_kernel(M, q, n, z, w, T, basis, max_pivots, tol):
     Returns (status, pivots, reg_used, residual); writes z[:n] and
     w[:n] = M z + q (original M).  ``pivots`` is summed over all attempts.
 
-    1. Lemke with reg = 0; SOLVED if verify(original M) <= tol.
-    2. for reg = 1e-6, 1e-5, 1e-4 times _scale(M): Lemke on M + reg I plus up
-       to PROX_ITERS proximal refinements; SOLVED_REGULARIZED as soon as the
+    1. Lemke with reg = 0, final basis refined (_refine); SOLVED if the
+       residual on the original M is <= tol.
+    2. for reg = 1e-6, 1e-5, 1e-4 times _scale(M): _try_regularized (Lemke
+       on M + reg I, refinement against M, up to PROX_ITERS proximal
+       restarts); SOLVED_REGULARIZED as soon as the
        residual on the ORIGINAL M is <= tol (strict: ``ok`` always means
        verified at tol on the problem that was posed).
     3. PSOR on the original M (divisor floor PSOR_DIAG_FLOOR * scale),
@@ -446,7 +567,10 @@ def solve_kernel(M, q, n, z, w, T, basis, max_pivots, tol):
     best_reg = 0.0
     st, piv = _lemke_core(M, q, n, z, T, basis, max_pivots, 0.0, 0.0)
     total = piv
-    res = _residual(M, q, n, z)
+    if st == SOLVED:
+        _k, res = _refine(M, q, n, z, T, basis, REFINE_ITERS, tol)
+    else:
+        res = _residual(M, q, n, z)
     if st == SOLVED and res <= tol:
         _compute_w(M, q, n, z, w)
         return SOLVED, total, 0.0, res
@@ -486,7 +610,7 @@ def solve_kernel(M, q, n, z, w, T, basis, max_pivots, tol):
     if not np.isfinite(best):
         for i in range(n):
             z[i] = 0.0
-        _compute_w(M, q, n, z, w)
+            w[i] = q[i]
         return FAILED, total, 0.0, np.inf
     _compute_w(M, q, n, z, w)
     return FALLBACK, total, best_reg, best

@@ -45,22 +45,93 @@ STATUS_NAMES = {
 }
 
 
-def make_workspace(n: int, nv: int):
-    """Buffers for :func:`step_kernel` (a tuple; shapes fixed by n coordinates, nv vertices)."""
+def _sizes(n, nv):
     mrows = nv + 2 * n + nv  # normal rows (contacts + both limits of each joint) + tangent rows
     lmax = nv + 2 * n + 3 * nv
-    f = np.zeros
-    return (
-        f((n, 2)), f(n),  # 0 pos, 1 ang
-        f((n, n)), f(n),  # 2 A, 3 H
-        f(n), f(n), f(n), f((n, 2)), f((n, 2)),  # 4 Jx, 5 Jy, 6 om, 7 vo, 8 ao
-        f((nv, 2)), f((nv, n)), f((nv, n)),  # 9 vxy, 10 Jn, 11 Jt
-        f((n, n)), f(n), f(n), f(n),  # 12 L, 13 rhs, 14 vstar, 15 tmp
-        f((mrows, n)), f((mrows, n)), f(mrows), f((mrows, mrows)),  # 16 J rows, 17 X, 18 b, 19 W
-        f((lmax, lmax)), f(lmax), f(lmax), f(lmax), f((lmax, 2 * lmax + 2)),  # 20 M, 21 q, 22 z, 23 w, 24 T
-        np.zeros(lmax, np.int64), np.zeros(nv, np.int64), np.zeros(2 * n, np.int64),  # 25 basis, 26 cidx, 27 lidx
-        f(mrows), f(nv),  # 28 p (impulses by row), 29 mu per row
-    )
+    return mrows, lmax
+
+
+def make_workspace(n: int, nv: int):
+    """Buffers for the kernels: one float64 and one int64 array (few arguments = cheap calls);
+    :func:`ws_views` carves them into the named arrays inside compiled code."""
+    mrows, lmax = _sizes(n, nv)
+    nf = (2 * n + n + n * n + n + 3 * n + 4 * n + 2 * nv + 2 * nv * n + n * n + 3 * n
+          + 2 * mrows * n + mrows + mrows * mrows + lmax * lmax + 3 * lmax + lmax * (2 * lmax + 2)
+          + mrows + nv)
+    ni = 2 + lmax + nv + 2 * n
+    wsi = np.zeros(ni, np.int64)
+    wsi[0], wsi[1] = n, nv
+    return np.zeros(nf), wsi
+
+
+@njit(cache=True)
+def ws_views(wsf, wsi):
+    """The workspace as a tuple of named views (no copy): see the unpacking in step_kernel."""
+    n, nv = wsi[0], wsi[1]
+    mrows = nv + 2 * n + nv
+    lmax = nv + 2 * n + 3 * nv
+    o = 0
+    pos = wsf[o:o + 2 * n].reshape((n, 2)); o += 2 * n
+    ang = wsf[o:o + n]; o += n
+    A = wsf[o:o + n * n].reshape((n, n)); o += n * n
+    H = wsf[o:o + n]; o += n
+    Jx = wsf[o:o + n]; o += n
+    Jy = wsf[o:o + n]; o += n
+    om = wsf[o:o + n]; o += n
+    vo = wsf[o:o + 2 * n].reshape((n, 2)); o += 2 * n
+    ao = wsf[o:o + 2 * n].reshape((n, 2)); o += 2 * n
+    vxy = wsf[o:o + 2 * nv].reshape((nv, 2)); o += 2 * nv
+    Jn = wsf[o:o + nv * n].reshape((nv, n)); o += nv * n
+    Jt = wsf[o:o + nv * n].reshape((nv, n)); o += nv * n
+    L = wsf[o:o + n * n].reshape((n, n)); o += n * n
+    rhs = wsf[o:o + n]; o += n
+    vstar = wsf[o:o + n]; o += n
+    tmp = wsf[o:o + n]; o += n
+    J = wsf[o:o + mrows * n].reshape((mrows, n)); o += mrows * n
+    X = wsf[o:o + mrows * n].reshape((mrows, n)); o += mrows * n
+    b = wsf[o:o + mrows]; o += mrows
+    W = wsf[o:o + mrows * mrows].reshape((mrows, mrows)); o += mrows * mrows
+    M = wsf[o:o + lmax * lmax].reshape((lmax, lmax)); o += lmax * lmax
+    ql = wsf[o:o + lmax]; o += lmax
+    z = wsf[o:o + lmax]; o += lmax
+    w = wsf[o:o + lmax]; o += lmax
+    T = wsf[o:o + lmax * (2 * lmax + 2)].reshape((lmax, 2 * lmax + 2)); o += lmax * (2 * lmax + 2)
+    p = wsf[o:o + mrows]; o += mrows
+    murow = wsf[o:o + nv]; o += nv
+    k = 2
+    basis = wsi[k:k + lmax]; k += lmax
+    cidx = wsi[k:k + nv]; k += nv
+    lidx = wsi[k:k + 2 * n]; k += 2 * n
+    return (pos, ang, A, H, Jx, Jy, om, vo, ao, vxy, Jn, Jt, L, rhs, vstar, tmp,
+            J, X, b, W, M, ql, z, w, T, basis, cidx, lidx, p, murow)
+
+
+def pack_model(a):
+    """A :class:`ModelArrays` as one float64 and one int64 array (see :func:`model_views`)."""
+    n, nv = a.parent.shape[0], a.vbody.shape[0]
+    mi = np.concatenate([[n, nv], a.parent, a.jtype, a.vbody]).astype(np.int64)
+    mf = np.concatenate([[a.gravity, a.mu, a.restitution], a.origin.ravel(), a.axis.ravel(), a.mass,
+                         a.com.ravel(), a.inertia, a.lower, a.upper, a.vpos.ravel()]).astype(np.float64)
+    return mf, mi
+
+
+@njit(cache=True)
+def model_views(mf, mi):
+    n, nv = mi[0], mi[1]
+    parent = mi[2:2 + n]
+    jtype = mi[2 + n:2 + 2 * n]
+    vbody = mi[2 + 2 * n:2 + 2 * n + nv]
+    o = 3
+    origin = mf[o:o + 2 * n].reshape((n, 2)); o += 2 * n
+    axis = mf[o:o + 2 * n].reshape((n, 2)); o += 2 * n
+    mass = mf[o:o + n]; o += n
+    com = mf[o:o + 2 * n].reshape((n, 2)); o += 2 * n
+    inertia = mf[o:o + n]; o += n
+    lower = mf[o:o + n]; o += n
+    upper = mf[o:o + n]; o += n
+    vpos = mf[o:o + 2 * nv].reshape((nv, 2)); o += 2 * nv
+    return (parent, jtype, origin, axis, mass, com, inertia, lower, upper, vbody, vpos,
+            mf[0], mf[1], mf[2])
 
 
 @njit(cache=True)
@@ -286,7 +357,7 @@ def step_kernel(model, ws, q, v, tau, K, B, qref, vref, h, gap_tol, erp, explici
 
 
 @njit(cache=True)
-def step_n_kernel(model, ws, q, v, tau, K, B, qref, vref, h, gap_tol, erp, explicit,
+def step_n_kernel(mf, mi, wsf, wsi, q, v, tau, K, B, qref, vref, h, gap_tol, erp, explicit,
                   max_pivots, lcp_tol, nsteps, pn_out, pt_out, plim_out, pn_sum, pt_sum, counts,
                   fstats):
     """``nsteps`` steps under constant inputs (zero-order hold).
@@ -298,6 +369,8 @@ def step_n_kernel(model, ws, q, v, tau, K, B, qref, vref, h, gap_tol, erp, expli
     Stops early on a failed, non-finite or non-SPD step and returns its status; else the worst
     status seen (SOLVED < SOLVED_REGULARIZED < FALLBACK).
     """
+    model = model_views(mf, mi)
+    ws = ws_views(wsf, wsi)
     worst = SOLVED
     for c in range(pn_sum.shape[0]):
         pn_sum[c] = 0.0

@@ -1,0 +1,111 @@
+"""``prosthesis walk``: the patient walks under its gait controller; the prosthesis impedance comes
+from a classical controller (constant, as the paper's passive device, or finite-state)."""
+
+from __future__ import annotations
+
+import json
+import os
+import time
+
+import numpy as np
+
+GAIT_CONFIG = os.path.join(os.path.dirname(__file__), "..", "..", "configs", "gait", "default.yaml")
+
+
+def default_walk_config_path():
+    p = os.path.abspath(GAIT_CONFIG)
+    return p if os.path.isfile(p) else None
+
+
+def run_walk(seconds=20.0, controller="constant", overrides=None, config=None, controller_config=None,
+             record_frames=False, seed=None, angle_noise=0.0, speed_noise=0.0):
+    """Walk and return (metrics dict, walker, controller, frames)."""
+    from ..controllers.impedance import make_controller
+    from ..devices.mr_damper import MRDamperParams
+    from ..gait.metrics import gait_metrics
+    from ..gait.walker import WalkConfig, Walker
+
+    cfg = WalkConfig.load(config if config is not None else default_walk_config_path(), overrides)
+    w = Walker(cfg, max_seconds=seconds + 1.0)
+    ctrl = make_controller(controller, w.k_design, w.beta_design, controller_config)
+    dp = MRDamperParams()
+    rng = np.random.default_rng(seed) if seed is not None else None
+    w.reset(rng=rng, angle_noise=angle_noise, speed_noise=speed_noise)
+    ctrl.reset()
+    frames = []
+    n = int(round(seconds / cfg.control_dt))
+    t0 = time.perf_counter()
+    error = None
+    from ..physics.backend import PhysicsError
+
+    for i in range(n):
+        k, beta = ctrl(w.observation())
+        try:
+            ok = w.step(k, beta, damper_tau=dp.tau_s)
+        except PhysicsError as exc:
+            error = str(exc)
+            break
+        if record_frames:
+            frames.append((w.time, w.sim.q.copy()))
+        if not ok:
+            break
+    wall = time.perf_counter() - t0
+    mass = cfg.biped.patient.mass_kg
+    m = gait_metrics(w.signals(), w.events(), mass, t_start=min(3.0, 0.25 * seconds))
+    out = {
+        "seconds": w.time,
+        "fell": w.fell,
+        "physics_error": error,
+        "controller": controller,
+        "patient_mass_kg": mass,
+        "patient_height_m": cfg.biped.patient.height_m,
+        **m,
+        "sim_s_per_wall_s": w.time / wall if wall > 0 else float("inf"),
+        "lcp_fallbacks": int(w.counts[1]),
+        "lcp_regularized": int(w.counts[2]),
+    }
+    return out, w, ctrl, frames
+
+
+def add_cli(sub):
+    p = sub.add_parser("walk", help="the patient walks; gait metrics and the paper's Figures 7-8",
+                       description="Walk the patient under its gait controller with a classical prosthesis "
+                                   "impedance controller; print per-stride gait metrics (JSON keys carry units). "
+                                   "Exit status 1 if the patient falls or the physics fails.")
+    p.add_argument("--seconds", type=float, default=20.0, help="simulated time (s), default 20")
+    p.add_argument("--controller", choices=("constant", "fsm"), default="constant",
+                   help="prosthesis impedance: constant (the paper's) or fsm (finite-state)")
+    p.add_argument("--backend", default="lcp", help="physics backend (the walking loop runs on lcp)")
+    p.add_argument("--config", default=None, help="walk YAML (default configs/gait/default.yaml)")
+    p.add_argument("--controller-config", default=None, help="controller YAML (configs/controllers/default.yaml)")
+    p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                   help="dotted override, e.g. biped.patient.mass_kg=95 or gait.v_target=1.0 (repeatable)")
+    p.add_argument("--seed", type=int, default=None, help="perturb the start (±0.05 rad, ±5 %% speed) with this seed")
+    p.add_argument("--plot", default=None, metavar="FILE.png", help="write the Figure 7-8 analogues")
+    p.add_argument("--json", action="store_true", help="print JSON")
+    p.set_defaults(func=_run)
+
+
+def _run(args) -> int:
+    from ..model.config import parse_assignments
+
+    if args.backend != "lcp":
+        print(f"prosthesis walk: the walking loop runs on the lcp backend (got {args.backend!r})")
+        return 2
+    noise = (0.05, 0.05) if args.seed is not None else (0.0, 0.0)
+    out, w, ctrl, frames = run_walk(args.seconds, args.controller, parse_assignments(args.overrides), args.config,
+                                    args.controller_config, record_frames=bool(args.plot), seed=args.seed,
+                                    angle_noise=noise[0], speed_noise=noise[1])
+    if args.plot:
+        from ..plots import plot_walk
+
+        plot_walk(w, frames, args.plot)
+        out["plot"] = args.plot
+    if args.json:
+        print(json.dumps(out, indent=2))
+    else:
+        for k, v in out.items():
+            if isinstance(v, dict):
+                v = ", ".join(f"{a}={b:.2f}" for a, b in v.items())
+            print(f"{k:>36}: {v:.4g}" if isinstance(v, float) else f"{k:>36}: {v}")
+    return 1 if (out["fell"] or out["physics_error"]) else 0

@@ -1,0 +1,20 @@
+"""The Gymnasium environments, one file per environment version.
+
+Registered ids (see :mod:`prosthesis_env`): ``ProsthesisDrop-v0`` →
+:class:`~prosthesis_env.envs.drop_env.ProsthesisDropEnv`.  The classes are imported lazily, so
+importing this package costs nothing until an environment is used.
+"""
+
+from __future__ import annotations
+
+import importlib
+
+__all__ = ["ProsthesisDropEnv"]
+
+_LAZY = {"ProsthesisDropEnv": "prosthesis_env.envs.drop_env"}
+
+
+def __getattr__(name: str):
+    if name in _LAZY:
+        return getattr(importlib.import_module(_LAZY[name]), name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -1,0 +1,536 @@
+"""``ProsthesisDrop-v0``: land the paper's two-body prosthesis drop with a semi-active MR damper."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from typing import Any, Optional
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from prosthesis_env.devices import design
+from prosthesis_env.devices.mr_damper import MRDamper, MRDamperParams
+from prosthesis_env.drop import STUMP_ACCEL_FILTER_HZ, LowPass2
+from prosthesis_env.model.drop_model import DropParams
+from prosthesis_env.model.drop_multibody import PYLON, drop_multibody
+from prosthesis_env.physics.backend import PhysicsError
+from prosthesis_env.physics.lcp_backend import LcpBackend
+
+__all__ = ["ProsthesisDropEnv", "ACTION_MODES", "OBSERVATION_NAMES"]
+
+ACTION_MODES = ("damping", "both")
+
+#: Names of the observation entries, in order (see the class docstring for units and bounds).
+OBSERVATION_NAMES = (
+    "compression",
+    "compression_rate",
+    "stump_velocity",
+    "stump_accel_g",
+    "base_height",
+    "base_velocity",
+    "contact",
+    "beta",
+    "beta_command",
+    "k",
+    "k_command",
+    "time_since_impact",
+    "time",
+)
+
+_NOMINAL_LOAD_KG = 40.0  # the paper's m1: sizes the default damper and stiffness ranges
+
+
+class ProsthesisDropEnv(gym.Env):
+    r"""
+    ## Description
+
+    The passive prosthesis drop of Bravo & Rengifo (2014, §3; ``MODEL.md`` §1) made semi-active:
+    two bodies on one vertical line, the prosthesis base (foot, mass ``m0``, centre of mass at
+    height ``q0``) and the socket + stump carrying half the patient (mass ``m1``, at ``q1``),
+    joined by a spring (stiffness ``k``, rest length ``l0``) in parallel with a
+    magnetorheological (MR) damper.  The prosthesis is released above the ground and lands; the
+    agent sets the damper's coefficient β (and, in ``action_mode="both"``, a variable stiffness
+    ``k``) to absorb the landing: soft enough that the stump is not decelerated hard (stump
+    oedema, discomfort), firm enough that the spring is never compressed past 40 % of its rest
+    length (where the paper's spring turns rigid), and settling without abrupt changes.
+
+    Physics: the drop's :class:`~prosthesis_env.model.multibody.MultibodyModel`
+    (:func:`~prosthesis_env.model.drop_multibody.drop_multibody`) on the in-house
+    velocity–impulse LCP time-stepper (:class:`~prosthesis_env.physics.lcp_backend.LcpBackend`,
+    Lemke per step for the ground contact) at ``physics_dt_s`` (1 ms).  The agent acts every
+    ``control_period_s`` (10 ms); the command is held over the period while the physics takes
+    its sub-steps.  The damper is :class:`~prosthesis_env.devices.mr_damper.MRDamper`: β is
+    bounded in ``[β_min, β_max]`` and follows its command through a first-order lag (τ = 15 ms),
+    advanced every sub-step; the spring–damper's impedance ``K = k``, ``B = β``,
+    ``q_ref = d_m`` is set on the stump coordinate at every sub-step (``include_passive=False``)
+    and integrated implicitly, so every β and k stays stable.  β ≥ 0: the damper only
+    dissipates.
+
+    The stump's acceleration is measured like an accelerometer: the one-step velocity difference
+    (an impulse divided by h at an impact) through a causal 2nd-order Butterworth low-pass at
+    ``accel_filter_hz`` (30 Hz; :class:`~prosthesis_env.drop.LowPass2`), run every sub-step.
+
+    ## Action Space
+
+    ``Box(-1, 1, (n,), float32)``, ``n = 1`` (``action_mode="damping"``) or ``2`` (``"both"``);
+    each entry maps linearly, -1 → the minimum, +1 → the maximum (values outside [-1, 1] are
+    clipped; NaN or inf raises ``ValueError``):
+
+    | Num | Action                          | Control Min | Control Max | Maps to            | Unit  |
+    |-----|---------------------------------|-------------|-------------|--------------------|-------|
+    | 0   | damping command β*              | -1          | 1           | β_min … β_max      | N·s/m |
+    | 1   | stiffness command k* ("both")   | -1          | 1           | k_min … k_max      | N/m   |
+
+    Defaults: β_min ≈ 255.7, β_max ≈ 2 557 N·s/m (:class:`MRDamperParams`: 2.5 × the paper's
+    design β for 40 kg, on/off ratio 10; the paper's β ≈ 1 022.9 is action ≈ -0.333);
+    k_min, k_max = 0.5 and 2 × the paper's 13 080 N/m.
+
+    ## Observation Space
+
+    ``Box(low, high, (13,), float32)``; every entry is clipped to its (generous) bounds, and is
+    never NaN (after a physics failure the last valid observation is returned).
+
+    | Num | Observation                                                        | Min  | Max  | Unit  |
+    |-----|--------------------------------------------------------------------|------|------|-------|
+    | 0   | spring compression ``(l0 - L) / l0`` (L: spring length)             | -1   | 1    | –     |
+    | 1   | compression rate ``-(q1' - q0') / l0``                               | -100 | 100  | 1/s   |
+    | 2   | stump velocity ``q1'``                                              | -10  | 10   | m/s   |
+    | 3   | filtered stump acceleration ``q1''`` / g (up +; -1 in free fall)   | -50  | 50   | g     |
+    | 4   | base height above the ground contact, ``q0 - d1``                   | -0.1 | H_b  | m     |
+    | 5   | base velocity ``q0'``                                               | -10  | 10   | m/s   |
+    | 6   | ground contact (normal impulse > 0 in the last sub-step)           | 0    | 1    | –     |
+    | 7   | current β, normalised: ``2 (β - β_min)/(β_max - β_min) - 1``       | -1   | 1    | –     |
+    | 8   | commanded β*, normalised the same way                              | -1   | 1    | –     |
+    | 9   | current k, normalised over ``[k_min, k_max]``                       | -3   | 3    | –     |
+    | 10  | commanded k*, normalised the same way                              | -3   | 3    | –     |
+    | 11  | time since the first impact (0 before it)                          | 0    | 10   | s     |
+    | 12  | time since the release                                             | 0    | 10   | s     |
+
+    ``H_b = max(1, 2 × the largest drop height)``.  In ``"damping"`` mode the spring is the
+    patient's fixed one (entries 9 and 10 are equal and tell the agent the spring's size, hence
+    the load).
+
+    ## Rewards
+
+    Per control step, with ``N`` the physics sub-steps taken, ``a_f`` the filtered stump
+    acceleration (g, up +), ``c`` the compression and ``x⁺ = max(x, 0)``:
+
+        reward = reward_alive + reward_deceleration + reward_compression
+                 + reward_action_rate + reward_settling + reward_failure
+
+    - ``reward_alive = alive_weight`` (0 on a failing step);
+    - ``reward_deceleration = -deceleration_weight · (1/N) Σ (a_f - comfort_decel_g)⁺²``;
+    - ``reward_compression = -compression_weight · (1/N) Σ (c - compression_soft_limit)⁺²``;
+    - ``reward_action_rate = -action_rate_weight · mean_i (a_i - a_prev,i)²`` (``a_prev`` at
+      reset: the action equivalent of the damper's initial state);
+    - ``reward_settling = -settling_weight · (1/N) Σ q1'²`` over sub-steps after the first
+      impact (m²/s²; rewards bringing the stump to rest);
+    - ``reward_failure = -failure_penalty`` on the step that over-compresses the spring or fails
+      physically, else 0.
+
+    Each term is in ``info`` under its name; their sum is the reward.
+
+    ## Starting State
+
+    The base's sole ``H ~ U(drop_height_range)`` (0.02–0.15 m) above the ground, the spring at
+    rest (``q1 = q0 + d_m``), both bodies at rest; the load ``m1 ~ U(load_mass_range)``
+    (30–50 kg).  The spring is the patient's, fitted per §3.4 to carry ``m1 g`` at 80 % of its
+    rest length (``k = m1 g / (0.2 l0)``) unless ``spring_stiffness`` fixes it (in ``"both"``
+    mode this is the initial k, clipped to its range).  The damper starts at β_min (field off).
+    ``reset(options={"drop_height": H, "load_mass": m1})`` fixes either value.
+
+    ## Episode End
+
+    ### Termination
+    - the spring is compressed more than ``compression_limit`` (40 % of l0, the paper's rigid
+      limit): ``info["over_compressed"] = True``, the episode ends at that sub-step;
+    - the physics fails (:class:`~prosthesis_env.physics.backend.PhysicsError`):
+      ``info["physics_error"]`` holds the message (else ``None``); ``step`` never raises it.
+
+    ### Truncation
+    ``step`` returns ``truncated=False``; the registration's ``TimeLimit`` of 100 steps (1 s at
+    the default control period) truncates.
+
+    ## Arguments
+
+    ``gymnasium.make("ProsthesisDrop-v0", **kwargs)``:
+
+    | Parameter                | Type                   | Default        | Description |
+    |--------------------------|------------------------|----------------|-------------|
+    | `action_mode`            | str                    | `"damping"`    | `"damping"`: command β; `"both"`: β and k |
+    | `control_period_s`       | float                  | `0.01`         | s, the command is held this long (a multiple of `physics_dt_s`) |
+    | `physics_dt_s`           | float                  | `0.001`        | s, step of the LCP stepper |
+    | `drop_height_range`      | (float, float)         | `(0.02, 0.15)` | m, sole above the ground at release |
+    | `load_mass_range`        | (float, float)         | `(30.0, 50.0)` | kg, patient load m1 on the stump |
+    | `params`                 | DropParams \| None     | paper's §3.5   | geometry (d1, d2, d4, l0), m0, g, eps; m1, q0, q1, k, β set per episode |
+    | `spring_stiffness`       | float \| None          | `None`         | N/m; None: fitted to each episode's load |
+    | `damper`                 | MRDamperParams \| None | defaults       | β bounds, lag; k bounds (else `stiffness_range`) |
+    | `stiffness_range`        | (float, float) \| None | `None`         | N/m, k_min, k_max; None: 0.5, 2 × 13 080 |
+    | `accel_filter_hz`        | float                  | `30.0`         | Hz, accelerometer low-pass cut-off |
+    | `comfort_decel_g`        | float                  | `1.5`          | g, deceleration above this is penalised |
+    | `compression_soft_limit` | float                  | `0.3`          | compression above this is penalised |
+    | `compression_limit`      | float                  | `0.4`          | compression above this terminates |
+    | `alive_weight`           | float                  | `0.1`          | per step |
+    | `deceleration_weight`    | float                  | `1.0`          | per g² |
+    | `compression_weight`     | float                  | `100.0`        | per (fraction of l0)² |
+    | `action_rate_weight`     | float                  | `0.1`          | per unit² of action change |
+    | `settling_weight`        | float                  | `0.5`          | per (m/s)² |
+    | `failure_penalty`        | float                  | `10.0`         | once, on over-compression or physics failure |
+    | `render_mode`            | None                   | `None`         | no rendering |
+
+    ## Version History
+
+    * v0: initial version (two-body drop on the LCP stepper, MR damper with lag).
+    """
+
+    metadata = {"render_modes": [], "render_fps": 100}
+
+    def __init__(
+        self,
+        action_mode: str = "damping",
+        control_period_s: float = 0.01,
+        physics_dt_s: float = 1e-3,
+        drop_height_range: tuple[float, float] = (0.02, 0.15),
+        load_mass_range: tuple[float, float] = (30.0, 50.0),
+        params: Optional[DropParams] = None,
+        spring_stiffness: Optional[float] = None,
+        damper: Optional[MRDamperParams] = None,
+        stiffness_range: Optional[tuple[float, float]] = None,
+        accel_filter_hz: float = STUMP_ACCEL_FILTER_HZ,
+        comfort_decel_g: float = 1.5,
+        compression_soft_limit: float = 0.3,
+        compression_limit: float = 0.4,
+        alive_weight: float = 0.1,
+        deceleration_weight: float = 1.0,
+        compression_weight: float = 100.0,
+        action_rate_weight: float = 0.1,
+        settling_weight: float = 0.5,
+        failure_penalty: float = 10.0,
+        render_mode: Optional[str] = None,
+    ):
+        if action_mode not in ACTION_MODES:
+            raise ValueError(f"action_mode: choose one of {ACTION_MODES}, got {action_mode!r}")
+        if render_mode is not None:
+            raise ValueError(f"render_mode: this environment does not render, got {render_mode!r}")
+        self.render_mode = None
+        self.action_mode = action_mode
+        self.physics_dt_s = _positive("physics_dt_s", physics_dt_s)
+        self.control_period_s = _positive("control_period_s", control_period_s)
+        n_sub = int(round(self.control_period_s / self.physics_dt_s))
+        if n_sub < 1 or abs(n_sub * self.physics_dt_s - self.control_period_s) > 1e-9:
+            raise ValueError(
+                f"control_period_s: must be a whole multiple of physics_dt_s = {physics_dt_s!r} s, "
+                f"got {control_period_s!r}"
+            )
+        self.n_substeps = n_sub
+        self.drop_height_range = _range("drop_height_range", drop_height_range, lower=0.0)
+        self.load_mass_range = _range("load_mass_range", load_mass_range, lower=0.0, strict=True)
+        self.params = params if params is not None else DropParams()
+        if not isinstance(self.params, DropParams):
+            raise ValueError(f"params: expected a DropParams, got {type(params).__name__}")
+        self.spring_stiffness = (
+            None if spring_stiffness is None else _positive("spring_stiffness", spring_stiffness)
+        )
+        nominal_k = design.spring_stiffness(_NOMINAL_LOAD_KG, self.params.l0, self.params.g)
+        base = damper if damper is not None else MRDamperParams()
+        if not isinstance(base, MRDamperParams):
+            raise ValueError(f"damper: expected an MRDamperParams, got {type(damper).__name__}")
+        if stiffness_range is None:
+            stiffness_range = (
+                (base.k_min, base.k_max) if base.variable_stiffness else (0.5 * nominal_k, 2.0 * nominal_k)
+            )
+        self.stiffness_range = _range("stiffness_range", stiffness_range, lower=0.0, distinct=True)
+        if action_mode == "both":
+            self.damper_params = dataclasses.replace(
+                base, k_min=self.stiffness_range[0], k_max=self.stiffness_range[1]
+            )
+        else:
+            self.damper_params = dataclasses.replace(base, k_min=None, k_max=None)
+        self.accel_filter_hz = _positive("accel_filter_hz", accel_filter_hz)
+        LowPass2(self.accel_filter_hz, self.physics_dt_s)  # validates the cut-off against the step
+        self.comfort_decel_g = _finite("comfort_decel_g", comfort_decel_g)
+        self.compression_limit = _positive("compression_limit", compression_limit)
+        self.compression_soft_limit = _finite("compression_soft_limit", compression_soft_limit)
+        self.alive_weight = _finite("alive_weight", alive_weight)
+        self.deceleration_weight = _nonnegative("deceleration_weight", deceleration_weight)
+        self.compression_weight = _nonnegative("compression_weight", compression_weight)
+        self.action_rate_weight = _nonnegative("action_rate_weight", action_rate_weight)
+        self.settling_weight = _nonnegative("settling_weight", settling_weight)
+        self.failure_penalty = _nonnegative("failure_penalty", failure_penalty)
+
+        n_act = 1 if action_mode == "damping" else 2
+        self.action_space = spaces.Box(-1.0, 1.0, shape=(n_act,), dtype=np.float32)
+        h_top = max(1.0, 2.0 * self.drop_height_range[1])
+        self._obs_low = np.array(
+            [-1, -100, -10, -50, -0.1, -10, 0, -1, -1, -3, -3, 0, 0], dtype=np.float32
+        )
+        self._obs_high = np.array(
+            [1, 100, 10, 50, h_top, 10, 1, 1, 1, 3, 3, 10, 10], dtype=np.float32
+        )
+        self.observation_space = spaces.Box(self._obs_low, self._obs_high, dtype=np.float32)
+
+        # episode state (set by reset)
+        self._episode: Optional[DropParams] = None
+        self._backend: Optional[LcpBackend] = None
+        self._damper = MRDamper(self.damper_params)
+        self._filter = LowPass2(self.accel_filter_hz, self.physics_dt_s)
+        self._K = np.zeros(2)
+        self._B = np.zeros(2)
+        self._qref = np.zeros(2)
+        self._prev_action = np.zeros(n_act)
+        self._last_obs = np.zeros(13, dtype=np.float32)
+        self._contact = False
+        self._impact_time: Optional[float] = None
+        self._max_compression = 0.0
+        self._compression = 0.0
+        self._peak_decel_g = -math.inf
+        self._dissipated = 0.0
+
+    # ---- gymnasium API -------------------------------------------------------------------------
+
+    def reset(self, *, seed: Optional[int] = None, options: Optional[dict] = None):
+        super().reset(seed=seed)
+        options = dict(options or {})
+        unknown = set(options) - {"drop_height", "load_mass"}
+        if unknown:
+            raise ValueError(f"reset options: unknown {sorted(unknown)} (known: drop_height, load_mass)")
+        # draw both always, so a fixed one does not shift the random stream of the other
+        height = float(self.np_random.uniform(*self.drop_height_range))
+        load = float(self.np_random.uniform(*self.load_mass_range))
+        if "drop_height" in options:
+            height = _nonnegative("drop_height", options["drop_height"])
+        if "load_mass" in options:
+            load = _positive("load_mass", options["load_mass"])
+        p = self.params
+        k_spring = (
+            self.spring_stiffness
+            if self.spring_stiffness is not None
+            else design.spring_stiffness(load, p.l0, p.g)
+        )
+        if self.action_mode == "both":
+            k_spring = min(max(k_spring, self.stiffness_range[0]), self.stiffness_range[1])
+        q0 = p.d1 + height
+        self._episode = dataclasses.replace(
+            p, m1=load, q0=q0, q1=q0 + p.d_m, k=k_spring, beta=self.damper_params.beta_min
+        )
+        self._backend = LcpBackend(drop_multibody(self._episode), h=self.physics_dt_s)
+        self._backend.reset(np.array([q0, p.d_m]), np.zeros(2))
+        self._damper.reset(k0=k_spring)
+        self._qref[PYLON] = p.d_m
+        self._filter.reset(-p.g)  # free fall, spring at rest: q1'' = -g exactly
+        self._prev_action = self._action_of_state()
+        self._contact = q0 <= p.d1
+        self._impact_time = None
+        self._max_compression = 0.0
+        self._compression = 0.0
+        self._peak_decel_g = -1.0
+        self._dissipated = 0.0
+        obs = self._observation()
+        self._last_obs = obs.copy()
+        info = {
+            "drop_height_m": height,
+            "load_mass_kg": load,
+            "spring_stiffness_n_per_m": float(k_spring),
+            "beta_n_s_per_m": self._damper.beta,
+        }
+        return obs, info
+
+    def step(self, action):
+        if self._backend is None:
+            raise RuntimeError("ProsthesisDrop: call reset() before step()")
+        a = self._check_action(action)
+        d = self._damper
+        if self.action_mode == "both":
+            d.command(a[0], a[1])
+        else:
+            d.command(a[0])
+        p = self._episode
+        g = p.g
+        h = self.physics_dt_s
+        backend = self._backend
+        decel_sum = compression_sum = settle_sum = 0.0
+        step_peak_decel = -math.inf
+        done = 0
+        over = False
+        physics_error = None
+        for _ in range(self.n_substeps):
+            d.step(h)
+            self._K[PYLON] = d.k
+            self._B[PYLON] = d.beta
+            v1_before = backend.v[0] + backend.v[1]
+            try:
+                backend.step(stiffness=self._K, damping=self._B, q_ref=self._qref, nsteps=1,
+                             include_passive=False)
+            except PhysicsError as exc:
+                physics_error = str(exc)
+                break
+            q, v = backend.q, backend.v
+            if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))):  # defensive: never NaN
+                physics_error = f"non-finite state at t = {backend.time:.4f} s"
+                break
+            done += 1
+            v1 = v[0] + v[1]
+            accel_g = self._filter((v1 - v1_before) / h) / g
+            self._contact = bool(backend.last_impulses[0][0] > 0.0)
+            if self._contact and self._impact_time is None:
+                self._impact_time = backend.time
+            compression = (p.d_m - q[1]) / p.l0
+            self._compression = compression
+            self._dissipated += h * d.beta * v[1] * v[1]
+            step_peak_decel = max(step_peak_decel, accel_g)
+            decel_sum += max(accel_g - self.comfort_decel_g, 0.0) ** 2
+            compression_sum += max(compression - self.compression_soft_limit, 0.0) ** 2
+            if self._impact_time is not None:
+                settle_sum += v1 * v1
+            self._max_compression = max(self._max_compression, compression)
+            if self._impact_time is not None:
+                self._peak_decel_g = max(self._peak_decel_g, accel_g)
+            if compression > self.compression_limit:
+                over = True
+                break
+        failed = over or physics_error is not None
+        n = max(done, 1)
+        rewards = {
+            "reward_alive": 0.0 if failed else self.alive_weight,
+            "reward_deceleration": -self.deceleration_weight * float(decel_sum) / n,
+            "reward_compression": -self.compression_weight * float(compression_sum) / n,
+            "reward_action_rate": -self.action_rate_weight * float(np.mean((a - self._prev_action) ** 2)),
+            "reward_settling": -self.settling_weight * float(settle_sum) / n,
+            "reward_failure": -self.failure_penalty if failed else 0.0,
+        }
+        reward = float(sum(rewards.values()))
+        self._prev_action = a
+        if physics_error is None:
+            obs = self._observation()
+            self._last_obs = obs.copy()
+        else:
+            obs = self._last_obs.copy()
+        info: dict[str, Any] = dict(rewards)
+        info.update(
+            over_compressed=over,
+            physics_error=physics_error,
+            time_s=float(backend.time),
+            impact_time_s=self._impact_time,
+            contact=self._contact,
+            compression_fraction=float(self._compression),
+            max_compression_fraction=float(self._max_compression),
+            stump_decel_g=float(step_peak_decel) if done else None,
+            peak_stump_decel_g=float(self._peak_decel_g) if self._impact_time is not None else None,
+            beta_n_s_per_m=float(d.beta),
+            k_n_per_m=float(d.k),
+            dissipated_energy_j=float(self._dissipated),
+            load_mass_kg=float(p.m1),
+            drop_height_m=float(p.q0 - p.d1),
+        )
+        return obs, reward, failed, False, info
+
+    def close(self):
+        self._backend = None
+
+    # ---- helpers -------------------------------------------------------------------------------
+
+    def _check_action(self, action) -> np.ndarray:
+        try:
+            a = np.asarray(action, dtype=np.float64)
+        except (TypeError, ValueError):
+            raise ValueError(
+                f"ProsthesisDrop: action must be an array of shape {self.action_space.shape} in "
+                f"[-1, 1], got {action!r}"
+            ) from None
+        n = self.action_space.shape[0]
+        if a.size != n:
+            raise ValueError(
+                f"ProsthesisDrop: action must have shape {self.action_space.shape} "
+                f"(action_mode={self.action_mode!r}), got shape {a.shape}"
+            )
+        a = a.reshape(n)
+        if not np.all(np.isfinite(a)):
+            raise ValueError(
+                f"ProsthesisDrop: action must be finite (numbers in [-1, 1]), got {a.tolist()!r}"
+            )
+        return np.clip(a, -1.0, 1.0)
+
+    def _norm_beta(self, beta: float) -> float:
+        lo, hi = self.damper_params.beta_min, self.damper_params.beta_max
+        return 2.0 * (beta - lo) / (hi - lo) - 1.0
+
+    def _norm_k(self, k: float) -> float:
+        lo, hi = self.stiffness_range
+        return 2.0 * (k - lo) / (hi - lo) - 1.0
+
+    def _action_of_state(self) -> np.ndarray:
+        a = [self._norm_beta(self._damper.beta_target)]
+        if self.action_mode == "both":
+            a.append(self._norm_k(self._damper.k_target))
+        return np.clip(np.array(a, dtype=np.float64), -1.0, 1.0)
+
+    def _observation(self) -> np.ndarray:
+        p = self._episode
+        b = self._backend
+        q, v = b.q, b.v
+        d = self._damper
+        t = b.time
+        obs = np.array(
+            [
+                (p.d_m - q[1]) / p.l0,
+                -v[1] / p.l0,
+                v[0] + v[1],
+                self._filter.y / p.g,
+                q[0] - p.d1,
+                v[0],
+                1.0 if self._contact else 0.0,
+                self._norm_beta(d.beta),
+                self._norm_beta(d.beta_target),
+                self._norm_k(d.k),
+                self._norm_k(d.k_target),
+                0.0 if self._impact_time is None else t - self._impact_time,
+                t,
+            ],
+            dtype=np.float64,
+        )
+        obs = np.nan_to_num(obs, nan=0.0)
+        return np.clip(obs, self._obs_low, self._obs_high).astype(np.float32)
+
+
+# ---- argument checks -----------------------------------------------------------------------------
+
+
+def _finite(name: str, value) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
+        raise ValueError(f"{name}: expected a number, got {value!r}")
+    value = float(value)
+    if not math.isfinite(value):
+        raise ValueError(f"{name}: must be finite, got {value!r}")
+    return value
+
+
+def _positive(name: str, value) -> float:
+    value = _finite(name, value)
+    if value <= 0.0:
+        raise ValueError(f"{name}: must be > 0, got {value!r}")
+    return value
+
+
+def _nonnegative(name: str, value) -> float:
+    value = _finite(name, value)
+    if value < 0.0:
+        raise ValueError(f"{name}: must be >= 0, got {value!r}")
+    return value
+
+
+def _range(name: str, value, *, lower: float, strict: bool = False,
+           distinct: bool = False) -> tuple[float, float]:
+    """(low, high) with ``low >= lower`` (``> lower`` if strict) and ``high >= low`` (``>`` if
+    distinct)."""
+    try:
+        lo, hi = value
+    except (TypeError, ValueError):
+        raise ValueError(f"{name}: expected (low, high), got {value!r}") from None
+    lo, hi = _finite(f"{name}[0]", lo), _finite(f"{name}[1]", hi)
+    if lo < lower or (strict and lo == lower):
+        raise ValueError(f"{name}: low must be {'>' if strict else '>='} {lower:g}, got {lo!r}")
+    if hi < lo or (distinct and hi == lo):
+        raise ValueError(f"{name}: high must be {'>' if distinct else '>='} low, got {value!r}")
+    return lo, hi

@@ -1,0 +1,345 @@
+"""The walking patient: the biped, its gait controller and the prosthesis impedance, stepped together.
+
+:class:`Walker` owns an in-house LCP backend and runs the compiled loop of
+:mod:`prosthesis_env.gait.walk_kernel` in control periods (default 10 ms); the prosthesis
+impedance (k, β and the spring's rest length) is an input of each period: a classical controller's
+or an agent's.  Signals and gait events are kept for :mod:`prosthesis_env.gait.metrics`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, fields
+
+import numpy as np
+
+from ..model.biped import IDX, BipedConfig
+from ..model.config import ConfigError, apply_mapping, apply_overrides, check_positive, load_yaml
+from ..physics.backend import PhysicsError
+from ..physics.lcp_backend import LcpBackend
+from ..physics.stepper import STATUS_NAMES
+from . import controller as gc
+from .controller import (NSTATE, S_COMX, S_FELL, S_LIFT_X, S_LIFT_Y, S_NEVENTS, S_STANCE, S_STEP_X, S_T,
+                         S_VCOM)
+from .walk_kernel import NSIG, SIG, walk_kernel
+
+
+@dataclass(frozen=True)
+class GaitParams:
+    """Gait controller parameters (angles rad, world pitch CCW +; gains for the 75 kg / 1.75 m
+    reference patient, scaled by mass × height² for others; torque limits in N·m per kg)."""
+
+    v_target: float = 1.2
+    step_time: float = 0.55
+    min_swing_fraction: float = 0.6
+    trunk_target: float = -0.05
+    kp_trunk: float = 1000.0
+    kd_trunk: float = 100.0
+    place_angle: float = 0.35
+    c_d: float = 0.3
+    c_v: float = 0.2
+    swing_clearance: float = 0.06
+    land_phase: float = 0.8
+    pushoff_distance: float = 0.12
+    kp_swing_hip: float = 600.0
+    kd_swing_hip: float = 50.0
+    kp_swing_knee: float = 300.0
+    kd_swing_knee: float = 15.0
+    swing_foot_angle: float = 0.1
+    land_foot_angle: float = 0.15
+    kp_swing_ankle: float = 100.0
+    kd_swing_ankle: float = 5.0
+    stance_knee: float = -0.05
+    kp_stance_knee: float = 1000.0
+    kd_stance_knee: float = 50.0
+    stance_ankle: float = 0.0
+    kp_stance_ankle: float = 200.0
+    kd_stance_ankle: float = 10.0
+    pushoff_torque: float = 100.0
+    pushoff_phase: float = 0.3
+    speed_gain: float = 100.0
+    speed_integral_gain: float = 0.05
+    speed_integral_limit: float = 0.2
+    hip_torque_limit: float = 2.0  # N·m/kg
+    knee_torque_limit: float = 1.5
+    ankle_torque_limit: float = 2.5
+    prosthetic_knee_scale: float = 1.0
+    prosthetic_ankle_scale: float = 1.0
+
+    def __post_init__(self):
+        for name in ("step_time", "hip_torque_limit", "knee_torque_limit", "ankle_torque_limit",
+                     "land_phase", "pushoff_phase"):
+            check_positive(name, getattr(self, name))
+        for f in fields(self):
+            if f.name.startswith(("kp_", "kd_")) and getattr(self, f.name) < 0:
+                raise ConfigError(f"{f.name}: gains must be >= 0, got {getattr(self, f.name)!r}")
+        if not 0.0 < self.land_phase < 1.0:
+            raise ConfigError(f"land_phase: must be in (0, 1), got {self.land_phase!r}")
+
+    def vector(self, mass_kg: float, height_m: float, gravity: float = 9.81) -> np.ndarray:
+        scale = (mass_kg / 75.0) * (height_m / 1.75) ** 2
+        vec = np.zeros(gc.NPARAM)
+        vec[gc.I_GRAVITY] = gravity
+        for name, idx in gc.P.items():
+            if name == "gravity":
+                continue
+            val = getattr(self, name)
+            if name.startswith(("kp_", "kd_")) or name in ("pushoff_torque", "pushoff_speed_gain"):
+                val *= scale
+            if name.endswith("_torque_limit"):
+                val *= mass_kg
+            vec[idx] = val
+        return vec
+
+
+@dataclass(frozen=True)
+class WalkConfig:
+    """Everything the walking patient needs: patient model, gait controller, stepping."""
+
+    biped: BipedConfig = field(default_factory=BipedConfig)
+    gait: GaitParams = field(default_factory=GaitParams)
+    h: float = 1e-3
+    control_dt: float = 0.01
+    start_speed: float = 1.0
+    fall_height_fraction: float = 0.7  # fall: pelvis below this fraction of the leg length
+
+    def __post_init__(self):
+        check_positive("h", self.h)
+        check_positive("control_dt", self.control_dt)
+        if abs(self.control_dt / self.h - round(self.control_dt / self.h)) > 1e-9:
+            raise ConfigError("control_dt: must be a whole number of physics steps h")
+
+    @classmethod
+    def load(cls, path=None, overrides=None) -> "WalkConfig":
+        cfg = cls()
+        if path is not None:
+            cfg = apply_mapping(cfg, load_yaml(path))
+        if overrides:
+            cfg = apply_overrides(cfg, overrides)
+        return cfg
+
+
+class Walker:
+    """The walking patient on the in-house stepper.
+
+    ``step(k, beta, rest=None)`` advances one control period with the prosthesis impedance;
+    ``fell`` tells a fall; ``signals()``, ``events()`` give what was recorded.
+    """
+
+    def __init__(self, config: WalkConfig | None = None, record: bool = True, max_seconds: float = 600.0):
+        self.config = cfg = config or WalkConfig()
+        self.model = cfg.biped.build()
+        self.sim = LcpBackend(self.model, h=cfg.h)
+        self.h = cfg.h
+        self.substeps = int(round(cfg.control_dt / cfg.h))
+        P = cfg.biped.patient
+        self.gp = cfg.gait.vector(P.mass_kg, P.height_m, cfg.biped.gravity)
+        self.cs = np.zeros(NSTATE)
+        self.record = record
+        nrec = int(round(max_seconds / cfg.h)) + 1 if record else self.substeps
+        self._sig = np.zeros((nrec, NSIG))
+        self._scratch_sig = np.zeros((self.substeps, NSIG))
+        self._events = np.zeros((4 * int(max_seconds * 4) + 64, 4))
+        self._nrec = 0
+        from scipy.signal import butter
+
+        b, a = butter(2, 30.0, fs=1.0 / cfg.h)
+        self._filt = np.array([b[0], b[1], b[2], a[1], a[2]])
+        self._fstate = np.zeros((2, 2))
+        self._sock = np.zeros(4)
+        n, nv = self.model.ndof, len(self.model.vertices)
+        self._pn, self._pt, self._pl = np.zeros(nv), np.zeros(nv), np.zeros(n)
+        self._tau, self._K, self._B = np.zeros(n), np.zeros(n), np.zeros(n)
+        self._qref, self._vref = np.zeros(n), np.zeros(n)
+        self.counts = np.zeros(6, np.int64)
+        self.socket_local = np.array([0.0, -self.model.meta["stump_length_m"]])
+        self.fall_height = cfg.fall_height_fraction * self.model.meta["leg_length_m"]
+        self.k_design = self.model.meta["spring_stiffness_n_m"]
+        self.beta_design = self.model.meta["spring_damping_n_s_m"]
+        self.rest = cfg.biped.prosthesis.rest_length_m
+        self.status = "solved"
+        self._dev = np.zeros(7)
+        self._dev_started = False
+
+    # ---- start ---------------------------------------------------------------------------
+    def initial_state(self, rng: np.random.Generator | None = None, angle_noise: float = 0.0,
+                      speed_noise: float = 0.0):
+        """A state on the gait cycle: sound (left) mid-stance, prosthetic (right) leg in mid-swing.
+
+        The stance leg is near vertical under the hip, the swing thigh slightly forward with its
+        knee flexed and foot clear of the ground, the body moving at ``start_speed`` with the stance
+        heel at rest; the controller starts at the middle of the step.  With ``rng``, every joint
+        angle gets uniform noise of ±angle_noise rad and the speed ±speed_noise (a fraction).
+        """
+        cfg = self.config
+        g = cfg.gait
+        sim = self.sim
+        q = np.zeros(self.model.ndof)
+        q[IDX["pelvis"]] = g.trunk_target
+        q[IDX["hip_l"]] = 0.05 - g.trunk_target
+        q[IDX["knee_l"]] = -0.05
+        q[IDX["ankle_l"]] = -(q[IDX["pelvis"]] + q[IDX["hip_l"]] + q[IDX["knee_l"]])
+        q[IDX["hip_r"]] = 0.25 - g.trunk_target
+        q[IDX["knee_r"]] = -1.0
+        q[IDX["ankle_r"]] = g.swing_foot_angle - (q[IDX["pelvis"]] + q[IDX["hip_r"]] + q[IDX["knee_r"]])
+        q[IDX["pylon"]] = self.rest
+        speed = cfg.start_speed
+        if rng is not None:
+            for j in range(2, 10):
+                if j != IDX["pylon"]:
+                    q[j] += rng.uniform(-angle_noise, angle_noise)
+            speed *= 1.0 + rng.uniform(-speed_noise, speed_noise)
+        q[IDX["base_y"]] = 1.0
+        vxy = sim.vertex_positions(q)
+        q[IDX["base_y"]] += -vxy[2:, 1].min() + 1e-4  # the stance (left) foot on the ground
+        # velocities: pelvis forward at `speed`, the stance heel and toe at rest
+        v = np.zeros_like(q)
+        v[IDX["base_x"]] = speed
+        _, Jn, Jt = sim.vertex_jacobians(q)
+        cols = [IDX["hip_l"], IDX["knee_l"], IDX["ankle_l"]]
+        Jh = np.vstack([Jt[2], Jn[2], Jt[3], Jn[3]])
+        sol, *_ = np.linalg.lstsq(Jh[:, cols], -(Jh @ v), rcond=None)
+        v[cols] = sol
+        return q, v
+
+    def reset(self, q=None, v=None, rng=None, angle_noise=0.0, speed_noise=0.0):
+        if q is None:
+            q, v = self.initial_state(rng, angle_noise, speed_noise)
+        self.sim.reset(q, v)
+        cs = self.cs
+        cs[:] = 0.0
+        cs[S_STANCE] = 1.0  # left (sound) stance first, the prosthetic leg in mid-swing
+        cs[S_COMX] = np.nan
+        cs[S_VCOM] = float(v[IDX["base_x"]])
+        cs[S_STEP_X] = self.sim.center_of_mass(q)[0]
+        cs[S_T] = 0.5 * self.config.gait.step_time  # mid-step
+        # the swing path starts where a lift-off half a step ago would have put the ankle
+        poses = self.sim.body_poses(q)
+        cs[S_LIFT_X] = -0.1  # the swing leg's world angle at a lift-off half a step ago
+        cs[S_LIFT_Y] = poses[9, 1]
+        self._fstate[:] = 0.0
+        self._sock[:] = 0.0
+        self._nrec = 0
+        self.counts[:] = 0
+        self.status = "solved"
+        self._dev[:] = 0.0
+        self._dev_started = False
+        return q, v
+
+    # ---- run ---------------------------------------------------------------------------------
+    def step(self, k: float | None = None, beta: float | None = None, rest: float | None = None,
+             damper_tau: float = 0.0, k_rate: float = np.inf) -> bool:
+        """One control period with the prosthesis impedance; False once the patient has fallen.
+
+        k (N/m), beta (N·s/m): the targets of the spring stiffness and damping (default: the paper's
+        design values for this patient); rest: the spring's rest length (m).  The damping follows its
+        target through a first-order lag of time constant ``damper_tau`` (s; 0 = at once) and the
+        stiffness moves at most ``k_rate`` N/m/s, sub-step by sub-step (the MR damper model of
+        :mod:`prosthesis_env.devices.mr_damper`; the env passes its parameters).
+        """
+        k = self.k_design if k is None else float(k)
+        beta = self.beta_design if beta is None else float(beta)
+        rest = self.rest if rest is None else float(rest)
+        if not (np.isfinite(k) and np.isfinite(beta) and np.isfinite(rest)) or k < 0 or beta < 0:
+            raise ValueError(f"prosthesis impedance must be finite and >= 0, got k={k!r}, beta={beta!r}")
+        if self.fell:
+            return False
+        dev = self._dev
+        if not self._dev_started:
+            dev[0], dev[2] = k, beta
+            self._dev_started = True
+        dev[1], dev[3], dev[4], dev[5], dev[6] = k, beta, rest, damper_tau, k_rate
+        if self.record and self._nrec + self.substeps <= self._sig.shape[0]:
+            sig = self._sig[self._nrec:self._nrec + self.substeps]
+            recorded = True
+        else:
+            sig = self._scratch_sig
+            recorded = False
+        sim = self.sim
+        st, done = walk_kernel(sim._mf, sim._mi, sim._wsf, sim._wsi, sim.q, sim.v, self.gp, self.cs, dev,
+                               self.substeps, self.h, sim.gap_tol, sim.erp, sim.max_pivots, sim.lcp_tol,
+                               self.fall_height, self._filt, self._fstate, self._sock, sig, self._events,
+                               self._pn, self._pt, self._pl, self._tau, self._K, self._B, self._qref,
+                               self._vref, self.counts, self.socket_local)
+        sim.time += done * self.h
+        if recorded:
+            self._nrec += done
+        self.last_sig = sig[:done]
+        if st >= 3:
+            self.status = STATUS_NAMES[int(st)]
+            raise PhysicsError(f"walking step failed at t = {sim.time:.3f} s: {self.status}", self.status, sim.time)
+        return not self.fell
+
+    @property
+    def device_state(self):
+        """(k, beta) of the prosthesis device now (after its lag)."""
+        return float(self._dev[0]), float(self._dev[2])
+
+    def run(self, seconds: float, prosthesis=None) -> bool:
+        """Walk ``seconds`` with a prosthesis controller (callable walker -> (k, beta)) or the design values."""
+        n = int(round(seconds / self.config.control_dt))
+        for _ in range(n):
+            kb = prosthesis(self) if prosthesis is not None else (None, None)
+            if not self.step(*kb):
+                return False
+        return True
+
+    def observation(self) -> dict:
+        """Named quantities a prosthesis controller (or an agent, flattened) sees, now.
+
+        =====================  ==========================================================  =====
+        key                    meaning                                                     unit
+        =====================  ==========================================================  =====
+        pylon_compression      (rest − spring length) / rest                               1
+        pylon_rate             spring length rate (+ extending)                            m/s
+        stump_accel_axial_g    filtered socket acceleration along the pylon                g
+        stump_accel_vertical_g filtered socket vertical acceleration                       g
+        socket_force_n         spring–damper force along the pylon (compression +)         N
+        prosthetic_contact     prosthetic foot on the ground                               0/1
+        sound_contact          sound foot on the ground                                    0/1
+        since_prosthetic_hs_s  time since the prosthetic foot last touched down            s
+        prosthetic_stance      the gait controller has the prosthetic leg in stance        0/1
+        step_phase             time in the current step / nominal step time                1
+        speed_m_s              forward speed of the centre of mass                         m/s
+        k_n_m, beta_n_s_m      the device's stiffness and damping now                      SI
+        =====================  ==========================================================  =====
+        """
+        from .controller import S_CONTACT_L, S_CONTACT_R, S_T
+
+        q, v = self.sim.q, self.sim.v
+        last = self.last_sig[-1] if getattr(self, "last_sig", None) is not None and len(self.last_sig) else None
+        ev = self._events[: int(self.cs[S_NEVENTS])]
+        touches = ev[(ev[:, 1] == 0) & (ev[:, 2] == 0)]
+        since = self.time - touches[-1, 0] if len(touches) else self.time
+        k, beta = self.device_state if self._dev_started else (self.k_design, self.beta_design)
+        return {
+            "pylon_compression": (self.rest - q[IDX["pylon"]]) / self.rest,
+            "pylon_rate": float(v[IDX["pylon"]]),
+            "stump_accel_axial_g": float(last[1] / 9.81) if last is not None else 0.0,
+            "stump_accel_vertical_g": float(last[2] / 9.81) if last is not None else 0.0,
+            "socket_force_n": float(last[3]) if last is not None else 0.0,
+            "prosthetic_contact": float(self.cs[S_CONTACT_R]),
+            "sound_contact": float(self.cs[S_CONTACT_L]),
+            "since_prosthetic_hs_s": float(since),
+            "prosthetic_stance": float(self.cs[S_STANCE] == 0),
+            "step_phase": float(self.cs[S_T] / self.config.gait.step_time),
+            "speed_m_s": float(self.cs[S_VCOM]),
+            "k_n_m": k,
+            "beta_n_s_m": beta,
+        }
+
+    @property
+    def fell(self) -> bool:
+        return bool(self.cs[S_FELL])
+
+    @property
+    def time(self) -> float:
+        return self.sim.time
+
+    def signals(self) -> dict:
+        s = self._sig[: self._nrec]
+        return {name: s[:, i].copy() for i, name in enumerate(SIG)}
+
+    def events(self) -> np.ndarray:
+        """(m, 4): time (s), type (0 heel strike, 1 toe off), side (0 right, 1 left), x (m)."""
+        return self._events[: int(self.cs[S_NEVENTS])].copy()

@@ -1,0 +1,185 @@
+#!/usr/bin/env python
+"""Re-tune the gait controller by a random local search over several patients at once.
+
+Each candidate (a GaitParams) is scored on a set of scenarios (patients, friction, damping, start
+perturbations) by walking each for ``--seconds`` and penalising: a fall (by how early), the speed
+error from the target, cadence outside 90–130 steps/min, step length outside 0.6–0.75 m (scaled by
+height), peak joint torques near their bounds (hip 2.0, knee 1.5, ankle 2.5 N·m/kg), step-length and
+step-time asymmetry and scuffs.  The search is a (1+λ) local search with an adaptive step size;
+the best parameters are written (atomically) as YAML, ready for ``configs/gait/default.yaml``.
+
+    python scripts/tune_gait.py --budget 600 --workers 2 --out configs/gait/tuned.yaml
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import math
+import os
+import sys
+import tempfile
+import time
+from concurrent.futures import ProcessPoolExecutor
+
+import numpy as np
+import yaml
+
+from prosthesis_env.gait.metrics import gait_metrics
+from prosthesis_env.gait.walker import GaitParams, WalkConfig, Walker
+from prosthesis_env.model.config import apply_mapping, load_yaml
+
+# name: (low, high) search range
+SPACE = {
+    "step_time": (0.42, 0.65),
+    "min_swing_fraction": (0.35, 0.85),
+    "trunk_target": (-0.3, 0.0),
+    "kp_trunk": (400.0, 2500.0),
+    "kd_trunk": (40.0, 250.0),
+    "place_angle": (0.18, 0.48),
+    "c_d": (0.0, 1.2),
+    "c_v": (0.0, 0.5),
+    "swing_clearance": (0.02, 0.12),
+    "land_phase": (0.45, 0.95),
+    "pushoff_distance": (-0.05, 0.3),
+    "kp_swing_hip": (200.0, 1500.0),
+    "kd_swing_hip": (10.0, 120.0),
+    "kp_swing_knee": (80.0, 800.0),
+    "kd_swing_knee": (3.0, 50.0),
+    "swing_foot_angle": (-0.1, 0.35),
+    "land_foot_angle": (-0.1, 0.35),
+    "stance_knee": (-0.25, 0.0),
+    "kp_stance_knee": (200.0, 2500.0),
+    "kd_stance_knee": (10.0, 150.0),
+    "stance_ankle": (-0.15, 0.25),
+    "kp_stance_ankle": (30.0, 800.0),
+    "kd_stance_ankle": (2.0, 60.0),
+    "pushoff_torque": (0.0, 170.0),
+    "pushoff_phase": (0.05, 0.8),
+    "speed_gain": (0.0, 250.0),
+    "speed_integral_gain": (0.0, 0.1),
+}
+BOUNDS = {"hip": 2.0, "knee": 1.5, "ankle": 2.5}
+
+SCENARIOS = {
+    "default": {},
+    "small": {"biped.patient.mass_kg": 55.0, "biped.patient.height_m": 1.55},
+    "large": {"biped.patient.mass_kg": 100.0, "biped.patient.height_m": 1.90},
+    "slippery": {"biped.contact.mu": 0.5},
+    "soft_damper": {"biped.prosthesis.damping_n_s_m": 300.0},
+    "stiff_damper": {"biped.prosthesis.damping_n_s_m": 2500.0},
+}
+
+
+def score_walk(gait: dict, overrides: dict, seconds: float, seed: int | None = None):
+    """(penalty, metrics) of one walk; lower is better."""
+    from prosthesis_env.model.config import apply_overrides
+
+    cfg = WalkConfig()
+    cfg = apply_mapping(cfg, {"gait": gait})
+    cfg = apply_overrides(cfg, overrides)
+    w = Walker(cfg, max_seconds=seconds + 1)
+    rng = np.random.default_rng(seed) if seed is not None else None
+    w.reset(rng=rng, angle_noise=0.05 if rng is not None else 0.0, speed_noise=0.05 if rng is not None else 0.0)
+    try:
+        w.run(seconds)
+    except Exception:  # a physics failure scores as a fall at that time
+        pass
+    if w.fell or w.time < seconds - 1e-6:
+        return 1000.0 + 100.0 * (seconds - w.time), {"fell_at": w.time}
+    mass = cfg.biped.patient.mass_kg
+    m = gait_metrics(w.signals(), w.events(), mass, t_start=min(4.0, seconds / 2))
+    H = cfg.biped.patient.height_m
+    v_t = cfg.gait.v_target
+    pen = 0.0
+    v = m.get("speed_m_s", 0.0)
+    pen += ((v - v_t) / 0.1) ** 2
+    cad = m["cadence_steps_min"]
+    if not math.isfinite(cad):
+        return 500.0, m
+    pen += (max(0.0, 90 - cad, cad - 130) / 5.0) ** 2 + 0.3 * ((cad - 110) / 20.0) ** 2
+    L = m["step_length_m"] * 1.75 / H
+    pen += (max(0.0, 0.6 - L, L - 0.75) / 0.03) ** 2
+    for j, peak in m["peak_torque_n_m_kg"].items():
+        b = BOUNDS[j.split("_")[0]]
+        pen += (max(0.0, peak / b - 0.85) / 0.1) ** 2
+    si_l, si_t = m["step_length_si"], m["step_time_si"]
+    pen += (si_l / 0.05) ** 2 if math.isfinite(si_l) else 50.0
+    pen += 0.3 * (si_t / 0.1) ** 2 if math.isfinite(si_t) else 50.0
+    pen += 3.0 * m["scuffs"]
+    return pen, m
+
+
+def evaluate(args):
+    gait, seconds, scen = args
+    total = 0.0
+    details = {}
+    for name, (ov, seed) in scen.items():
+        p, m = score_walk(gait, ov, seconds, seed)
+        total += p
+        details[name] = round(p, 2)
+    return total / len(scen), details
+
+
+def write_yaml_atomic(path: str, data: dict):
+    d = os.path.dirname(os.path.abspath(path))
+    os.makedirs(d, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=d, suffix=".tmp")
+    with os.fdopen(fd, "w") as fh:
+        yaml.safe_dump(data, fh, sort_keys=False)
+    os.replace(tmp, path)
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--budget", type=float, default=600.0, help="wall seconds to search")
+    ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--seconds", type=float, default=12.0, help="simulated seconds per scenario walk")
+    ap.add_argument("--start", default=None, help="YAML of gait params to start from (default: built-in)")
+    ap.add_argument("--out", default="configs/gait/tuned.yaml")
+    ap.add_argument("--scenarios", default="default,small,large,slippery,soft_damper,stiff_damper")
+    ap.add_argument("--perturbed", type=int, default=1, help="extra perturbed-start scenarios (seeds)")
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--sigma", type=float, default=0.08, help="initial step, fraction of each range")
+    a = ap.parse_args(argv)
+    rng = np.random.default_rng(a.seed)
+    scen = {n: (SCENARIOS[n], None) for n in a.scenarios.split(",")}
+    for k in range(a.perturbed):
+        scen[f"perturbed{k}"] = ({}, 1000 + k)
+    base = dataclasses.asdict(GaitParams())
+    if a.start:
+        start = load_yaml(a.start)
+        base.update(start.get("gait", start))
+    best = {k: base[k] for k in base}
+    t0 = time.time()
+    with ProcessPoolExecutor(a.workers) as pool:
+        best_score, det = pool.submit(evaluate, (best, a.seconds, scen)).result()
+        print(f"start score {best_score:.2f} {det}", flush=True)
+        sigma = a.sigma
+        it = 0
+        while time.time() - t0 < a.budget:
+            cands = []
+            for _ in range(a.workers * 2):
+                c = dict(best)
+                keys = rng.choice(list(SPACE), size=rng.integers(1, 5), replace=False)
+                for k in keys:
+                    lo, hi = SPACE[k]
+                    c[k] = float(np.clip(c[k] + rng.normal(0, sigma * (hi - lo)), lo, hi))
+                cands.append(c)
+            results = list(pool.map(evaluate, [(c, a.seconds, scen) for c in cands]))
+            it += 1
+            i = int(np.argmin([r[0] for r in results]))
+            if results[i][0] < best_score:
+                best, best_score = cands[i], results[i][0]
+                sigma = min(0.3, sigma * 1.3)
+                print(f"[{time.time() - t0:6.0f}s it {it}] best {best_score:.2f} {results[i][1]}", flush=True)
+                write_yaml_atomic(a.out, {"gait": {k: round(v, 5) if isinstance(v, float) else v for k, v in best.items()},
+                                          "score": float(best_score)})
+            else:
+                sigma = max(0.01, sigma * 0.93)
+    print(f"done: best {best_score:.2f}, written to {a.out}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
