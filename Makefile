@@ -7,7 +7,7 @@ BIN := $(VENV)/bin
 # extras installed by the set-up; torch is pinned in pyproject.toml (2.13.0, the CPU build)
 EXTRAS ?= all
 
-.PHONY: setup run test bench clean
+.PHONY: setup run test bench clean clean-cache
 
 $(BIN)/prosthesis: pyproject.toml
 	$(PY) -m venv $(VENV)
@@ -28,3 +28,8 @@ bench: setup
 
 clean:
 	rm -rf $(VENV) build *.egg-info
+
+# numba's on-disk cache does not notice edits to a *called* kernel in another file: after editing
+# physics/ or gait/ kernels, clear it (or the stale compiled code keeps running)
+clean-cache:
+	find prosthesis_env -name "*.nbi" -delete -o -name "*.nbc" -delete

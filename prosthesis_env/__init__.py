@@ -22,3 +22,17 @@ def _register_drop_env() -> None:
 
 
 _register_drop_env()
+
+
+def _register_walk_env() -> None:
+    from gymnasium.envs.registration import register, registry
+
+    if "ProsthesisWalk-v0" not in registry:
+        register(
+            id="ProsthesisWalk-v0",
+            entry_point="prosthesis_env.envs.walk_env:ProsthesisWalkEnv",
+            max_episode_steps=2000,  # 20 s at the default 10 ms control period
+        )
+
+
+_register_walk_env()

@@ -121,11 +121,12 @@ def evaluate(args):
     return total / len(scen), details
 
 
-def write_yaml_atomic(path: str, data: dict):
+def write_yaml_atomic(path: str, data: dict, header: str = ""):
     d = os.path.dirname(os.path.abspath(path))
     os.makedirs(d, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=d, suffix=".tmp")
     with os.fdopen(fd, "w") as fh:
+        fh.write(header)
         yaml.safe_dump(data, fh, sort_keys=False)
     os.replace(tmp, path)
 
@@ -173,8 +174,10 @@ def main(argv=None):
                 best, best_score = cands[i], results[i][0]
                 sigma = min(0.3, sigma * 1.3)
                 print(f"[{time.time() - t0:6.0f}s it {it}] best {best_score:.2f} {results[i][1]}", flush=True)
-                write_yaml_atomic(a.out, {"gait": {k: round(v, 5) if isinstance(v, float) else v for k, v in best.items()},
-                                          "score": float(best_score)})
+                write_yaml_atomic(
+                    a.out, {"gait": {k: round(v, 5) if isinstance(v, float) else v for k, v in best.items()}},
+                    header=f"# written by scripts/tune_gait.py: score {best_score:.3f} on {sorted(scen)}\n"
+                           f"# {results[i][1]}\n")
             else:
                 sigma = max(0.01, sigma * 0.93)
     print(f"done: best {best_score:.2f}, written to {a.out}")

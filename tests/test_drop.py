@@ -227,18 +227,16 @@ def test_cli_plot_writes_a_png(tmp_path, capsys):
     assert "peak_stump_decel_g" in capsys.readouterr().out
 
 
-def test_cli_bad_parameter_and_lcp_exit_2(capsys):
+def test_cli_bad_parameter_exits_2_and_lcp_method_runs(capsys):
     from prosthesis_env.cli import main
 
     assert main(["drop", "--set", "m1=-1"]) == 2
     assert "m1" in capsys.readouterr().err
-    assert main(["drop", "--method", "lcp"]) == 2
-    assert "not implemented" in capsys.readouterr().err
+    assert main(["drop", "--method", "lcp", "--json"]) == 0
+    assert '"method": "lcp"' in capsys.readouterr().out
 
 
-def test_simulate_lcp_is_a_placeholder():
-    with pytest.raises(NotImplementedError, match="LCP"):
-        drop.simulate_lcp(DropParams())
+def test_unknown_drop_method_is_rejected():
     with pytest.raises(ValueError, match="unknown drop method"):
         drop.simulate(DropParams(), method="magic")
     assert drop_run.__name__ == "run"

@@ -542,10 +542,13 @@ def test_pgs_joint_limit_row_and_skipped_rows():
     p0 = np.array([0.0, 0.0, 9.0, 0.0])   # warm start; the degenerate row must end at 0
     p, it, r = _pgs(W, b, 3, 1, mu, p0=p0)
     np.testing.assert_allclose(p, [2.0, 2.0, 0.0, -0.8], rtol=1e-12)
-    # separating rows get zero impulse
+    # separating rows get zero impulse, also from a nonzero warm start
     p, it, r = _pgs(W, -b, 3, 1, mu)
     np.testing.assert_allclose(p, 0.0)
     assert r == 0.0
+    p, it, r = _pgs(W, -b, 3, 1, mu, p0=np.array([1.0, 2.0, 3.0, 0.1]))
+    np.testing.assert_array_equal(p, 0.0)
+    assert r == 0.0 and it == 2
 
 
 def test_pgs_warm_start_converges_immediately():

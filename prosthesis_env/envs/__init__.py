@@ -1,7 +1,8 @@
 """The Gymnasium environments, one file per environment version.
 
 Registered ids (see :mod:`prosthesis_env`): ``ProsthesisDrop-v0`` →
-:class:`~prosthesis_env.envs.drop_env.ProsthesisDropEnv`.  The classes are imported lazily, so
+:class:`~prosthesis_env.envs.drop_env.ProsthesisDropEnv`; ``ProsthesisWalk-v0`` →
+:class:`~prosthesis_env.envs.walk_env.ProsthesisWalkEnv`.  The classes are imported lazily, so
 importing this package costs nothing until an environment is used.
 """
 
@@ -9,9 +10,9 @@ from __future__ import annotations
 
 import importlib
 
-__all__ = ["ProsthesisDropEnv"]
+__all__ = ["ProsthesisDropEnv", "ProsthesisWalkEnv"]
 
-_LAZY = {"ProsthesisDropEnv": "prosthesis_env.envs.drop_env"}
+_LAZY = {"ProsthesisDropEnv": "prosthesis_env.envs.drop_env", "ProsthesisWalkEnv": "prosthesis_env.envs.walk_env"}
 
 
 def __getattr__(name: str):

@@ -29,6 +29,15 @@ import numpy as np
 G = 9.81
 
 
+def _lowpass(x, dt, fc=30.0):
+    from scipy.signal import butter, filtfilt
+
+    if len(x) < 16:
+        return x
+    b, a = butter(2, fc, fs=1.0 / dt)
+    return filtfilt(b, a, x)
+
+
 def symmetry_index(right: float, left: float) -> float:
     """SI = (X_R − X_L) / (0.5 (X_R + X_L)); NaN if the mean is zero or either is NaN."""
     mean = 0.5 * (right + left)
@@ -158,7 +167,7 @@ def gait_metrics(signals: dict, events: np.ndarray, mass_kg: float, t_start: flo
         peaks_vy.append(signals["acc_vertical"][k].max() / G)
         f = signals["socket_force"][k]
         peaks_f.append(f.max())
-        rates.append(np.max(np.diff(f)) / dt)
+        rates.append(np.max(np.diff(_lowpass(f, dt))) / dt)
     out["strides"] = len(peaks_ax)
     if peaks_ax:
         out["peak_stump_decel_g_mean"] = float(np.mean(peaks_ax))
@@ -166,8 +175,10 @@ def gait_metrics(signals: dict, events: np.ndarray, mass_kg: float, t_start: flo
         out["peak_stump_vertical_accel_g_mean"] = float(np.mean(peaks_vy))
         out["peak_socket_force_n_mean"] = float(np.mean(peaks_f))
         out["peak_socket_loading_rate_n_s_mean"] = float(np.mean(rates))
+    # joint torques low-passed like inverse-dynamics torques from motion capture (zero-phase
+    # 2nd-order Butterworth at 30 Hz), so a 1-ms impulsive spike at an impact is not a "peak"
     out["peak_torque_n_m_kg"] = {
-        j: float(np.abs(signals[f"tau_{j}"][m]).max() / mass_kg) if m.any() else float("nan")
+        j: float(np.abs(_lowpass(signals[f"tau_{j}"], dt)[m]).max() / mass_kg) if m.any() else float("nan")
         for j in ("hip_r", "knee_r", "ankle_r", "hip_l", "knee_l", "ankle_l")
     }
     return out

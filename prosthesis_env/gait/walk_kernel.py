@@ -1,9 +1,15 @@
-"""The compiled walking loop: gait controller + prosthesis impedance + LCP step, every sub-step.
+"""The compiled walking loop: gait controller + prosthesis device + physics step, every sub-step.
 
 Running the controller inside the compiled loop (at the physics rate, 1 kHz) is what lets the
 explicit hip loops stay stable and the whole patient run many times faster than real time; the
-prosthesis impedance (k, β, rest) is held for the call, as an agent's action is for a control
-period.  Gait events, the socket accelerometer and the signals the metrics need are recorded here.
+prosthesis device's targets (k, β, rest) are held for the call, as an agent's action is for a
+control period.  Gait events, the socket accelerometer and the signals the metrics need are
+recorded here.
+
+A sub-step is :func:`pre_step` (controller and device → joint inputs), the backend's step, and
+:func:`post_step` (accelerometer, gait events, the stance swap, recording, fall detection).  The
+in-house loop :func:`walk_kernel` runs them with the LCP stepper; another backend (PyBullet) calls
+the same two functions around its own step, so there is one gait logic for every backend.
 """
 
 from __future__ import annotations
@@ -13,10 +19,10 @@ from numba import njit
 
 from ..physics.dynamics import com_position, forward_kinematics, point_jacobian, point_world
 from ..physics.stepper import FAILED, model_views, step_kernel, ws_views
-from .controller import (BX, BY, I_ANKLE_TORQUE_LIMIT, I_HIP_TORQUE_LIMIT, I_KNEE_TORQUE_LIMIT, I_MIN_SWING_FRACTION, I_SPEED_INTEGRAL_GAIN, I_SPEED_INTEGRAL_LIMIT,
-                         I_STEP_TIME, I_V_TARGET, NSTATE, PEL, PYL, S_COMX, S_CONTACT_R, S_FELL, S_LIFT_X,
-                         S_LIFT_Y, S_NEVENTS, S_STANCE, S_STEP_X, S_STEPS, S_T, S_TIME, S_VCOM, S_VINT,
-                         gait_control)
+from .controller import (BY, I_ANKLE_TORQUE_LIMIT, I_HIP_TORQUE_LIMIT, I_KNEE_TORQUE_LIMIT,
+                         I_MIN_SWING_FRACTION, I_SPEED_INTEGRAL_GAIN, I_SPEED_INTEGRAL_LIMIT, I_STEP_TIME,
+                         I_V_TARGET, PEL, PYL, S_COMX, S_CONTACT_R, S_FELL, S_LIFT_X, S_LIFT_Y,
+                         S_NEVENTS, S_STANCE, S_STEP_X, S_STEPS, S_T, S_TIME, S_VCOM, S_VINT, gait_control)
 
 # recorded signals per sub-step (columns of ``sig``)
 SIG = ("time", "acc_axial", "acc_vertical", "socket_force", "pylon", "com_x", "com_vx", "pelvis_y",
@@ -38,63 +44,162 @@ def _biquad(x, coef, st):
 
 
 @njit(cache=True)
+def torque_limits(gp, limits):
+    for jj in range(6):
+        j = ACT[jj]
+        limits[jj] = gp[I_HIP_TORQUE_LIMIT] if (j == 3 or j == 7) else (
+            gp[I_KNEE_TORQUE_LIMIT] if (j == 5 or j == 8) else gp[I_ANKLE_TORQUE_LIMIT])
+
+
+@njit(cache=True)
+def pre_step(model, pos, ang, q, v, gp, cs, dev, h, first, tau, K, B, qref):
+    """Controller and device for the coming sub-step: writes tau, K, B, qref (all coordinates)."""
+    parent, jtype, origin, axis, mass, com, inertia, lower, upper, vbody, vpos, gravity, mu, eps = model
+    forward_kinematics(parent, jtype, origin, axis, q, pos, ang)
+    cx, cy, mt = com_position(jtype, mass, com, pos, ang)
+    if cs[S_COMX] != cs[S_COMX]:  # NaN = first call
+        cs[S_COMX] = cx
+    vcom = (cx - cs[S_COMX]) / h if (not first) or cs[S_TIME] > 0.0 else cs[S_VCOM]
+    cs[S_COMX] = cx
+    cs[S_VCOM] = vcom
+    gait_control(gp, cs, q, v, pos, ang, mass, com, cx, vcom, h, tau, K, B, qref)
+    for j in range(3):  # the floating base is not actuated
+        tau[j] = 0.0
+        K[j] = 0.0
+        B[j] = 0.0
+    # the prosthesis device: lagged damping, rate-limited stiffness
+    if dev[5] > 0.0:
+        dev[2] = dev[3] + (dev[2] - dev[3]) * np.exp(-h / dev[5])
+    else:
+        dev[2] = dev[3]
+    dk = dev[1] - dev[0]
+    if abs(dk) > dev[6] * h:
+        dk = dev[6] * h if dk > 0.0 else -dev[6] * h
+    dev[0] += dk
+    tau[PYL] = 0.0
+    K[PYL] = dev[0]
+    B[PYL] = dev[2]
+    qref[PYL] = dev[4]
+
+
+@njit(cache=True)
+def post_step(model, pos, ang, Jx, Jy, q, v, gp, cs, dev, h, pn_out, filt, fstate, sock, sig, s, events,
+              tau, K, B, qref, socket_local, fall_height):
+    """After a sub-step: accelerometer, gait events, stance swap, signals row ``s``; True if fallen."""
+    parent, jtype, origin, axis, mass, com, inertia, lower, upper, vbody, vpos, gravity, mu, eps = model
+    n = q.shape[0]
+    cs[S_TIME] += h
+    cs[S_T] += h
+    forward_kinematics(parent, jtype, origin, axis, q, pos, ang)
+    cx, cy, mt = com_position(jtype, mass, com, pos, ang)
+    # ---- socket accelerometer: the stump's distal end, finite difference, low-pass
+    px, py = point_world(pos, ang, 3, socket_local)
+    point_jacobian(parent, jtype, axis, pos, ang, 3, px, py, Jx, Jy)
+    svx, svy = 0.0, 0.0
+    for k in range(n):
+        svx += Jx[k] * v[k]
+        svy += Jy[k] * v[k]
+    if sock[2] > 0.0:
+        ax = (svx - sock[0]) / h
+        ay = (svy - sock[1]) / h
+    else:
+        ax, ay = 0.0, 0.0
+        sock[2] = 1.0
+    sock[0], sock[1] = svx, svy
+    th = ang[3]
+    # the pylon points down the thigh, (sin th, -cos th); the stump's deceleration along it is the
+    # upward component, along (-sin th, cos th)
+    a_ax = -np.sin(th) * ax + np.cos(th) * ay
+    f_ax = _biquad(a_ax, filt, fstate[0])
+    f_vy = _biquad(ay, filt, fstate[1])
+    # ---- gait events from foot contacts
+    for side in range(2):
+        c0 = 2 * side
+        incontact = 1.0 if (pn_out[c0] > 0.0 or pn_out[c0 + 1] > 0.0) else 0.0
+        slot = S_CONTACT_R + side
+        if incontact != cs[slot]:
+            ne = int(cs[S_NEVENTS])
+            if ne < events.shape[0]:
+                events[ne, 0] = cs[S_TIME]
+                events[ne, 1] = HEEL_STRIKE if incontact > 0.0 else TOE_OFF
+                events[ne, 2] = side
+                foot = 6 if side == 0 else 9
+                ex, ey = point_world(pos, ang, foot, vpos[c0] if incontact > 0.0 else vpos[c0 + 1])
+                events[ne, 3] = ex  # heel x at a touch, toe x at a lift
+                cs[S_NEVENTS] = ne + 1
+            cs[slot] = incontact
+    # ---- the stance swap at the swing foot's contact
+    stance = int(cs[S_STANCE])
+    sw0 = 2 * (1 - stance)
+    phi = cs[S_T] / gp[I_STEP_TIME]
+    if phi > gp[I_MIN_SWING_FRACTION] and (pn_out[sw0] > 0.0 or pn_out[sw0 + 1] > 0.0):
+        old_foot = 6 if stance == 0 else 9
+        old_hip = 3 if stance == 0 else 7
+        # the new swing leg's world angle (hip to ankle) and ankle height at lift-off
+        cs[S_LIFT_X] = np.arctan2(pos[old_foot, 0] - pos[old_hip, 0], pos[old_hip, 1] - pos[old_foot, 1])
+        cs[S_LIFT_Y] = pos[old_foot, 1]
+        cs[S_STANCE] = 1 - stance
+        stepdur = cs[S_T]
+        vstep = (cx - cs[S_STEP_X]) / stepdur if stepdur > 0 else 0.0
+        cs[S_STEP_X] = cx
+        if cs[S_STEPS] >= 1:
+            # too fast -> place the foot further ahead (brake); too slow -> closer
+            cs[S_VINT] += gp[I_SPEED_INTEGRAL_GAIN] * (vstep - gp[I_V_TARGET])
+            lim = gp[I_SPEED_INTEGRAL_LIMIT]
+            if cs[S_VINT] > lim:
+                cs[S_VINT] = lim
+            elif cs[S_VINT] < -lim:
+                cs[S_VINT] = -lim
+        cs[S_T] = 0.0
+        cs[S_STEPS] += 1
+    # ---- record
+    sig[s, 0] = cs[S_TIME]
+    sig[s, 1] = f_ax
+    sig[s, 2] = f_vy
+    sig[s, 3] = dev[0] * (dev[4] - q[PYL]) - dev[2] * v[PYL]
+    sig[s, 4] = q[PYL]
+    sig[s, 5] = cx
+    sig[s, 6] = cs[S_VCOM]
+    sig[s, 7] = q[BY]
+    for jj in range(6):
+        j = ACT[jj]
+        sig[s, 8 + jj] = tau[j] + K[j] * (qref[j] - q[j]) - B[j] * v[j]
+    sig[s, 14] = min(point_world(pos, ang, 6, vpos[0])[1], point_world(pos, ang, 6, vpos[1])[1])
+    sig[s, 15] = min(point_world(pos, ang, 9, vpos[2])[1], point_world(pos, ang, 9, vpos[3])[1])
+    sig[s, 16] = cs[S_STANCE]
+    # ---- fall: pelvis too low or trunk too far from upright
+    if q[BY] < fall_height or abs(q[PEL]) > 1.0:
+        cs[S_FELL] = 1.0
+        return True
+    return False
+
+
+@njit(cache=True)
 def walk_kernel(mf, mi, wsf, wsi, q, v, gp, cs, dev, nsteps, h, gap_tol, erp,
                 max_pivots, lcp_tol, fall_height, filt, fstate, sock, sig, events,
                 pn_out, pt_out, plim_out, tau, K, B, qref, vref, counts, socket_local):
-    """Walk ``nsteps`` sub-steps.  Returns (status, steps done).
+    """Walk ``nsteps`` sub-steps on the LCP stepper.  Returns (status, steps done).
 
     dev (7,): the prosthesis device over the call: [k0, k_target, beta0, beta_target, rest, tau_s,
     k_rate]: β follows its target through the MR damper's first-order lag (exact exponential, time
-    constant tau_s; 0 = no lag) and k moves toward its target at most k_rate N/m/s; on return
-    dev[0], dev[2] hold the values reached.
-
-    sock (4,): socket point velocity (x, y) of the previous step and a primed flag; fstate (2, 2):
-    accelerometer filter states; sig (nsteps, NSIG): signals; events (m, 4): (time, type, side, x)
-    appended at cs[S_NEVENTS].  Stops early on a fall (cs[S_FELL] = 1) or a solver failure.
+    constant tau_s; 0 = no lag) and k moves toward its target at most k_rate N/m/s; dev[0], dev[2]
+    hold the values reached.  sock (4,): socket point velocity of the previous step and a primed
+    flag; fstate (2, 2): accelerometer filter states; sig (nsteps, NSIG): signals; events (m, 4):
+    (time, type, side, x) appended at cs[S_NEVENTS].  Stops early on a fall (cs[S_FELL] = 1) or a
+    solver failure.
     """
     model = model_views(mf, mi)
     ws = ws_views(wsf, wsi)
-    parent, jtype, origin, axis, mass, com, inertia, lower, upper, vbody, vpos, gravity, mu, eps = model
     pos, ang, Jx, Jy = ws[0], ws[1], ws[4], ws[5]
     n = q.shape[0]
-    nv = vbody.shape[0]
     for i in range(n):
         vref[i] = 0.0
     q0 = np.empty(n)  # the state before a step, for a redo
     v0 = np.empty(n)
     limits = np.empty(6)
-    for jj in range(6):
-        j = ACT[jj]
-        limits[jj] = gp[I_HIP_TORQUE_LIMIT] if (j == 3 or j == 7) else (
-            gp[I_KNEE_TORQUE_LIMIT] if (j == 5 or j == 8) else gp[I_ANKLE_TORQUE_LIMIT])
+    torque_limits(gp, limits)
     for s in range(nsteps):
-        forward_kinematics(parent, jtype, origin, axis, q, pos, ang)
-        cx, cy, mt = com_position(jtype, mass, com, pos, ang)
-        if cs[S_COMX] != cs[S_COMX]:  # NaN = first call
-            cs[S_COMX] = cx
-        vcom = (cx - cs[S_COMX]) / h if s > 0 or cs[S_TIME] > 0.0 else cs[S_VCOM]
-        cs[S_COMX] = cx
-        cs[S_VCOM] = vcom
-        gait_control(gp, cs, q, v, pos, ang, mass, com, cx, vcom, h, tau, K, B, qref)
-        tau[0] = 0.0
-        tau[1] = 0.0
-        tau[2] = 0.0
-        K[0] = K[1] = K[2] = 0.0
-        B[0] = B[1] = B[2] = 0.0
-        # the prosthesis device: lagged damping, rate-limited stiffness
-        if dev[5] > 0.0:
-            dev[2] = dev[3] + (dev[2] - dev[3]) * np.exp(-h / dev[5])
-        else:
-            dev[2] = dev[3]
-        dk = dev[1] - dev[0]
-        if abs(dk) > dev[6] * h:
-            dk = dev[6] * h if dk > 0.0 else -dev[6] * h
-        dev[0] += dk
-        pros_K, pros_B, pros_ref = dev[0], dev[2], dev[4]
-        tau[PYL] = 0.0
-        K[PYL] = pros_K
-        B[PYL] = pros_B
-        qref[PYL] = pros_ref
+        pre_step(model, pos, ang, q, v, gp, cs, dev, h, s == 0, tau, K, B, qref)
         for i in range(n):
             q0[i] = q[i]
             v0[i] = v[i]
@@ -128,94 +233,7 @@ def walk_kernel(mf, mi, wsf, wsi, q, v, gp, cs, dev, nsteps, h, gap_tol, erp,
             counts[2] += 1
         if st >= FAILED:
             return st, s
-        cs[S_TIME] += h
-        cs[S_T] += h
-        # ---- socket accelerometer: the stump's distal end, finite difference, low-pass
-        forward_kinematics(parent, jtype, origin, axis, q, pos, ang)
-        px, py = point_world(pos, ang, 3, socket_local)
-        point_jacobian(parent, jtype, axis, pos, ang, 3, px, py, Jx, Jy)
-        svx, svy = 0.0, 0.0
-        for k in range(n):
-            svx += Jx[k] * v[k]
-            svy += Jy[k] * v[k]
-        if sock[2] > 0.0:
-            ax = (svx - sock[0]) / h
-            ay = (svy - sock[1]) / h
-        else:
-            ax, ay = 0.0, 0.0
-            sock[2] = 1.0
-        sock[0], sock[1] = svx, svy
-        th = ang[3]
-        # pylon axis points down the thigh: (sin th, -cos th); axial deceleration of the stump
-        # is the upward component along it, i.e. along (-sin th, cos th)
-        a_ax = -np.sin(th) * ax + np.cos(th) * ay
-        f_ax = _biquad(a_ax, filt, fstate[0])
-        f_vy = _biquad(ay, filt, fstate[1])
-        # ---- gait events from foot contacts
-        for side in range(2):
-            c0 = 2 * side
-            incontact = 1.0 if (pn_out[c0] > 0.0 or pn_out[c0 + 1] > 0.0) else 0.0
-            slot = S_CONTACT_R + side
-            if incontact != cs[slot]:
-                ne = int(cs[S_NEVENTS])
-                if ne < events.shape[0]:
-                    events[ne, 0] = cs[S_TIME]
-                    events[ne, 1] = HEEL_STRIKE if incontact > 0.0 else TOE_OFF
-                    events[ne, 2] = side
-                    # heel strike: heel x; toe off: toe x
-                    foot = 6 if side == 0 else 9
-                    vx_, vy_ = point_world(pos, ang, foot, vpos[c0] if incontact > 0.0 else vpos[c0 + 1])
-                    events[ne, 3] = vx_
-                    cs[S_NEVENTS] = ne + 1
-                cs[slot] = incontact
-        # ---- the stance swap at the swing foot's strike
-        stance = int(cs[S_STANCE])
-        sw0 = 2 * (1 - stance)
-        phi = cs[S_T] / gp[I_STEP_TIME]
-        if phi > gp[I_MIN_SWING_FRACTION] and (pn_out[sw0] > 0.0 or pn_out[sw0 + 1] > 0.0):
-            # the old stance foot's ankle is where the new swing starts
-            old_foot = 6 if stance == 0 else 9
-            old_hip = 3 if stance == 0 else 7
-            # the new swing leg's world angle (hip to ankle) and ankle height at lift-off
-            cs[S_LIFT_X] = np.arctan2(pos[old_foot, 0] - pos[old_hip, 0], pos[old_hip, 1] - pos[old_foot, 1])
-            cs[S_LIFT_Y] = pos[old_foot, 1]
-            cs[S_STANCE] = 1 - stance
-            # speed integral, once per step, on the mean speed of the step
-            stepdur = cs[S_T]
-            vstep = (cx - cs[S_STEP_X]) / stepdur if stepdur > 0 else 0.0
-            cs[S_STEP_X] = cx
-            if cs[S_STEPS] >= 1:
-                # too fast -> place the foot further ahead (brake); too slow -> closer
-                cs[S_VINT] += gp[I_SPEED_INTEGRAL_GAIN] * (vstep - gp[I_V_TARGET])
-                lim = gp[I_SPEED_INTEGRAL_LIMIT]
-                if cs[S_VINT] > lim:
-                    cs[S_VINT] = lim
-                elif cs[S_VINT] < -lim:
-                    cs[S_VINT] = -lim
-            cs[S_T] = 0.0
-            cs[S_STEPS] += 1
-        # ---- record
-        sig[s, 0] = cs[S_TIME]
-        sig[s, 1] = f_ax
-        sig[s, 2] = f_vy
-        sig[s, 3] = pros_K * (pros_ref - q[PYL]) - pros_B * v[PYL]
-        sig[s, 4] = q[PYL]
-        sig[s, 5] = cx
-        sig[s, 6] = vcom
-        sig[s, 7] = q[BY]
-        for jj in range(6):
-            j = ACT[jj]
-            sig[s, 8 + jj] = tau[j] + K[j] * (qref[j] - q[j]) - B[j] * v[j]
-        # swing-foot clearance: lowest vertex height of each foot
-        vr0 = point_world(pos, ang, 6, vpos[0])[1]
-        vr1 = point_world(pos, ang, 6, vpos[1])[1]
-        vl0 = point_world(pos, ang, 9, vpos[2])[1]
-        vl1 = point_world(pos, ang, 9, vpos[3])[1]
-        sig[s, 14] = min(vr0, vr1)
-        sig[s, 15] = min(vl0, vl1)
-        sig[s, 16] = cs[S_STANCE]
-        # ---- fall: pelvis too low or trunk too far from upright
-        if q[BY] < fall_height or abs(q[PEL]) > 1.0:
-            cs[S_FELL] = 1.0
+        if post_step(model, pos, ang, Jx, Jy, q, v, gp, cs, dev, h, pn_out, filt, fstate, sock, sig, s,
+                     events, tau, K, B, qref, socket_local, fall_height):
             return 0, s + 1
     return 0, nsteps

@@ -189,6 +189,7 @@ class Walker:
                 if j != IDX["pylon"]:
                     q[j] += rng.uniform(-angle_noise, angle_noise)
             speed *= 1.0 + rng.uniform(-speed_noise, speed_noise)
+            q[IDX["knee_l"]] = min(q[IDX["knee_l"]], -0.02)  # the stance knee stays off its stop
         q[IDX["base_y"]] = 1.0
         vxy = sim.vertex_positions(q)
         q[IDX["base_y"]] += -vxy[2:, 1].min() + 1e-4  # the stance (left) foot on the ground
@@ -198,7 +199,10 @@ class Walker:
         _, Jn, Jt = sim.vertex_jacobians(q)
         cols = [IDX["hip_l"], IDX["knee_l"], IDX["ankle_l"]]
         Jh = np.vstack([Jt[2], Jn[2], Jt[3], Jn[3]])
-        sol, *_ = np.linalg.lstsq(Jh[:, cols], -(Jh @ v), rcond=None)
+        Jc = Jh[:, cols]
+        # damped least squares: a nearly straight stance knee makes Jc ill-conditioned, and plain
+        # least squares would answer with huge joint velocities
+        sol = np.linalg.solve(Jc.T @ Jc + 1e-3 * np.eye(3), Jc.T @ -(Jh @ v))
         v[cols] = sol
         return q, v
 

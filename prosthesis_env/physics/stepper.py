@@ -31,7 +31,7 @@ import numpy as np
 from numba import njit
 
 from .dynamics import forward_kinematics, mass_matrix_and_bias, vertex_state
-from .lemke import FAILED, FALLBACK, SOLVED, SOLVED_REGULARIZED, pgs_box_friction, solve_kernel
+from .lemke import FAILED, FALLBACK, SOLVED, SOLVED_REGULARIZED, pgs_box_friction, solve_kernel_warm
 
 NONFINITE = 4
 NOT_SPD = 5
@@ -58,7 +58,7 @@ def make_workspace(n: int, nv: int):
     nf = (2 * n + n + n * n + n + 3 * n + 4 * n + 2 * nv + 2 * nv * n + n * n + 3 * n
           + 2 * mrows * n + mrows + mrows * mrows + lmax * lmax + 3 * lmax + lmax * (2 * lmax + 2)
           + mrows + nv)
-    ni = 2 + lmax + nv + 2 * n
+    ni = 2 + lmax + nv + 2 * n + (3 + nv + 2 * n) + lmax
     wsi = np.zeros(ni, np.int64)
     wsi[0], wsi[1] = n, nv
     return np.zeros(nf), wsi
@@ -102,8 +102,10 @@ def ws_views(wsf, wsi):
     basis = wsi[k:k + lmax]; k += lmax
     cidx = wsi[k:k + nv]; k += nv
     lidx = wsi[k:k + 2 * n]; k += 2 * n
+    prev = wsi[k:k + 3 + nv + 2 * n]; k += 3 + nv + 2 * n  # [valid, nc, nl, cidx.., lidx..]
+    pattern = wsi[k:k + lmax]; k += lmax
     return (pos, ang, A, H, Jx, Jy, om, vo, ao, vxy, Jn, Jt, L, rhs, vstar, tmp,
-            J, X, b, W, M, ql, z, w, T, basis, cidx, lidx, p, murow)
+            J, X, b, W, M, ql, z, w, T, basis, cidx, lidx, p, murow, prev, pattern)
 
 
 def pack_model(a):
@@ -184,7 +186,7 @@ def step_kernel(model, ws, q, v, tau, K, B, qref, vref, h, gap_tol, erp, explici
     """
     parent, jtype, origin, axis, mass, com, inertia, lower, upper, vbody, vpos, gravity, mu, eps = model
     (pos, ang, A, H, Jx, Jy, om, vo, ao, vxy, Jn, Jt, L, rhs, vstar, tmp,
-     J, X, b, W, M, ql, z, w, T, basis, cidx, lidx, p, murow) = ws
+     J, X, b, W, M, ql, z, w, T, basis, cidx, lidx, p, murow, prev, pattern) = ws
     n = q.shape[0]
     nv = vbody.shape[0]
     forward_kinematics(parent, jtype, origin, axis, q, pos, ang)
@@ -252,8 +254,10 @@ def step_kernel(model, ws, q, v, tau, K, B, qref, vref, h, gap_tol, erp, explici
             vn_pre += Jn[c, k] * v[k]
         gap = vxy[c, 1]
         bias = gap / h if gap > 0.0 else erp * gap / h
-        if eps > 0.0 and vn_pre < 0.0 and gap < gap_tol:
-            bias += eps * vn_pre
+        # Newton restitution when the contact closes within this step: the normal velocity after
+        # it must be at least -eps * (velocity before): v+ >= max(-gap/h, -eps vn_pre)
+        if eps > 0.0 and vn_pre < 0.0 and gap + h * vn_pre < 0.0:
+            bias = min(bias, eps * vn_pre)
         b[r] = bias
         b[nn + r] = 0.0
         murow[r] = mu
@@ -312,7 +316,24 @@ def step_kernel(model, ws, q, v, tau, K, B, qref, vref, h, gap_tol, erp, explici
         M[nn + 2 * nc + t, t] = murow[t]
         M[nn + 2 * nc + t, nn + t] = -1.0
         M[nn + 2 * nc + t, nn + nc + t] = -1.0
-    status, pivots, reg, resid = solve_kernel(M, ql, ls, z, w, T, basis, max_pivots, lcp_tol)
+    # warm start: the same active rows as the last step -> try its basis first (verified)
+    same = prev[0] == 1 and prev[1] == nc and prev[2] == nl
+    if same:
+        for r in range(nc):
+            if prev[3 + r] != cidx[r]:
+                same = False
+        for r in range(nl):
+            if prev[3 + nv + r] != lidx[r]:
+                same = False
+    status, pivots, reg, resid, _warm = solve_kernel_warm(M, ql, ls, z, w, T, basis, max_pivots, lcp_tol,
+                                                          pattern, same)
+    prev[0] = 1
+    prev[1] = nc
+    prev[2] = nl
+    for r in range(nc):
+        prev[3 + r] = cidx[r]
+    for r in range(nl):
+        prev[3 + nv + r] = lidx[r]
     if status == SOLVED or status == SOLVED_REGULARIZED:
         for r in range(nn):
             p[r] = z[r]

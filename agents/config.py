@@ -1,0 +1,550 @@
+"""The run configuration of ``prosthesis train``, the run folder's layout, and atomic file writes.
+
+A run is described by one YAML mapping (``configs/envs/drop.yaml``), loaded with
+``yaml.safe_load`` into the typed dataclasses below; every field is documented (its ``help`` is
+what ``prosthesis train --help`` prints) and validated when it is set, and an unknown key or a bad
+value raises :class:`~prosthesis_env.model.config.ConfigError` naming the dotted field
+(``ppo.learning_rate``, ``env_kwargs.alive_weight``), which the CLI turns into exit status 2.
+
+The PPO hyperparameters are resolved like rl-baselines3-zoo's ``hyperparams/ppo.yml``:
+
+1. the :class:`PPOConfig` defaults (stable-baselines3's own);
+2. the entry of ``configs/ppo.yaml`` for the run's ``env_id``, else its ``default`` entry;
+3. the run config's ``ppo:`` mapping;
+4. ``--set ppo.learning_rate=1e-4`` overrides (any dotted field; ``env_kwargs.NAME`` merges).
+
+The run folder (:class:`RunPaths`) keeps everything needed to reload and to resume a run; every
+file in it is written atomically (a temporary file in the same folder, then ``os.replace``), so a
+run killed at any moment never leaves a truncated file behind.
+
+No torch or stable-baselines3 here.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import dataclasses
+import inspect
+import json
+import os
+import pathlib
+import tempfile
+import typing
+from dataclasses import dataclass, field
+from typing import Any, Callable, Iterator, Mapping, Optional
+
+import yaml
+
+from prosthesis_env.model.config import (
+    ConfigError,
+    apply_mapping,
+    apply_overrides,
+    load_yaml,
+    to_dict,
+)
+
+__all__ = [
+    "PPOConfig",
+    "VecNormalizeConfig",
+    "RunConfig",
+    "RunPaths",
+    "ConfigError",
+    "REPO_CONFIGS",
+    "load_run_config",
+    "resolve_ppo",
+    "env_constructor_kwargs",
+    "validate_env",
+    "make_env",
+    "atomic_write",
+    "atomic_write_text",
+    "atomic_write_json",
+    "atomic_write_yaml",
+    "field_help",
+]
+
+#: ``configs/`` of this checkout (used when a run config does not name its hyperparameter file).
+REPO_CONFIGS = pathlib.Path(__file__).resolve().parents[1] / "configs"
+
+ACTIVATIONS = ("tanh", "relu", "elu", "leaky_relu")
+LR_SCHEDULES = ("constant", "linear")
+POLICIES = ("MlpPolicy",)
+
+
+def _doc(default: Any = dataclasses.MISSING, help: str = "", **kw):
+    """A dataclass field with a help string (what ``--help`` and the YAML comments say)."""
+    if default is dataclasses.MISSING:
+        return field(metadata={"help": help}, **kw)
+    return field(default=default, metadata={"help": help}, **kw)
+
+
+def _check(cond: bool, name: str, message: str, value: Any) -> None:
+    if not cond:
+        raise ConfigError(f"{name}: {message}, got {value!r}")
+
+
+@dataclass(frozen=True)
+class PPOConfig:
+    """PPO hyperparameters (stable-baselines3 names; defaults are SB3's own)."""
+
+    policy: str = _doc("MlpPolicy", "policy class (MlpPolicy)")
+    learning_rate: float = _doc(3e-4, "Adam step size (> 0); its start value when lr_schedule=linear")
+    lr_schedule: str = _doc("constant", "constant, or linear: decays learning_rate to 0 at total_timesteps")
+    n_steps: int = _doc(2048, "steps per env per rollout (rollout = n_steps * n_envs)")
+    batch_size: int = _doc(64, "minibatch size (>= 2, <= n_steps * n_envs)")
+    n_epochs: int = _doc(10, "passes over each rollout")
+    gamma: float = _doc(0.99, "discount factor, in (0, 1]")
+    gae_lambda: float = _doc(0.95, "GAE lambda, in [0, 1]")
+    clip_range: float = _doc(0.2, "PPO clip range (> 0)")
+    ent_coef: float = _doc(0.0, "entropy bonus weight (>= 0)")
+    vf_coef: float = _doc(0.5, "value loss weight (>= 0)")
+    max_grad_norm: float = _doc(0.5, "gradient clipping norm (> 0)")
+    target_kl: Optional[float] = _doc(None, "stop an update early past this KL (null: never)")
+    normalize_advantage: bool = _doc(True, "normalise advantages per minibatch")
+    use_sde: bool = _doc(False, "state-dependent exploration (gSDE)")
+    sde_sample_freq: int = _doc(-1, "resample the gSDE noise every N steps (-1: per rollout)")
+    net_arch: tuple[int, ...] = _doc((64, 64), "hidden layer sizes of the policy and value MLPs")
+    activation_fn: str = _doc("tanh", "hidden activation: tanh, relu, elu, leaky_relu")
+    log_std_init: float = _doc(0.0, "initial log standard deviation of the Gaussian policy")
+    ortho_init: bool = _doc(True, "orthogonal weight initialisation")
+
+    def __post_init__(self):
+        _check(self.policy in POLICIES, "policy", f"choose one of {POLICIES}", self.policy)
+        _check(self.learning_rate > 0, "learning_rate", "must be > 0", self.learning_rate)
+        _check(self.lr_schedule in LR_SCHEDULES, "lr_schedule", f"choose one of {LR_SCHEDULES}", self.lr_schedule)
+        _check(self.n_steps >= 1, "n_steps", "must be >= 1", self.n_steps)
+        _check(self.batch_size >= 2, "batch_size", "must be >= 2", self.batch_size)
+        _check(self.n_epochs >= 1, "n_epochs", "must be >= 1", self.n_epochs)
+        _check(0.0 < self.gamma <= 1.0, "gamma", "must be in (0, 1]", self.gamma)
+        _check(0.0 <= self.gae_lambda <= 1.0, "gae_lambda", "must be in [0, 1]", self.gae_lambda)
+        _check(self.clip_range > 0, "clip_range", "must be > 0", self.clip_range)
+        _check(self.ent_coef >= 0, "ent_coef", "must be >= 0", self.ent_coef)
+        _check(self.vf_coef >= 0, "vf_coef", "must be >= 0", self.vf_coef)
+        _check(self.max_grad_norm > 0, "max_grad_norm", "must be > 0", self.max_grad_norm)
+        _check(self.target_kl is None or self.target_kl > 0, "target_kl", "must be > 0 or null", self.target_kl)
+        _check(self.sde_sample_freq >= -1 and self.sde_sample_freq != 0, "sde_sample_freq",
+               "must be -1 or >= 1", self.sde_sample_freq)
+        _check(len(self.net_arch) >= 1 and all(int(n) >= 1 for n in self.net_arch), "net_arch",
+               "must be a non-empty list of layer sizes >= 1", list(self.net_arch))
+        _check(self.activation_fn in ACTIVATIONS, "activation_fn", f"choose one of {ACTIVATIONS}", self.activation_fn)
+
+
+@dataclass(frozen=True)
+class VecNormalizeConfig:
+    """Running normalisation of observations and rewards (SB3 ``VecNormalize``)."""
+
+    enabled: bool = _doc(True, "wrap the training envs in VecNormalize")
+    norm_obs: bool = _doc(True, "normalise observations with running mean / variance")
+    norm_reward: bool = _doc(True, "scale rewards by the running std of the discounted return")
+    clip_obs: float = _doc(10.0, "clip normalised observations to +-clip_obs (> 0)")
+    clip_reward: float = _doc(10.0, "clip normalised rewards to +-clip_reward (> 0)")
+    epsilon: float = _doc(1e-8, "added to the variance (> 0)")
+
+    def __post_init__(self):
+        _check(self.clip_obs > 0, "clip_obs", "must be > 0", self.clip_obs)
+        _check(self.clip_reward > 0, "clip_reward", "must be > 0", self.clip_reward)
+        _check(self.epsilon > 0, "epsilon", "must be > 0", self.epsilon)
+
+
+@dataclass(frozen=True)
+class RunConfig:
+    """One training run: the environment, the budget, evaluation, checkpoints, PPO."""
+
+    env_id: str = _doc("ProsthesisDrop-v0", "registered Gymnasium id of the environment")
+    env_kwargs: dict = _doc(help="keyword arguments of gymnasium.make (the env docstring's Arguments); "
+                                 "a mapping for a dataclass argument (e.g. damper) sets its fields",
+                            default_factory=dict)
+    n_envs: int = _doc(4, "parallel training envs (SubprocVecEnv; DummyVecEnv when 1)")
+    total_timesteps: int = _doc(100_000, "training budget in env steps (all envs together)")
+    seed: int = _doc(0, "seed of torch, numpy, the envs (env i gets seed + i) and the eval episodes")
+    eval_freq: int = _doc(10_000, "evaluate every this many env steps (0: only at the end)")
+    eval_episodes: int = _doc(10, "episodes per evaluation (fixed seeds, deterministic policy)")
+    checkpoint_freq: int = _doc(10_000, "checkpoint every this many env steps (0: only at the end)")
+    keep_checkpoints: int = _doc(3, "rolling checkpoints kept in checkpoints/")
+    vecnormalize: VecNormalizeConfig = _doc(help="VecNormalize settings", default_factory=VecNormalizeConfig)
+    ppo: PPOConfig = _doc(help="PPO hyperparameters (over configs/ppo.yaml)", default_factory=PPOConfig)
+    ppo_hyperparams: Optional[str] = _doc(
+        None, "zoo-style PPO file keyed by env id (relative to this config); null: the nearest "
+              "ppo.yaml in this config's folder or its parent, else configs/ppo.yaml")
+    torch_threads: int = _doc(1, "torch intra-op threads (0: torch's default)")
+    device: str = _doc("cpu", "torch device (cpu, cuda, auto)")
+
+    def __post_init__(self):
+        _check(isinstance(self.env_id, str) and self.env_id != "", "env_id", "must be a non-empty string", self.env_id)
+        _check(isinstance(self.env_kwargs, Mapping), "env_kwargs", "expected a mapping", self.env_kwargs)
+        _check(self.n_envs >= 1, "n_envs", "must be >= 1", self.n_envs)
+        _check(self.total_timesteps >= 1, "total_timesteps", "must be >= 1", self.total_timesteps)
+        _check(self.seed >= 0, "seed", "must be >= 0", self.seed)
+        _check(self.eval_freq >= 0, "eval_freq", "must be >= 0", self.eval_freq)
+        _check(self.eval_episodes >= 1, "eval_episodes", "must be >= 1", self.eval_episodes)
+        _check(self.checkpoint_freq >= 0, "checkpoint_freq", "must be >= 0", self.checkpoint_freq)
+        _check(self.keep_checkpoints >= 1, "keep_checkpoints", "must be >= 1", self.keep_checkpoints)
+        _check(self.torch_threads >= 0, "torch_threads", "must be >= 0", self.torch_threads)
+        rollout = self.ppo.n_steps * self.n_envs
+        _check(self.ppo.batch_size <= rollout, "ppo.batch_size",
+               f"must be <= ppo.n_steps * n_envs = {rollout}", self.ppo.batch_size)
+
+    @property
+    def rollout_size(self) -> int:
+        return self.ppo.n_steps * self.n_envs
+
+    def to_dict(self) -> dict[str, Any]:
+        d = to_dict(self)
+        d["env_kwargs"] = _plain(dict(self.env_kwargs))
+        return d
+
+
+def _plain(value):
+    """YAML/JSON-ready copy (tuples as lists, nested mappings as dicts)."""
+    if isinstance(value, Mapping):
+        return {str(k): _plain(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_plain(v) for v in value]
+    if dataclasses.is_dataclass(value) and not isinstance(value, type):
+        return _plain(to_dict(value))
+    return value
+
+
+def field_help(cls=RunConfig, prefix: str = "") -> list[tuple[str, str, str]]:
+    """``(dotted name, default, help)`` for every field of the config tree (for ``--help``)."""
+    rows = []
+    for f in dataclasses.fields(cls):
+        name = f"{prefix}{f.name}"
+        hint = typing.get_type_hints(cls)[f.name]
+        if dataclasses.is_dataclass(hint):
+            rows.extend(field_help(hint, prefix=f"{name}."))
+            continue
+        if f.default is not dataclasses.MISSING:
+            default = f.default
+        elif f.default_factory is not dataclasses.MISSING:  # type: ignore[misc]
+            default = f.default_factory()  # type: ignore[misc]
+        else:  # pragma: no cover
+            default = ""
+        default = list(default) if isinstance(default, tuple) else default
+        rows.append((name, json.dumps(default), f.metadata.get("help", "")))
+    return rows
+
+
+# ---- loading -------------------------------------------------------------------------------------
+
+
+def _hyperparams_path(explicit: Optional[str], config_path: Optional[pathlib.Path]) -> Optional[pathlib.Path]:
+    base = config_path.parent if config_path is not None else pathlib.Path.cwd()
+    if explicit:
+        p = pathlib.Path(explicit)
+        p = p if p.is_absolute() else base / p
+        if not p.is_file():
+            raise ConfigError(f"ppo_hyperparams: file not found: {p}")
+        return p
+    for candidate in (base / "ppo.yaml", base.parent / "ppo.yaml", REPO_CONFIGS / "ppo.yaml"):
+        if candidate.is_file():
+            return candidate
+    return None
+
+
+def resolve_ppo(env_id: str, hyperparams: Optional[pathlib.Path]) -> tuple[dict[str, Any], str]:
+    """The zoo-style file's entry for ``env_id`` (else its ``default``), checked against
+    :class:`PPOConfig`.  Returns the mapping and a note saying where it came from."""
+    if hyperparams is None:
+        return {}, "built-in PPO defaults"
+    data = load_yaml(hyperparams)
+    for key, value in data.items():
+        if not isinstance(value, Mapping):
+            raise ConfigError(f"{hyperparams}: entry {key!r} must be a mapping of PPO hyperparameters")
+    key = env_id if env_id in data else ("default" if "default" in data else None)
+    if key is None:
+        return {}, f"{hyperparams} (no entry for {env_id} nor default: built-in PPO defaults)"
+    try:
+        apply_mapping(PPOConfig(), data[key], prefix="ppo.")
+    except ConfigError as exc:
+        raise ConfigError(f"{hyperparams} [{key}]: {exc}") from None
+    return dict(data[key]), f"{hyperparams} [{key}]"
+
+
+def _deep_merge(base: Mapping, extra: Mapping) -> dict:
+    out = dict(base)
+    for k, v in extra.items():
+        if isinstance(v, Mapping) and isinstance(out.get(k), Mapping):
+            out[k] = _deep_merge(out[k], v)
+        else:
+            out[k] = v
+    return out
+
+
+def _nest(overrides: Mapping[str, Any]) -> dict[str, Any]:
+    """``{"ppo.learning_rate": 1e-4}`` -> ``{"ppo": {"learning_rate": 1e-4}}`` (later keys win)."""
+    out: dict[str, Any] = {}
+    for key, value in overrides.items():
+        parts = [p for p in str(key).split(".")]
+        if any(p == "" for p in parts):
+            raise ConfigError(f"override {key!r}: empty component in the dotted name")
+        nested: Any = value
+        for part in reversed(parts):
+            nested = {part: nested}
+        out = _deep_merge(out, nested)
+    return out
+
+
+def load_run_config(
+    path: Optional[str | os.PathLike] = None,
+    overrides: Optional[Mapping[str, Any]] = None,
+) -> tuple[RunConfig, list[str]]:
+    """Build a :class:`RunConfig` from a YAML file (or defaults) and dotted overrides.
+
+    The file, the overrides (``env_kwargs.NAME`` merges into the env kwargs) and the PPO entry of
+    the hyperparameter file are merged first and validated once, so the check across fields
+    (``ppo.batch_size <= ppo.n_steps * n_envs``) sees the final values.  Returns the config and
+    notes on where its parts came from (for the resolved ``config.yaml``).
+    """
+    config_path = pathlib.Path(path).resolve() if path is not None else None
+    data = dict(load_yaml(config_path)) if config_path is not None else {}
+    notes = [f"run config: {config_path}" if config_path else "run config: built-in defaults"]
+    overrides = dict(overrides or {})
+    if overrides:
+        notes.append("overrides: " + " ".join(f"{k}={v!r}" for k, v in overrides.items()))
+        data = _deep_merge(data, _nest(overrides))
+    env_id = data.get("env_id", RunConfig.env_id)
+    hp = data.get("ppo_hyperparams")
+    if not isinstance(env_id, str):
+        raise ConfigError(f"env_id: expected a string, got {env_id!r}")
+    if hp is not None and not isinstance(hp, str):
+        raise ConfigError(f"ppo_hyperparams: expected a path string, got {hp!r}")
+    entry, note = resolve_ppo(env_id, _hyperparams_path(hp, config_path))
+    notes.append(f"ppo: {note}, then the run config's ppo: and --set ppo.*")
+    ppo = data.get("ppo", {})
+    if ppo is None:
+        ppo = {}
+    if not isinstance(ppo, Mapping):
+        raise ConfigError(f"ppo: expected a mapping, got {ppo!r}")
+    data["ppo"] = _deep_merge(entry, ppo)
+    if data.get("env_kwargs") is None:
+        data["env_kwargs"] = {}
+    return apply_mapping(RunConfig(), data), notes
+
+
+# ---- the environment -----------------------------------------------------------------------------
+
+
+def _entry_point(env_id: str):
+    import gymnasium as gym
+
+    import prosthesis_env  # noqa: F401  (registers the ids)
+
+    try:
+        spec = gym.spec(env_id)
+    except Exception:  # gymnasium raises its own error types, with suggestions
+        known = sorted(k for k in gym.registry if k.startswith("Prosthesis"))
+        raise ConfigError(f"env_id: unknown environment {env_id!r} (registered: {', '.join(known)})") from None
+    ep = spec.entry_point
+    if isinstance(ep, str):
+        from gymnasium.envs.registration import load_env_creator
+
+        ep = load_env_creator(ep)
+    return spec, ep
+
+
+def _dataclass_of(hint) -> Optional[type]:
+    if dataclasses.is_dataclass(hint):
+        return hint
+    if typing.get_origin(hint) is typing.Union:
+        for arg in typing.get_args(hint):
+            if dataclasses.is_dataclass(arg):
+                return arg
+    return None
+
+
+def env_constructor_kwargs(env_id: str, env_kwargs: Mapping[str, Any]) -> dict[str, Any]:
+    """``env_kwargs`` ready for ``gymnasium.make``: unknown names refused, a mapping given for a
+    dataclass-typed argument (``damper: {tau_s: 0.02}``) turned into that dataclass."""
+    _, ctor = _entry_point(env_id)
+    target = ctor.__init__ if inspect.isclass(ctor) else ctor
+    try:
+        sig = inspect.signature(target)
+    except (TypeError, ValueError):  # pragma: no cover - builtins
+        return dict(env_kwargs)
+    params = {n: p for n, p in sig.parameters.items() if n != "self"}
+    accepts_any = any(p.kind is inspect.Parameter.VAR_KEYWORD for p in params.values())
+    try:
+        hints = typing.get_type_hints(target)
+    except Exception:
+        hints = {}
+    out = {}
+    for name, value in env_kwargs.items():
+        if name not in params and not accepts_any:
+            known = ", ".join(n for n in params if n != "render_mode")
+            raise ConfigError(f"env_kwargs: unknown key {name!r} for {env_id} (known: {known})")
+        if name == "render_mode":
+            raise ConfigError("env_kwargs.render_mode: set by the commands (evaluate --video), not the config")
+        cls = _dataclass_of(hints.get(name))
+        if cls is not None and isinstance(value, Mapping):
+            try:
+                value = apply_mapping(cls(), value, prefix=f"env_kwargs.{name}.")
+            except ConfigError:
+                raise
+            except ValueError as exc:
+                msg = str(exc)
+                raise ConfigError(msg if msg.startswith("env_kwargs.") else f"env_kwargs.{name}.{msg}") from None
+        out[name] = value
+    return out
+
+
+def make_env(env_id: str, env_kwargs: Mapping[str, Any], render_mode: Optional[str] = None):
+    """``gymnasium.make(env_id, **env_kwargs)`` with the kwargs converted (see
+    :func:`env_constructor_kwargs`)."""
+    import gymnasium as gym
+
+    kwargs = env_constructor_kwargs(env_id, env_kwargs)
+    if render_mode is not None:
+        kwargs["render_mode"] = render_mode
+    return gym.make(env_id, **kwargs)
+
+
+def validate_env(env_id: str, env_kwargs: Mapping[str, Any]) -> None:
+    """Build the env once so that a bad kwarg is a ConfigError naming it, before any training."""
+    try:
+        env = make_env(env_id, env_kwargs)
+    except ConfigError:
+        raise
+    except (ValueError, TypeError) as exc:
+        msg = str(exc)
+        raise ConfigError(f"env_kwargs.{msg}" if ":" in msg.split(" ")[0] else f"env_kwargs: {msg}") from None
+    env.close()
+
+
+# ---- the run folder ------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class RunPaths:
+    """Where a run keeps its files (all written atomically)."""
+
+    root: pathlib.Path
+
+    @property
+    def config(self) -> pathlib.Path:  # the resolved RunConfig (a valid --config)
+        return self.root / "config.yaml"
+
+    @property
+    def command(self) -> pathlib.Path:  # every command line that wrote to this run, one per line
+        return self.root / "command.txt"
+
+    @property
+    def model(self) -> pathlib.Path:  # the final policy
+        return self.root / "model.zip"
+
+    @property
+    def vecnormalize(self) -> pathlib.Path:  # its VecNormalize statistics
+        return self.root / "vecnormalize.pkl"
+
+    @property
+    def best_model(self) -> pathlib.Path:  # the policy of the best periodic evaluation
+        return self.root / "best_model.zip"
+
+    @property
+    def best_vecnormalize(self) -> pathlib.Path:
+        return self.root / "best_vecnormalize.pkl"
+
+    @property
+    def best_info(self) -> pathlib.Path:  # {"timesteps", "mean_return", ...} of best_model.zip
+        return self.root / "best_model.json"
+
+    @property
+    def checkpoints(self) -> pathlib.Path:
+        return self.root / "checkpoints"
+
+    @property
+    def latest_checkpoint(self) -> pathlib.Path:  # manifest of the last complete checkpoint
+        return self.checkpoints / "latest.json"
+
+    @property
+    def evaluations_json(self) -> pathlib.Path:
+        return self.root / "evaluations.json"
+
+    @property
+    def evaluations_csv(self) -> pathlib.Path:
+        return self.root / "evaluations.csv"
+
+    @property
+    def curve(self) -> pathlib.Path:
+        return self.root / "training_curve.png"
+
+    @property
+    def tensorboard(self) -> pathlib.Path:
+        return self.root / "tensorboard"
+
+    def checkpoint_files(self, step: int) -> tuple[pathlib.Path, pathlib.Path]:
+        stem = f"ckpt_{step:010d}"
+        return self.checkpoints / f"{stem}.zip", self.checkpoints / f"{stem}_vecnormalize.pkl"
+
+    def read_latest_checkpoint(self) -> Optional[dict[str, Any]]:
+        """The manifest of the last complete checkpoint (its files exist), or None."""
+        try:
+            manifest = json.loads(self.latest_checkpoint.read_text(encoding="utf-8"))
+        except (OSError, ValueError):
+            return None
+        model = self.checkpoints / manifest.get("model", "")
+        if not model.is_file():
+            return None
+        vn = manifest.get("vecnormalize")
+        if vn is not None and not (self.checkpoints / vn).is_file():
+            return None
+        return manifest
+
+    def has_run(self) -> bool:
+        return self.config.is_file() or self.model.is_file() or self.latest_checkpoint.is_file()
+
+
+# ---- atomic writes -------------------------------------------------------------------------------
+
+
+@contextlib.contextmanager
+def atomic_write(path: str | os.PathLike, mode: str = "wb") -> Iterator[Any]:
+    """Open a temporary file next to ``path``; on success flush, fsync and ``os.replace`` it onto
+    ``path`` (so readers see the old file or the new one, never a partial one); on error remove it."""
+    path = pathlib.Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, mode, **({} if "b" in mode else {"encoding": "utf-8"})) as fh:
+            yield fh
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            os.unlink(tmp)
+        raise
+
+
+def atomic_write_text(path, text: str) -> None:
+    with atomic_write(path, "w") as fh:
+        fh.write(text)
+
+
+def atomic_write_json(path, data: Any) -> None:
+    atomic_write_text(path, json.dumps(data, indent=2, sort_keys=False, default=_json_default) + "\n")
+
+
+def atomic_write_yaml(path, data: Any, header: str = "") -> None:
+    atomic_write_text(path, header + yaml.safe_dump(data, sort_keys=False, default_flow_style=None))
+
+
+def atomic_save(path, save: Callable[[Any], None]) -> None:
+    """``save(file_object)`` into a temporary file, then replace ``path`` (for ``model.save`` and
+    pickles)."""
+    with atomic_write(path, "wb") as fh:
+        save(fh)
+
+
+def _json_default(o):
+    try:
+        import numpy as np
+
+        if isinstance(o, np.generic):
+            return o.item()
+        if isinstance(o, np.ndarray):
+            return o.tolist()
+    except ImportError:  # pragma: no cover
+        pass
+    if isinstance(o, pathlib.Path):
+        return str(o)
+    raise TypeError(f"not JSON serialisable: {type(o).__name__}")

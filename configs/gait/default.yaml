@@ -1,0 +1,39 @@
+# Gait controller parameters (prosthesis_env/gait/walker.py GaitParams), found by
+# scripts/tune_gait.py (random local search over several patients; see docs/walking.md).
+gait:
+  v_target: 1.2
+  step_time: 0.55
+  min_swing_fraction: 0.85
+  trunk_target: -0.1172
+  kp_trunk: 1462.35754
+  kd_trunk: 246.0393
+  place_angle: 0.3
+  c_d: 0.033
+  c_v: 0.0
+  swing_clearance: 0.05761
+  land_phase: 0.70799
+  pushoff_distance: 0.12
+  kp_swing_hip: 585.00339
+  kd_swing_hip: 50.0
+  kp_swing_knee: 327.93797
+  kd_swing_knee: 14.9761
+  swing_foot_angle: -0.1
+  land_foot_angle: 0.02686
+  kp_swing_ankle: 100.0
+  kd_swing_ankle: 5.0
+  stance_knee: -0.05257
+  kp_stance_knee: 200.0
+  kd_stance_knee: 102.37105
+  stance_ankle: 0.03555
+  kp_stance_ankle: 264.21882
+  kd_stance_ankle: 7.50984
+  pushoff_torque: 100.0
+  pushoff_phase: 0.47651
+  speed_gain: 130.92788
+  speed_integral_gain: 0.0
+  speed_integral_limit: 0.2
+  hip_torque_limit: 2.0
+  knee_torque_limit: 1.5
+  ankle_torque_limit: 2.5
+  prosthetic_knee_scale: 1.0
+  prosthetic_ankle_scale: 1.0

@@ -1,0 +1,359 @@
+"""Fast frames of the walking patient, drawn with numpy straight into an RGB array.
+
+No matplotlib per frame: a :class:`Canvas` rasterises thick line segments, disks, filled
+rectangles and a 3×5 pixel font by evaluating distances on each primitive's bounding box, which
+takes well under a millisecond for the ~40 primitives of a frame at 400×300.
+:func:`draw_walker_frame` draws the patient (sound leg blue, stump and prosthesis red, the
+prosthesis spring–damper as an orange zig-zag), the ground with moving ticks, the contact forces
+as green arrows and the damper state (β and k bars with their commands, numbers) as a head-up
+display.  :class:`HumanViewer` shows frames in an interactive matplotlib window when a display
+exists and otherwise warns once.
+
+World to image: x forward, y up (m) → column = W/2 + (x − x_camera)·s, row = ground_row − y·s,
+with ``s`` pixels per metre; the camera follows the pelvis.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+import warnings
+from dataclasses import dataclass, field
+
+import numpy as np
+
+__all__ = ["Canvas", "HudState", "draw_walker_frame", "HumanViewer"]
+
+# ---- colours (RGB) ---------------------------------------------------------------------------
+SKY = (244, 246, 250)
+GROUND = (214, 204, 186)
+GROUND_LINE = (110, 100, 90)
+TRUNK = (70, 70, 80)
+SOUND = (31, 119, 180)
+PROSTHETIC = (214, 39, 40)
+SPRING = (255, 140, 0)
+FORCE = (44, 160, 44)
+TEXT = (30, 30, 30)
+BAR_BG = (220, 220, 225)
+BAR_BETA = (148, 103, 189)
+BAR_K = (255, 140, 0)
+ALERT = (200, 0, 0)
+
+PROSTHETIC_BODIES = frozenset({"stump", "prosthesis_link", "prosthetic_shank", "prosthetic_foot"})
+
+# ---- a 3×5 pixel font ------------------------------------------------------------------------
+_GLYPHS = {
+    "0": ("###", "#.#", "#.#", "#.#", "###"), "1": (".#.", "##.", ".#.", ".#.", "###"),
+    "2": ("###", "..#", "###", "#..", "###"), "3": ("###", "..#", ".##", "..#", "###"),
+    "4": ("#.#", "#.#", "###", "..#", "..#"), "5": ("###", "#..", "###", "..#", "###"),
+    "6": ("###", "#..", "###", "#.#", "###"), "7": ("###", "..#", ".#.", ".#.", ".#."),
+    "8": ("###", "#.#", "###", "#.#", "###"), "9": ("###", "#.#", "###", "..#", "###"),
+    "A": (".#.", "#.#", "###", "#.#", "#.#"), "B": ("##.", "#.#", "##.", "#.#", "##."),
+    "C": (".##", "#..", "#..", "#..", ".##"), "D": ("##.", "#.#", "#.#", "#.#", "##."),
+    "E": ("###", "#..", "##.", "#..", "###"), "F": ("###", "#..", "##.", "#..", "#.."),
+    "G": (".##", "#..", "#.#", "#.#", ".##"), "H": ("#.#", "#.#", "###", "#.#", "#.#"),
+    "I": ("###", ".#.", ".#.", ".#.", "###"), "J": ("..#", "..#", "..#", "#.#", ".#."),
+    "K": ("#.#", "#.#", "##.", "#.#", "#.#"), "L": ("#..", "#..", "#..", "#..", "###"),
+    "M": ("#.#", "###", "###", "#.#", "#.#"), "N": ("##.", "#.#", "#.#", "#.#", "#.#"),
+    "O": (".#.", "#.#", "#.#", "#.#", ".#."), "P": ("##.", "#.#", "##.", "#..", "#.."),
+    "Q": (".#.", "#.#", "#.#", "##.", ".##"), "R": ("##.", "#.#", "##.", "#.#", "#.#"),
+    "S": (".##", "#..", ".#.", "..#", "##."), "T": ("###", ".#.", ".#.", ".#.", ".#."),
+    "U": ("#.#", "#.#", "#.#", "#.#", "###"), "V": ("#.#", "#.#", "#.#", "#.#", ".#."),
+    "W": ("#.#", "#.#", "###", "###", "#.#"), "X": ("#.#", "#.#", ".#.", "#.#", "#.#"),
+    "Y": ("#.#", "#.#", ".#.", ".#.", ".#."), "Z": ("###", "..#", ".#.", "#..", "###"),
+    ".": ("...", "...", "...", "...", ".#."), "-": ("...", "...", "###", "...", "..."),
+    "+": ("...", ".#.", "###", ".#.", "..."), "=": ("...", "###", "...", "###", "..."),
+    ":": ("...", ".#.", "...", ".#.", "..."), "/": ("..#", "..#", ".#.", "#..", "#.."),
+    "%": ("#.#", "..#", ".#.", "#..", "#.#"), " ": ("...", "...", "...", "...", "..."),
+    "(": (".#.", "#..", "#..", "#..", ".#."), ")": (".#.", "..#", "..#", "..#", ".#."),
+}
+_FONT = {ch: np.array([[c == "#" for c in row] for row in rows], dtype=bool) for ch, rows in _GLYPHS.items()}
+_UNKNOWN = np.ones((5, 3), dtype=bool)
+
+
+class Canvas:
+    """An RGB image (``height`` × ``width`` × 3, uint8) with a few rasterising primitives.
+
+    Coordinates are pixels: ``x`` column (right +), ``y`` row (down +), floats allowed.
+    """
+
+    def __init__(self, width: int = 400, height: int = 300):
+        if int(width) < 16 or int(height) < 16:
+            raise ValueError(f"Canvas: width and height must be >= 16 pixels, got {width}x{height}")
+        self.width, self.height = int(width), int(height)
+        self.image = np.zeros((self.height, self.width, 3), dtype=np.uint8)
+
+    def fill(self, color) -> None:
+        self.image[:] = color
+
+    def rect(self, x0, y0, x1, y1, color) -> None:
+        """Filled axis-aligned rectangle [x0, x1) × [y0, y1) (clipped to the image)."""
+        c0, c1 = max(int(round(min(x0, x1))), 0), min(int(round(max(x0, x1))), self.width)
+        r0, r1 = max(int(round(min(y0, y1))), 0), min(int(round(max(y0, y1))), self.height)
+        if c1 > c0 and r1 > r0:
+            self.image[r0:r1, c0:c1] = color
+
+    def line(self, x0, y0, x1, y1, color, width: float = 2.0) -> None:
+        """A segment of ``width`` pixels with round caps."""
+        r = 0.5 * max(float(width), 1.0)
+        c0 = max(int(np.floor(min(x0, x1) - r)), 0)
+        c1 = min(int(np.ceil(max(x0, x1) + r)) + 1, self.width)
+        r0 = max(int(np.floor(min(y0, y1) - r)), 0)
+        r1 = min(int(np.ceil(max(y0, y1) + r)) + 1, self.height)
+        if c1 <= c0 or r1 <= r0:
+            return
+        px = np.arange(c0, c1, dtype=np.float64)[None, :] - x0
+        py = np.arange(r0, r1, dtype=np.float64)[:, None] - y0
+        dx, dy = x1 - x0, y1 - y0
+        L2 = dx * dx + dy * dy
+        if L2 > 0.0:
+            t = np.clip((px * dx + py * dy) / L2, 0.0, 1.0)
+            ex, ey = px - t * dx, py - t * dy
+        else:
+            ex, ey = px + 0.0 * py, py + 0.0 * px
+        mask = ex * ex + ey * ey <= r * r
+        self.image[r0:r1, c0:c1][mask] = color
+
+    def polyline(self, points, color, width: float = 2.0) -> None:
+        pts = np.asarray(points, dtype=np.float64)
+        for a, b in zip(pts[:-1], pts[1:]):
+            self.line(a[0], a[1], b[0], b[1], color, width)
+
+    def disk(self, x, y, radius, color) -> None:
+        self.line(x, y, x, y, color, 2.0 * radius)
+
+    def arrow(self, x0, y0, x1, y1, color, width: float = 2.0, head: float = 6.0) -> None:
+        """A segment from (x0, y0) with an arrow head at (x1, y1)."""
+        self.line(x0, y0, x1, y1, color, width)
+        dx, dy = x1 - x0, y1 - y0
+        L = float(np.hypot(dx, dy))
+        if L < 1e-9:
+            return
+        ux, uy = dx / L, dy / L
+        hl = min(head, 0.5 * L)
+        for sgn in (1.0, -1.0):
+            hx = x1 - hl * (ux - sgn * 0.5 * uy)
+            hy = y1 - hl * (uy + sgn * 0.5 * ux)
+            self.line(x1, y1, hx, hy, color, width)
+
+    def text(self, x, y, s: str, color=TEXT, scale: int = 2) -> None:
+        """Upper-case text in the 3×5 font, top-left at (x, y), ``scale`` pixels per font pixel."""
+        scale = max(int(scale), 1)
+        cx = int(round(x))
+        y = int(round(y))
+        for ch in s.upper():
+            glyph = _FONT.get(ch, _UNKNOWN)
+            big = np.repeat(np.repeat(glyph, scale, axis=0), scale, axis=1)
+            r0, c0 = y, cx
+            r1, c1 = r0 + big.shape[0], c0 + big.shape[1]
+            rr0, cc0 = max(r0, 0), max(c0, 0)
+            rr1, cc1 = min(r1, self.height), min(c1, self.width)
+            if rr1 > rr0 and cc1 > cc0:
+                sub = big[rr0 - r0:rr1 - r0, cc0 - c0:cc1 - c0]
+                self.image[rr0:rr1, cc0:cc1][sub] = color
+            cx += 4 * scale
+
+
+@dataclass
+class HudState:
+    """What the head-up display shows (the env fills it; all SI units).
+
+    beta, beta_command, k, k_command are normalised to the device range (−1 … 1); the raw values
+    are printed beside the bars.
+    """
+
+    time_s: float = 0.0
+    speed_m_s: float = 0.0
+    beta: float = 0.0
+    beta_command: float = 0.0
+    beta_n_s_m: float = 0.0
+    k: float = 0.0
+    k_command: float = 0.0
+    k_n_m: float = 0.0
+    stump_accel_g: float = 0.0
+    fell: bool = False
+    message: str = ""
+    extra: list = field(default_factory=list)
+
+
+def _bar(canvas: Canvas, x, y, w, h, value, command, color, label: str, text: str) -> None:
+    canvas.text(x, y + 1, label, TEXT, 2)
+    bx = x + 12
+    canvas.rect(bx, y, bx + w, y + h, BAR_BG)
+    f = float(np.clip(0.5 * (value + 1.0), 0.0, 1.0)) if np.isfinite(value) else 0.0
+    canvas.rect(bx, y, bx + f * w, y + h, color)
+    c = float(np.clip(0.5 * (command + 1.0), 0.0, 1.0)) if np.isfinite(command) else 0.0
+    canvas.line(bx + c * w, y - 2, bx + c * w, y + h + 1, TEXT, 2)
+    canvas.text(bx + w + 6, y + 1, text, TEXT, 2)
+
+
+def _spring_points(p0, p1, coils: int = 5, amplitude: float = 5.0):
+    """A zig-zag from p0 to p1 (pixel coordinates), straight ends."""
+    p0, p1 = np.asarray(p0, float), np.asarray(p1, float)
+    d = p1 - p0
+    L = float(np.hypot(*d))
+    if L < 1e-6:
+        return np.array([p0, p1])
+    u = d / L
+    nrm = np.array([-u[1], u[0]])
+    pts = [p0, p0 + 0.15 * d]
+    n = 2 * coils
+    for i in range(n):
+        t = 0.15 + 0.7 * (i + 0.5) / n
+        pts.append(p0 + t * d + (amplitude if i % 2 == 0 else -amplitude) * nrm)
+    pts += [p0 + 0.85 * d, p1]
+    return np.array(pts)
+
+
+def draw_walker_frame(canvas: Canvas, model, poses, vertices, contact_forces, hud: HudState,
+                      pixels_per_m: float = 150.0, ground_row: float | None = None,
+                      force_px_per_n: float = 0.06) -> np.ndarray:
+    """Draw one frame of the patient on ``canvas`` and return its image (a view, not a copy).
+
+    poses (n, 3): body frame x, y (m), angle (rad) (``LcpBackend.body_poses``); vertices (nv, 2):
+    the contact vertices (m); contact_forces (nv, 2): the ground's force on each vertex,
+    (tangential, normal) in N.  The prosthesis spring is the prismatic joint below the pelvis:
+    it is drawn from its origin on the parent (the socket) to the child's frame origin.
+    """
+    W, H = canvas.width, canvas.height
+    gr = 0.88 * H if ground_row is None else float(ground_row)
+    s = float(pixels_per_m)
+    poses = np.asarray(poses, float)
+    pel = next((i for i, b in enumerate(model.bodies) if b.name == "pelvis"), 2)
+    cam = poses[pel, 0] if np.isfinite(poses[pel, 0]) else 0.0
+
+    def px(x, y):
+        return W / 2 + (x - cam) * s, gr - y * s
+
+    def world(b, local):
+        c, sn = np.cos(poses[b, 2]), np.sin(poses[b, 2])
+        return poses[b, 0] + c * local[0] - sn * local[1], poses[b, 1] + sn * local[0] + c * local[1]
+
+    canvas.fill(SKY)
+    canvas.rect(0, gr, W, H, GROUND)
+    canvas.line(0, gr, W, gr, GROUND_LINE, 2)
+    tick = 0.25
+    first = np.floor((cam - W / (2 * s)) / tick) * tick
+    for i in range(int(W / (s * tick)) + 3):
+        x = first + i * tick
+        cx, _ = px(x, 0.0)
+        big = abs(x / 1.0 - round(x / 1.0)) < 1e-6
+        canvas.line(cx, gr, cx, gr + (10 if big else 5), GROUND_LINE, 2)
+
+    # bodies: the sound leg first, then the trunk, then the prosthetic side in front
+    order = sorted(range(len(model.bodies)),
+                   key=lambda b: (model.bodies[b].name in PROSTHETIC_BODIES, model.bodies[b].name == "pelvis"))
+    for b in order:
+        body = model.bodies[b]
+        (x0, y0), (x1, y1) = body.segment
+        if (x0, y0) == (x1, y1):
+            continue
+        color = PROSTHETIC if body.name in PROSTHETIC_BODIES else (TRUNK if body.name == "pelvis" else SOUND)
+        a, c = px(*world(b, (x0, y0))), px(*world(b, (x1, y1)))
+        width = 7.0 if body.name == "pelvis" else 4.0
+        canvas.line(a[0], a[1], c[0], c[1], color, width)
+        if "foot" in body.name:  # the foot as a triangle from the ankle
+            o = px(poses[b, 0], poses[b, 1])
+            canvas.line(o[0], o[1], a[0], a[1], color, 3.0)
+            canvas.line(o[0], o[1], c[0], c[1], color, 3.0)
+        if body.name == "pelvis":  # head above the trunk
+            top = world(b, (x1, y1 + 0.11))
+            hx, hy = px(*top)
+            canvas.disk(hx, hy, 0.1 * s, TRUNK)
+    # joints as dots
+    for b, body in enumerate(model.bodies):
+        if b > pel and model.joints[b].kind == "revolute":
+            o = px(poses[b, 0], poses[b, 1])
+            canvas.disk(o[0], o[1], 2.5, TEXT)
+    # the prosthesis spring–damper: a prismatic joint below the pelvis
+    for j, joint in enumerate(model.joints):
+        if joint.kind == "prismatic" and joint.parent > pel - 1 and joint.parent >= 0 and j > pel:
+            a = px(*world(joint.parent, joint.origin))
+            c = px(poses[j, 0], poses[j, 1])
+            canvas.polyline(_spring_points(a, c, amplitude=max(3.0, 0.035 * s)), SPRING, 2.0)
+    # contact forces
+    vertices = np.asarray(vertices, float)
+    forces = np.asarray(contact_forces, float)
+    for (vx, vy), (ft, fn) in zip(vertices, forces):
+        if not (np.isfinite(fn) and np.isfinite(ft)) or fn <= 0.0:
+            continue
+        a = px(vx, max(vy, 0.0))
+        canvas.arrow(a[0], a[1], a[0] + force_px_per_n * ft, a[1] - force_px_per_n * fn, FORCE, 2.0)
+    for vx, vy in vertices:
+        a = px(vx, vy)
+        canvas.disk(a[0], a[1], 2.0, TEXT)
+
+    # head-up display
+    canvas.text(6, 6, f"T {hud.time_s:5.2f} S   V {hud.speed_m_s:+.2f} M/S   A {hud.stump_accel_g:+.1f} G", TEXT, 2)
+    _bar(canvas, 6, 22, 90, 9, hud.beta, hud.beta_command, BAR_BETA, "B", f"{hud.beta_n_s_m:5.0f} NS/M")
+    _bar(canvas, 6, 36, 90, 9, hud.k, hud.k_command, BAR_K, "K", f"{hud.k_n_m / 1000.0:5.1f} KN/M")
+    y = 50
+    for line in hud.extra:
+        canvas.text(6, y, str(line), TEXT, 2)
+        y += 14
+    if hud.fell:
+        canvas.text(W - 60, 6, "FELL", ALERT, 3)
+    if hud.message:
+        canvas.text(6, H - 14, hud.message[:W // 8], ALERT, 2)
+    return canvas.image
+
+
+def _display_available() -> bool:
+    if sys.platform.startswith(("win", "darwin")):
+        return True
+    return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
+
+
+class HumanViewer:
+    """Shows frames in an interactive matplotlib window; without a display it warns once and
+    does nothing (so ``render_mode="human"`` never breaks a headless run)."""
+
+    def __init__(self, fps: float = 100.0, title: str = "ProsthesisWalk"):
+        self.fps = float(fps)
+        self.title = title
+        self._fig = self._im = None
+        self._plt = None
+        self._disabled = False
+
+    def show(self, frame: np.ndarray) -> None:
+        if self._disabled:
+            return
+        if self._fig is None:
+            if not _display_available():
+                self._disable("no display found (DISPLAY/WAYLAND_DISPLAY unset)")
+                return
+            try:
+                import matplotlib
+
+                if matplotlib.get_backend().lower() in ("agg", "pdf", "ps", "svg", "cairo", "template"):
+                    try:
+                        matplotlib.use("TkAgg", force=True)
+                    except Exception:  # noqa: BLE001 - any backend failure means no window
+                        pass
+                import matplotlib.pyplot as plt
+
+                if matplotlib.get_backend().lower() in ("agg", "pdf", "ps", "svg", "cairo", "template"):
+                    self._disable(f"matplotlib has no interactive backend ({matplotlib.get_backend()})")
+                    return
+                plt.ion()
+                self._plt = plt
+                self._fig, ax = plt.subplots(num=self.title)
+                ax.set_axis_off()
+                self._im = ax.imshow(frame)
+                self._fig.tight_layout()
+            except Exception as exc:  # noqa: BLE001
+                self._disable(f"cannot open a matplotlib window: {exc}")
+                return
+        self._im.set_data(frame)
+        self._fig.canvas.draw_idle()
+        self._plt.pause(max(1e-3, 1.0 / self.fps))
+
+    def _disable(self, why: str) -> None:
+        self._disabled = True
+        warnings.warn(f"render_mode='human': {why}; nothing is shown (use render_mode='rgb_array')",
+                      RuntimeWarning, stacklevel=3)
+
+    def close(self) -> None:
+        if self._fig is not None and self._plt is not None:
+            self._plt.close(self._fig)
+        self._fig = self._im = None

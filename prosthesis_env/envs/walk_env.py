@@ -1,0 +1,925 @@
+"""``ProsthesisWalk-v0``: set the MR damper of an above-knee prosthesis while the patient walks."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import os
+import time
+from typing import Any, Mapping, Optional
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from prosthesis_env.devices.mr_damper import MRDamperParams
+from prosthesis_env.gait.controller import S_CONTACT_L, S_CONTACT_R, S_NEVENTS, S_STANCE, S_T, S_VCOM
+from prosthesis_env.gait.metrics import clean_events, gait_metrics, step_table, symmetry_index
+from prosthesis_env.gait.walk_kernel import SIG
+from prosthesis_env.gait.walker import Walker, WalkConfig
+from prosthesis_env.model.biped import IDX
+from prosthesis_env.model.config import ConfigError, apply_overrides, load_yaml
+from prosthesis_env.physics.backend import PhysicsError, available_backends
+
+__all__ = [
+    "ProsthesisWalkEnv",
+    "ACTION_MODES",
+    "OBSERVATION_NAMES",
+    "RANDOMIZE_KEYS",
+    "GAIT_METRIC_KEYS",
+    "bench_walk_env",
+    "bench_mujoco_walker2d",
+]
+
+ACTION_MODES = ("damping", "stiffness", "both")
+
+#: The seven joints in the observation, in order (MODEL.md §2: q1 … q7).
+JOINTS = ("hip_r", "pylon", "knee_r", "ankle_r", "hip_l", "knee_l", "ankle_l")
+
+#: Names of the observation entries, in order (see the class docstring for units and bounds).
+OBSERVATION_NAMES = (
+    ("pelvis_pitch", "pelvis_pitch_rate", "pelvis_vertical_velocity", "pelvis_forward_velocity")
+    + tuple(f"q_{j}" for j in JOINTS)
+    + tuple(f"v_{j}" for j in JOINTS)
+    + ("pylon_compression", "pylon_compression_rate", "stump_accel_axial_g",
+       "prosthetic_contact", "sound_contact", "prosthetic_stance", "step_phase",
+       "beta", "beta_command", "k", "k_command")
+)
+
+#: Domain-randomisation keys: patient keys rebuild the walker, device keys only re-size the damper.
+PATIENT_KEYS = {
+    "mass_kg": "biped.patient.mass_kg",
+    "height_m": "biped.patient.height_m",
+    "friction": "biped.contact.mu",
+}
+DEVICE_KEYS = ("beta_scale", "tau_s")
+RANDOMIZE_KEYS = tuple(PATIENT_KEYS) + DEVICE_KEYS
+
+#: Keys of ``info["gait_metrics"]`` that are always present (NaN until they can be computed).
+GAIT_METRIC_KEYS = ("distance_m", "speed_m_s", "peak_stump_decel_g_mean", "step_length_si", "step_time_si")
+
+_G = 9.81
+_COL = {name: i for i, name in enumerate(SIG)}
+_DEFAULT_RECORD_S = 60.0
+_SI_CLIP = 2.0  # |SI| of positive quantities never exceeds 2
+
+
+class ProsthesisWalkEnv(gym.Env):
+    r"""
+    ## Description
+
+    The patient of Bravo & Rengifo (2014, §4; ``MODEL.md`` §2, §5) walks: a planar biped of 10
+    coordinates (floating base, pelvis pitch, sound hip/knee/ankle, a residual-limb hip, the
+    prosthesis spring–damper q2 along the thigh, prosthetic knee and ankle) on the in-house
+    velocity–impulse LCP stepper at 1 ms, under its own SIMBICON-style gait controller
+    (:class:`~prosthesis_env.gait.walker.Walker`, all in one compiled loop).  The agent is the
+    prosthesis: every control period (10 ms) it commands the semi-active magnetorheological (MR)
+    damper in the pylon, its damping β (and/or a variable stiffness k), to cushion each heel strike
+    (the stump should not be decelerated hard: stump oedema, discomfort) while keeping the gait
+    symmetric and the patient walking at the target speed.  The damper
+    (:mod:`prosthesis_env.devices.mr_damper`) is bounded — β in [β_min, β_max] sized for the
+    patient's design load by :meth:`MRDamperParams.for_load` — and follows its command through a
+    first-order lag (τ = 15 ms), k through a rate limit, both advanced inside the physics sub-steps;
+    it only dissipates (β ≥ 0).  The stump is measured like an accelerometer in the socket would
+    be: a finite difference of the socket point's velocity at 1 kHz through a 30 Hz 2nd-order
+    Butterworth low-pass, along the pylon (the walker's ``acc_axial`` signal).
+
+    ## Action Space
+
+    ``Box(-1, 1, (n,), float32)``; ``n = 1`` for ``action_mode="damping"`` (default) or
+    ``"stiffness"``, ``n = 2`` for ``"both"``.  Each entry maps linearly, −1 → minimum, +1 →
+    maximum (outside [−1, 1] is clipped; NaN or inf raises ``ValueError``):
+
+    | Num | Action                                   | Control Min | Control Max | Maps to       | Unit  |
+    |-----|------------------------------------------|-------------|-------------|---------------|-------|
+    | 0   | damping command β* (``damping``, ``both``) | -1        | 1           | β_min … β_max | N·s/m |
+    | 0   | stiffness command k* (``stiffness``)     | -1          | 1           | k_min … k_max | N/m   |
+    | 1   | stiffness command k* (``both``)          | -1          | 1           | k_min … k_max | N/m   |
+
+    β_max = ``beta_max_factor`` (2.5) × the paper's §3.4 design β for the design load
+    m1 = ``biped.design_load_kg`` (40 kg for the 75 kg default patient: β_d ≈ 1 023 N·s/m, so
+    β ∈ [256, 2 557] and β_d is action ≈ −1/3), β_min = β_max / ``on_off_ratio`` (10);
+    [k_min, k_max] = ``stiffness_range`` (0.5, 2) × the design k (13 080 N/m by default).  In
+    ``"damping"`` mode k stays at the design value, in ``"stiffness"`` mode β does.
+
+    ## Observation Space
+
+    ``Box(low, high, (29,), float32)``: every entry is clipped to its bounds and is never NaN
+    (after a physics failure the last valid observation is returned).  No absolute x position.
+
+    | Num   | Observation                                                           | Min  | Max  | Unit  |
+    |-------|-----------------------------------------------------------------------|------|------|-------|
+    | 0     | pelvis pitch q0 (CCW +, forward lean −)                               | -π   | π    | rad   |
+    | 1     | pelvis pitch rate                                                     | -50  | 50   | rad/s |
+    | 2     | pelvis (hip frame) vertical velocity                                  | -10  | 10   | m/s   |
+    | 3     | pelvis (hip frame) forward velocity                                   | -10  | 10   | m/s   |
+    | 4     | hip_r angle (stump, flexion +)                                        | -π   | π    | rad   |
+    | 5     | pylon q2: spring length, stump to prosthesis                          | 0    | 1    | m     |
+    | 6     | knee_r angle (prosthetic, flexion −)                                  | -π   | π    | rad   |
+    | 7     | ankle_r angle (prosthetic, dorsiflexion +)                            | -π   | π    | rad   |
+    | 8     | hip_l angle (sound)                                                   | -π   | π    | rad   |
+    | 9     | knee_l angle (sound)                                                  | -π   | π    | rad   |
+    | 10    | ankle_l angle (sound)                                                 | -π   | π    | rad   |
+    | 11–17 | velocities of entries 4–10, same order (pylon: m/s, ±10)              | -50  | 50   | rad/s |
+    | 18    | pylon compression (l0 − q2) / l0                                      | -1   | 1    | –     |
+    | 19    | compression rate −q2' / l0                                            | -100 | 100  | 1/s   |
+    | 20    | stump acceleration along the pylon, filtered (deceleration of the stump +) | -50 | 50 | g   |
+    | 21    | prosthetic (right) foot in contact                                    | 0    | 1    | –     |
+    | 22    | sound (left) foot in contact                                          | 0    | 1    | –     |
+    | 23    | gait phase: the gait controller has the prosthetic leg in stance      | 0    | 1    | –     |
+    | 24    | gait phase: time in the current step / nominal step time              | 0    | 5    | –     |
+    | 25    | current β normalised to the device: 2 (β − β_min)/(β_max − β_min) − 1 | -3   | 3    | –     |
+    | 26    | commanded β*, normalised the same way                                 | -3   | 3    | –     |
+    | 27    | current k normalised over [k_min, k_max]                              | -3   | 3    | –     |
+    | 28    | commanded k*, normalised the same way                                 | -3   | 3    | –     |
+
+    ## Rewards
+
+    Per control step, with N the physics sub-steps taken, ``a_f`` the filtered axial stump
+    acceleration (g, deceleration +, the walker's ``acc_axial`` of each sub-step), v̄ the mean
+    forward speed of the centre of mass over the period and ``x⁺ = max(x, 0)``:
+
+        reward = reward_alive + reward_speed + reward_deceleration + reward_asymmetry
+                 + reward_impedance_rate + reward_failure
+
+    - ``reward_alive = alive_weight`` (0 on the step that falls or fails);
+    - ``reward_speed = -speed_weight · (v̄ - target_speed)²``;
+    - ``reward_deceleration = -deceleration_weight · (1/N) Σ (a_f - comfort_decel_g)⁺²``;
+    - ``reward_asymmetry = -asymmetry_weight · (|SI_length| + |SI_time|)`` on a step in which a
+      heel strike of either foot is detected (debounced like the gait metrics,
+      :func:`~prosthesis_env.gait.metrics.clean_events`), else 0; the symmetry indices
+      SI = (X_R − X_L) / (0.5 (X_R + X_L)) use the means of the last two steps of each side
+      (step length: heel-strike x minus the other foot's previous one; step time likewise), each
+      clipped to |SI| ≤ 2; no penalty until both sides have a step;
+    - ``reward_impedance_rate = -impedance_rate_weight · mean_i (a_i - a_prev,i)²`` on the
+      (clipped) actions, ``a_prev`` at reset: the action of the design impedance;
+    - ``reward_failure = -failure_penalty`` on a fall or a physics failure, else 0.
+
+    Each term is in ``info`` under its name; their sum is the reward.  Defaults: alive 1.0,
+    speed 1.0 per (m/s)², deceleration 1.0 per g² above 1.5 g, asymmetry 5.0 per unit of SI,
+    impedance rate 0.1, failure 50.
+
+    ## Starting State
+
+    The walker's :meth:`~prosthesis_env.gait.walker.Walker.initial_state`: sound (left) foot in
+    mid-stance on the ground, prosthetic leg in mid-swing, the body moving at
+    ``config.start_speed``; every joint angle gets uniform noise of ±``reset_angle_noise`` rad and
+    the speed ±``reset_speed_noise`` (a fraction), drawn from ``self.np_random``.  The damper
+    starts at the design impedance (k_d, β_d clipped to the device range).  With ``randomize``
+    ranges, each reset first draws the patient (mass, height, friction: the walker is rebuilt only
+    when the patient changes) and the device (β range scale, lag) uniformly, in a fixed order;
+    ``reset(options={key: value})`` fixes any of those keys for the episode.
+
+    ## Episode End
+
+    ### Termination
+    - the patient falls (pelvis below ``fall_height_fraction`` of the leg length or the trunk
+      pitched more than 1 rad): ``info["fell"] = True``;
+    - the physics fails (:class:`~prosthesis_env.physics.backend.PhysicsError`):
+      ``info["physics_error"]`` holds the message (else ``None``); ``step`` never raises it.
+
+    ### Truncation
+    ``step`` returns ``truncated=False``; the registration's ``TimeLimit`` of 2000 steps (20 s at
+    the default control period) truncates.
+
+    ### Gait metrics
+    ``info["gait_metrics"]`` holds :func:`~prosthesis_env.gait.metrics.gait_metrics` of the
+    episode so far (from ``metrics_warmup_s``), always with the keys ``GAIT_METRIC_KEYS``
+    (``distance_m``, ``speed_m_s``, ``peak_stump_decel_g_mean``, ``step_length_si``,
+    ``step_time_si``; NaN until defined) plus ``seconds`` and ``fell``.  It is recomputed (a few
+    ms) every ``metrics_every`` steps, on termination, and on the step where the registration's
+    time limit (``self.spec.max_episode_steps``) truncates, so the last ``info`` of an episode always
+    carries the final figures; in between it is the last computed dict
+    (``info["gait_metrics_time_s"]`` says when).  :meth:`gait_metrics` computes it on demand.
+    The record buffer holds ``record_seconds`` of signals (default: the time limit + 1 s, or
+    60 s); beyond it the metrics cover the first ``record_seconds``.
+
+    ## Arguments
+
+    ``gymnasium.make("prosthesis_env:ProsthesisWalk-v0", **kwargs)``:
+
+    | Parameter               | Type                         | Default          | Description |
+    |-------------------------|------------------------------|------------------|-------------|
+    | `action_mode`           | str                          | `"damping"`      | `"damping"` (β), `"stiffness"` (k) or `"both"` |
+    | `config`                | str \| dict \| WalkConfig \| None | `None`      | walk config: a YAML path (built-in defaults, then the file), a mapping of WalkConfig fields (nested or dotted, applied on top of the default), or a WalkConfig; None: `configs/gait/default.yaml` when it exists, else the built-in defaults. A top-level `randomize:` mapping is taken as the `randomize` argument |
+    | `backend`               | str                          | `"lcp"`          | physics backend; the compiled walking loop runs on `"lcp"` only (`"pybullet"` raises NotImplementedError) |
+    | `target_speed`          | float \| None                | `None`           | m/s, the speed reward's target; None: the gait controller's `gait.v_target` |
+    | `alive_weight`          | float                        | `1.0`            | per step |
+    | `speed_weight`          | float                        | `1.0`            | per (m/s)² |
+    | `deceleration_weight`   | float                        | `1.0`            | per g² |
+    | `comfort_decel_g`       | float                        | `1.5`            | g, stump deceleration above this is penalised |
+    | `asymmetry_weight`      | float                        | `5.0`            | per unit of \|SI\|, at each heel strike |
+    | `impedance_rate_weight` | float                        | `0.1`            | per unit² of action change |
+    | `failure_penalty`       | float                        | `50.0`           | once, on a fall or physics failure |
+    | `stiffness_range`       | (float, float)               | `(0.5, 2.0)`     | k_min, k_max as factors of the design k |
+    | `beta_max_factor`       | float                        | `2.5`            | β_max / design β |
+    | `on_off_ratio`          | float                        | `10.0`           | β_max / β_min |
+    | `damper_tau_s`          | float                        | `0.015`          | s, MR damper lag time constant |
+    | `k_rate_limit`          | float \| None                | `None`           | N/m/s, largest rate of change of k; None: instant |
+    | `reset_angle_noise`     | float                        | `0.01`           | rad, uniform noise on the initial joint angles |
+    | `reset_speed_noise`     | float                        | `0.02`           | fraction, uniform noise on the initial speed |
+    | `randomize`             | dict \| None                 | `None` (off)     | uniform ranges `[lo, hi]`: patient `mass_kg`, `height_m`, `friction`; device `beta_scale` (β range factor), `tau_s` (lag, s) |
+    | `metrics_every`         | int                          | `500`            | steps between refreshes of `info["gait_metrics"]` |
+    | `metrics_warmup_s`      | float                        | `0.0`            | s, the metrics start here |
+    | `record_seconds`        | float \| None                | `None`           | s of signals kept for the metrics (see above) |
+    | `render_mode`           | str \| None                  | `None`           | `"rgb_array"` (numpy frames) or `"human"` (matplotlib window) |
+    | `render_width`, `render_height` | int                  | `400`, `300`     | frame size in pixels |
+
+    ## Version History
+
+    * v0: initial version (walking biped on the LCP stepper with its gait controller; MR damper
+      β and/or k with lag and rate limit; rewards for speed, stump deceleration, asymmetry).
+    """
+
+    metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 100}
+
+    def __init__(
+        self,
+        action_mode: str = "damping",
+        config: Any = None,
+        backend: str = "lcp",
+        target_speed: Optional[float] = None,
+        alive_weight: float = 1.0,
+        speed_weight: float = 1.0,
+        deceleration_weight: float = 1.0,
+        comfort_decel_g: float = 1.5,
+        asymmetry_weight: float = 5.0,
+        impedance_rate_weight: float = 0.1,
+        failure_penalty: float = 50.0,
+        stiffness_range: tuple[float, float] = (0.5, 2.0),
+        beta_max_factor: float = 2.5,
+        on_off_ratio: float = 10.0,
+        damper_tau_s: float = 0.015,
+        k_rate_limit: Optional[float] = None,
+        reset_angle_noise: float = 0.01,
+        reset_speed_noise: float = 0.02,
+        randomize: Optional[Mapping[str, Any]] = None,
+        metrics_every: int = 500,
+        metrics_warmup_s: float = 0.0,
+        record_seconds: Optional[float] = None,
+        render_mode: Optional[str] = None,
+        render_width: int = 400,
+        render_height: int = 300,
+    ):
+        if action_mode not in ACTION_MODES:
+            raise ValueError(f"action_mode: choose one of {ACTION_MODES}, got {action_mode!r}")
+        if backend not in available_backends():
+            raise ValueError(f"backend: unknown {backend!r}; choose one of {sorted(available_backends())}")
+        if backend != "lcp":
+            raise NotImplementedError(
+                f"backend={backend!r}: ProsthesisWalk runs its gait controller inside the compiled "
+                "walking loop of the in-house LCP stepper, which only backend='lcp' provides; the "
+                f"{backend!r} backend serves cross-checks of the dynamics (prosthesis_env.physics)"
+            )
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"render_mode: choose one of {self.metadata['render_modes']} or None, got {render_mode!r}")
+        self.action_mode = action_mode
+        self.backend = backend
+        self.render_mode = render_mode
+        self.config, cfg_randomize = _load_config(config)
+        self.target_speed = None if target_speed is None else _finite("target_speed", target_speed)
+        self.alive_weight = _finite("alive_weight", alive_weight)
+        self.speed_weight = _nonnegative("speed_weight", speed_weight)
+        self.deceleration_weight = _nonnegative("deceleration_weight", deceleration_weight)
+        self.comfort_decel_g = _finite("comfort_decel_g", comfort_decel_g)
+        self.asymmetry_weight = _nonnegative("asymmetry_weight", asymmetry_weight)
+        self.impedance_rate_weight = _nonnegative("impedance_rate_weight", impedance_rate_weight)
+        self.failure_penalty = _nonnegative("failure_penalty", failure_penalty)
+        self.stiffness_range = _range("stiffness_range", stiffness_range, lower=0.0, distinct=True)
+        self.beta_max_factor = _positive("beta_max_factor", beta_max_factor)
+        self.on_off_ratio = _positive("on_off_ratio", on_off_ratio)
+        if self.on_off_ratio <= 1.0:
+            raise ValueError(f"on_off_ratio: must be > 1, got {on_off_ratio!r}")
+        self.damper_tau_s = _nonnegative("damper_tau_s", damper_tau_s)
+        self.k_rate_limit = None if k_rate_limit is None else _positive("k_rate_limit", k_rate_limit)
+        self.reset_angle_noise = _nonnegative("reset_angle_noise", reset_angle_noise)
+        self.reset_speed_noise = _nonnegative("reset_speed_noise", reset_speed_noise)
+        self.randomize = _randomize_ranges(randomize if randomize is not None else cfg_randomize)
+        if isinstance(metrics_every, bool) or not isinstance(metrics_every, (int, np.integer)) or metrics_every < 1:
+            raise ValueError(f"metrics_every: expected an int >= 1, got {metrics_every!r}")
+        self.metrics_every = int(metrics_every)
+        self.metrics_warmup_s = _nonnegative("metrics_warmup_s", metrics_warmup_s)
+        self.record_seconds = None if record_seconds is None else _positive("record_seconds", record_seconds)
+        self.render_width, self.render_height = int(render_width), int(render_height)
+        self.control_dt = float(self.config.control_dt)
+
+        n_act = 2 if action_mode == "both" else 1
+        self.action_space = spaces.Box(-1.0, 1.0, shape=(n_act,), dtype=np.float32)
+        pi = math.pi
+        ang = [-pi, 0.0, -pi, -pi, -pi, -pi, -pi], [pi, 1.0, pi, pi, pi, pi, pi]
+        vel = [-50.0, -10.0, -50.0, -50.0, -50.0, -50.0, -50.0], [50.0, 10.0, 50.0, 50.0, 50.0, 50.0, 50.0]
+        self._obs_low = np.array([-pi, -50, -10, -10] + ang[0] + vel[0] + [-1, -100, -50, 0, 0, 0, 0, -3, -3, -3, -3],
+                                 dtype=np.float32)
+        self._obs_high = np.array([pi, 50, 10, 10] + ang[1] + vel[1] + [1, 100, 50, 1, 1, 1, 5, 3, 3, 3, 3],
+                                  dtype=np.float32)
+        assert self._obs_low.shape == (len(OBSERVATION_NAMES),)
+        self.observation_space = spaces.Box(self._obs_low, self._obs_high, dtype=np.float32)
+
+        # episode state (set by reset)
+        self._walker: Optional[Walker] = None
+        self._episode_config: Optional[WalkConfig] = None
+        self._damper: Optional[MRDamperParams] = None
+        self._episode_draw: dict[str, float] = {}
+        self._k_range = (0.0, 1.0)
+        self._k_hold = self._beta_hold = 0.0
+        self._k_cmd = self._beta_cmd = 0.0
+        self._v_target = 0.0
+        self._step_time = 1.0
+        self._prev_action = np.zeros(n_act)
+        self._last_obs = np.zeros(len(OBSERVATION_NAMES), dtype=np.float32)
+        self._steps = 0
+        self._n_events_seen = 0
+        self._last_hs_time = -math.inf
+        self._si = (None, None)
+        self._metrics: dict[str, Any] = {}
+        self._metrics_time = None
+        self._done = False
+        self._walker_record_s: Optional[float] = None
+        self._canvas = None
+        self._viewer = None
+
+    # ---- gymnasium API -------------------------------------------------------------------------
+
+    def reset(self, *, seed: Optional[int] = None, options: Optional[dict] = None):
+        super().reset(seed=seed)
+        options = dict(options or {})
+        unknown = set(options) - set(RANDOMIZE_KEYS)
+        if unknown:
+            raise ValueError(f"reset options: unknown {sorted(unknown)} (known: {', '.join(RANDOMIZE_KEYS)})")
+        draw = {key: float(self.np_random.uniform(*self.randomize[key]))
+                for key in RANDOMIZE_KEYS if key in self.randomize}
+        for key, value in options.items():
+            draw[key] = _finite(key, value)
+        patient = {PATIENT_KEYS[k]: v for k, v in draw.items() if k in PATIENT_KEYS}
+        cfg = apply_overrides(self.config, patient) if patient else self.config
+        record_s = self._record_seconds()
+        w = self._walker
+        if w is None or w.config != cfg or self._walker_record_s != record_s:
+            w = Walker(cfg, record=True, max_seconds=record_s)
+            self._walker_record_s = record_s
+        self._walker = w
+        self._episode_config = cfg
+        self._episode_draw = draw
+        b = cfg.biped
+        dp = MRDamperParams.for_load(
+            b.design_load_kg, b.prosthesis.rest_length_m, b.gravity,
+            beta_max_factor=self.beta_max_factor, on_off_ratio=self.on_off_ratio,
+            tau_s=draw.get("tau_s", self.damper_tau_s),
+            k_min=self.stiffness_range[0] * w.k_design, k_max=self.stiffness_range[1] * w.k_design,
+            k_rate_limit=self.k_rate_limit,
+        )
+        if "beta_scale" in draw:
+            s = _positive("beta_scale", draw["beta_scale"])
+            dp = dataclasses.replace(dp, beta_min=s * dp.beta_min, beta_max=s * dp.beta_max)
+        if "tau_s" in draw:
+            _nonnegative("tau_s", draw["tau_s"])
+        self._damper = dp
+        self._k_range = (dp.k_min, dp.k_max)
+        self._k_hold = float(w.k_design)
+        self._beta_hold = float(min(max(w.beta_design, dp.beta_min), dp.beta_max))
+        self._k_cmd, self._beta_cmd = self._k_hold, self._beta_hold
+        self._v_target = float(cfg.gait.v_target if self.target_speed is None else self.target_speed)
+        self._step_time = float(cfg.gait.step_time)
+
+        w.reset(rng=self.np_random, angle_noise=self.reset_angle_noise, speed_noise=self.reset_speed_noise)
+        _start_device(w, self._k_hold, self._beta_hold)
+        self._prev_action = self._action_of_commands()
+        self._steps = 0
+        self._n_events_seen = int(w.cs[S_NEVENTS])
+        self._last_hs_time = -math.inf
+        self._si = (None, None)
+        self._metrics = _empty_metrics()
+        self._metrics_time = None
+        self._done = False
+        obs = self._observation()
+        self._last_obs = obs.copy()
+        info = {
+            "patient_mass_kg": float(b.patient.mass_kg),
+            "patient_height_m": float(b.patient.height_m),
+            "design_load_kg": float(b.design_load_kg),
+            "beta_range_n_s_m": (float(dp.beta_min), float(dp.beta_max)),
+            "k_range_n_m": (float(dp.k_min), float(dp.k_max)),
+            "damper_tau_s": float(dp.tau_s),
+            "target_speed_m_s": self._v_target,
+            "randomized": dict(draw),
+        }
+        if self.render_mode == "human":
+            self.render()
+        return obs, info
+
+    def step(self, action):
+        w = self._walker
+        if w is None:
+            raise RuntimeError("ProsthesisWalk: call reset() before step()")
+        a = self._check_action(action)
+        dp = self._damper
+        if self.action_mode == "damping":
+            self._beta_cmd = _to_value(a[0], dp.beta_min, dp.beta_max)
+            self._k_cmd = self._k_hold
+        elif self.action_mode == "stiffness":
+            self._k_cmd = _to_value(a[0], dp.k_min, dp.k_max)
+            self._beta_cmd = self._beta_hold
+        else:
+            self._beta_cmd = _to_value(a[0], dp.beta_min, dp.beta_max)
+            self._k_cmd = _to_value(a[1], dp.k_min, dp.k_max)
+        physics_error = None
+        try:
+            alive = w.step(self._k_cmd, self._beta_cmd, damper_tau=dp.tau_s,
+                           k_rate=np.inf if dp.k_rate_limit is None else dp.k_rate_limit)
+        except PhysicsError as exc:
+            physics_error = str(exc)
+            alive = False
+        self._steps += 1
+        fell = bool(w.fell)
+        failed = fell or physics_error is not None
+        sig = getattr(w, "last_sig", None)
+        n = 0 if sig is None else len(sig)
+        if n:
+            acc_g = sig[:, _COL["acc_axial"]] * (1.0 / _G)
+            excess = np.maximum(acc_g - self.comfort_decel_g, 0.0)
+            decel = float(np.dot(excess, excess)) / n
+            speed = float(np.add.reduce(sig[:, _COL["com_vx"]])) / n
+            peak = float(acc_g.max())
+        else:
+            decel, speed, peak = 0.0, float(w.cs[S_VCOM]) if np.isfinite(w.cs[S_VCOM]) else 0.0, 0.0
+        hs_side, si = self._heel_strike()
+        asym = 0.0
+        if si is not None:
+            asym = abs(si[0]) + abs(si[1])
+        rewards = {
+            "reward_alive": 0.0 if failed else self.alive_weight,
+            "reward_speed": -self.speed_weight * (speed - self._v_target) ** 2 if np.isfinite(speed) else 0.0,
+            "reward_deceleration": -self.deceleration_weight * decel,
+            "reward_asymmetry": -self.asymmetry_weight * asym,
+            "reward_impedance_rate": -self.impedance_rate_weight * _mean_sq(a - self._prev_action),
+            "reward_failure": -self.failure_penalty if failed else 0.0,
+        }
+        reward = float(sum(rewards.values()))
+        self._prev_action = a
+        if physics_error is None:
+            obs = self._observation()
+            self._last_obs = obs.copy()
+        else:
+            obs = self._last_obs.copy()
+        terminated = bool(failed or not alive)
+        self._done = terminated
+        limit = getattr(self.spec, "max_episode_steps", None) if self.spec is not None else None
+        if terminated or self._steps % self.metrics_every == 0 or (limit is not None and self._steps >= limit):
+            self._refresh_metrics()
+        k_now, b_now = self._device_now()
+        info: dict[str, Any] = dict(rewards)
+        info.update(
+            fell=fell,
+            physics_error=physics_error,
+            time_s=float(w.time),
+            speed_m_s=speed,
+            target_speed_m_s=self._v_target,
+            stump_decel_g=peak,
+            beta_n_s_m=float(b_now),
+            k_n_m=float(k_now),
+            beta_command_n_s_m=self._beta_cmd,
+            k_command_n_m=self._k_cmd,
+            heel_strike=hs_side,
+            step_length_si=self._si[0],
+            step_time_si=self._si[1],
+            gait_metrics=_copy_metrics(self._metrics),
+            gait_metrics_time_s=self._metrics_time,
+        )
+        if self.render_mode == "human":
+            self.render()
+        return obs, reward, terminated, False, info
+
+    def render(self):
+        if self.render_mode is None:
+            gym.logger.warn("ProsthesisWalk.render() called with render_mode=None; pass render_mode='rgb_array' or 'human'")
+            return None
+        frame = self._frame()
+        if self.render_mode == "rgb_array":
+            return frame
+        if self._viewer is None:
+            from .render import HumanViewer
+
+            self._viewer = HumanViewer(fps=self.metadata["render_fps"])
+        self._viewer.show(frame)
+        return None
+
+    def close(self):
+        if self._viewer is not None:
+            self._viewer.close()
+            self._viewer = None
+
+    # ---- public helpers ------------------------------------------------------------------------
+
+    @property
+    def walker(self) -> Optional[Walker]:
+        """The walking patient of the current episode (None before the first reset)."""
+        return self._walker
+
+    @property
+    def damper_params(self) -> Optional[MRDamperParams]:
+        """The MR damper of the current episode (bounds, lag, k range)."""
+        return self._damper
+
+    def gait_metrics(self) -> dict:
+        """:func:`~prosthesis_env.gait.metrics.gait_metrics` of the episode so far, computed now."""
+        if self._walker is None:
+            return _empty_metrics()
+        self._refresh_metrics()
+        return _copy_metrics(self._metrics)
+
+    # ---- internals -----------------------------------------------------------------------------
+
+    def _record_seconds(self) -> float:
+        if self.record_seconds is not None:
+            return self.record_seconds
+        limit = getattr(self.spec, "max_episode_steps", None) if self.spec is not None else None
+        if limit:
+            return float(limit) * self.control_dt + 1.0
+        return _DEFAULT_RECORD_S
+
+    def _check_action(self, action) -> np.ndarray:
+        try:
+            a = np.array(action, dtype=np.float64).reshape(-1)
+        except (TypeError, ValueError):
+            raise ValueError(
+                f"ProsthesisWalk: action must be an array of shape {self.action_space.shape} in [-1, 1], "
+                f"got {action!r}"
+            ) from None
+        n = self.action_space.shape[0]
+        if a.size != n:
+            raise ValueError(
+                f"ProsthesisWalk: action must have shape {self.action_space.shape} "
+                f"(action_mode={self.action_mode!r}), got shape {np.shape(action)}"
+            )
+        for x in a:
+            if not math.isfinite(x):
+                raise ValueError(f"ProsthesisWalk: action must be finite (numbers in [-1, 1]), got {a.tolist()!r}")
+        np.clip(a, -1.0, 1.0, out=a)
+        return a
+
+    def _norm_beta(self, beta: float) -> float:
+        lo, hi = self._damper.beta_min, self._damper.beta_max
+        return 2.0 * (beta - lo) / (hi - lo) - 1.0
+
+    def _norm_k(self, k: float) -> float:
+        lo, hi = self._k_range
+        return 2.0 * (k - lo) / (hi - lo) - 1.0
+
+    def _action_of_commands(self) -> np.ndarray:
+        if self.action_mode == "damping":
+            a = [self._norm_beta(self._beta_cmd)]
+        elif self.action_mode == "stiffness":
+            a = [self._norm_k(self._k_cmd)]
+        else:
+            a = [self._norm_beta(self._beta_cmd), self._norm_k(self._k_cmd)]
+        return np.clip(np.array(a, dtype=np.float64), -1.0, 1.0)
+
+    def _device_now(self):
+        w = self._walker
+        if getattr(w, "_dev_started", True):
+            return w.device_state
+        return self._k_cmd, self._beta_cmd
+
+    def _observation(self) -> np.ndarray:
+        w = self._walker
+        sim, cs = w.sim, w.cs
+        rest = w.rest
+        sig = getattr(w, "last_sig", None)
+        acc = sig[-1, _COL["acc_axial"]] / _G if sig is not None and len(sig) else 0.0
+        k_now, b_now = self._device_now()
+        obs = np.empty(len(OBSERVATION_NAMES), dtype=np.float64)
+        obs[:18] = np.concatenate((sim.q, sim.v))[_QV_IDX]
+        obs[18:] = (
+            (rest - sim.q[_PYL]) / rest,
+            -sim.v[_PYL] / rest,
+            acc,
+            cs[S_CONTACT_R],
+            cs[S_CONTACT_L],
+            1.0 if cs[S_STANCE] == 0 else 0.0,
+            cs[S_T] / self._step_time,
+            self._norm_beta(b_now),
+            self._norm_beta(self._beta_cmd),
+            self._norm_k(k_now),
+            self._norm_k(self._k_cmd),
+        )
+        if not np.isfinite(obs).all():
+            obs = np.nan_to_num(obs, nan=0.0, posinf=0.0, neginf=0.0)
+        np.clip(obs, self._obs_low, self._obs_high, out=obs)
+        return obs.astype(np.float32)
+
+    def _heel_strike(self):
+        """(side name or None, (SI_length, SI_time) or None) for a heel strike new in this step."""
+        w = self._walker
+        ne = int(w.cs[S_NEVENTS])
+        if ne == self._n_events_seen:
+            return None, None
+        self._n_events_seen = ne
+        ev = w.events()[-48:]  # the recent contact transitions are enough for the last two steps
+        steps = step_table(clean_events(ev))
+        if not len(steps) or steps[-1, 0] <= self._last_hs_time:
+            return None, None
+        self._last_hs_time = float(steps[-1, 0])
+        side = "prosthetic" if steps[-1, 1] == 0 else "sound"
+        r, l = steps[steps[:, 1] == 0][-2:], steps[steps[:, 1] == 1][-2:]
+        if not len(r) or not len(l):
+            return side, None
+        si = []
+        for col in (2, 3):
+            x = symmetry_index(float(r[:, col].mean()), float(l[:, col].mean()))
+            si.append(float(np.clip(x, -_SI_CLIP, _SI_CLIP)) if np.isfinite(x) else _SI_CLIP)
+        self._si = (si[0], si[1])
+        return side, self._si
+
+    def _refresh_metrics(self) -> None:
+        w = self._walker
+        cfg = self._episode_config
+        m = _empty_metrics()
+        if w.time > 0.0:
+            m.update(gait_metrics(w.signals(), w.events(), cfg.biped.patient.mass_kg, t_start=self.metrics_warmup_s))
+        m["seconds"] = float(w.time)
+        m["fell"] = bool(w.fell)
+        m["_nested"] = tuple(k for k, v in m.items() if isinstance(v, dict))
+        self._metrics = m
+        self._metrics_time = float(w.time)
+
+    def _frame(self) -> np.ndarray:
+        w = self._walker
+        if w is None:
+            raise RuntimeError("ProsthesisWalk: call reset() before render()")
+        from .render import Canvas, HudState, draw_walker_frame
+
+        if self._canvas is None or self._canvas.image.shape[:2] != (self.render_height, self.render_width):
+            self._canvas = Canvas(self.render_width, self.render_height)
+        sim = w.sim
+        pn = getattr(w, "_pn", None)  # the walking loop's last sub-step impulses (N·s)
+        pt = getattr(w, "_pt", None)
+        if pn is None or pt is None:
+            pn, pt = sim.last_impulses
+        forces = np.column_stack([pt, pn]) / w.h
+        k_now, b_now = self._device_now()
+        last = self._last_obs
+        hud = HudState(
+            time_s=float(w.time), speed_m_s=float(w.cs[S_VCOM]) if np.isfinite(w.cs[S_VCOM]) else 0.0,
+            beta=float(last[25]), beta_command=float(last[26]), beta_n_s_m=float(b_now),
+            k=float(last[27]), k_command=float(last[28]), k_n_m=float(k_now),
+            stump_accel_g=float(last[20]), fell=bool(w.fell),
+            extra=[f"STANCE {'PROSTH' if last[23] > 0.5 else 'SOUND'}"],
+        )
+        pixels_per_m = 0.5 * self.render_height / max(self._episode_config.biped.patient.height_m, 1.0)
+        img = draw_walker_frame(self._canvas, w.model, sim.body_poses(), sim.vertex_positions(), forces, hud,
+                                pixels_per_m=pixels_per_m * 1.7)
+        return img.copy()
+
+    # ---- pickling: the config and the walker's state arrays, rebuilt on load -------------------
+
+    def __getstate__(self):
+        state = self.__dict__.copy()
+        state["_viewer"] = None
+        state["_canvas"] = None
+        w = state.pop("_walker")
+        state["_walker_snapshot"] = None if w is None else _walker_snapshot(w, self._walker_record_s)
+        return state
+
+    def __setstate__(self, state):
+        snap = state.pop("_walker_snapshot", None)
+        self.__dict__.update(state)
+        self._walker = None if snap is None else _walker_restore(snap)
+
+
+# ---- module helpers ------------------------------------------------------------------------------
+
+_JOINT_IDX = np.array([IDX[j] for j in JOINTS])
+_NQ = len(IDX)
+_PYL = IDX["pylon"]
+# entries 0-17 of the observation as indices into concatenate((q, v))
+_QV_IDX = np.concatenate((
+    [IDX["pelvis"], _NQ + IDX["pelvis"], _NQ + IDX["base_y"], _NQ + IDX["base_x"]],
+    _JOINT_IDX, _NQ + _JOINT_IDX,
+))
+
+
+def _empty_metrics() -> dict:
+    return {key: float("nan") for key in GAIT_METRIC_KEYS}
+
+
+def _mean_sq(x: np.ndarray) -> float:
+    return float(np.dot(x, x)) / len(x)
+
+
+def _to_value(a: float, lo: float, hi: float) -> float:
+    """:func:`~prosthesis_env.devices.mr_damper.action_to_value` for one clipped float (faster)."""
+    return float(lo + 0.5 * (a + 1.0) * (hi - lo))
+
+
+def _copy_metrics(m: dict) -> dict:
+    """A copy that shares no mutable object with ``m`` (infos of successive steps must not)."""
+    c = dict(m)
+    for k in m.get("_nested", ()):
+        c[k] = dict(m[k])
+    c.pop("_nested", None)
+    return c
+
+
+def _start_device(w: Walker, k0: float, beta0: float) -> None:
+    """Start the walker's device at (k0, beta0), so the first command is lagged like every other.
+
+    (The walker otherwise starts its device at the first command; it has no public setter.)
+    """
+    dev = getattr(w, "_dev", None)
+    if isinstance(dev, np.ndarray) and dev.shape[0] >= 4 and hasattr(w, "_dev_started"):
+        dev[0], dev[1], dev[2], dev[3] = k0, k0, beta0, beta0
+        w._dev_started = True
+
+
+def _load_config(config) -> tuple[WalkConfig, Mapping[str, Any]]:
+    """(WalkConfig, randomize mapping from the config or {}) from None, a path, a mapping or a WalkConfig."""
+    from prosthesis_env.commands.walk import default_walk_config_path
+
+    if isinstance(config, WalkConfig):
+        return config, {}
+    if config is None or isinstance(config, Mapping):
+        data = dict(config or {})
+        randomize = data.pop("randomize", None) or {}
+        return apply_overrides(WalkConfig.load(default_walk_config_path()), data), randomize
+    if isinstance(config, (str, os.PathLike)):
+        data = load_yaml(config)
+        randomize = data.pop("randomize", None) or {}
+        return apply_overrides(WalkConfig(), data), randomize
+    raise ConfigError(f"config: expected a YAML path, a mapping or a WalkConfig, got {type(config).__name__}")
+
+
+def _randomize_ranges(spec) -> dict[str, tuple[float, float]]:
+    if spec is None:
+        return {}
+    if not isinstance(spec, Mapping):
+        raise ValueError(f"randomize: expected a mapping of key -> [low, high], got {spec!r}")
+    out = {}
+    for key, rng in spec.items():
+        if key not in RANDOMIZE_KEYS:
+            raise ValueError(f"randomize: unknown key {key!r} (known: {', '.join(RANDOMIZE_KEYS)})")
+        lo, hi = _range(f"randomize.{key}", rng, lower=0.0 if key != "beta_scale" else 1e-12)
+        out[key] = (lo, hi)
+    return out
+
+
+def _walker_snapshot(w: Walker, max_seconds: float) -> dict:
+    """Everything of a walker needed to continue bit for bit: its config and its state arrays."""
+
+    def grab(obj, skip):
+        out = {}
+        for name, val in vars(obj).items():
+            if name in skip:
+                continue
+            if isinstance(val, np.ndarray):
+                if name == "_sig" and isinstance(getattr(obj, "_nrec", None), (int, np.integer)):
+                    val = val[: obj._nrec]  # only the recorded rows
+                out[name] = val.copy()
+            elif val is None or isinstance(val, (bool, int, float, str, np.generic)):
+                out[name] = val
+        return out
+
+    return {"config": w.config, "record": bool(getattr(w, "record", True)), "max_seconds": float(max_seconds),
+            "walker": grab(w, {"config", "model", "sim"}), "sim": grab(w.sim, {"model", "arrays"})}
+
+
+def _walker_restore(snap: dict) -> Walker:
+    w = Walker(snap["config"], record=snap["record"], max_seconds=snap["max_seconds"])
+
+    def put(obj, saved):
+        for name, val in saved.items():
+            cur = getattr(obj, name, None)
+            if (isinstance(val, np.ndarray) and isinstance(cur, np.ndarray) and cur.base is None
+                    and cur.dtype == val.dtype and cur.ndim == val.ndim
+                    and (cur.shape == val.shape or (cur.ndim >= 1 and cur.shape[1:] == val.shape[1:]
+                                                    and cur.shape[0] >= val.shape[0]))):
+                if cur.shape == val.shape:
+                    cur[...] = val
+                else:
+                    cur[: val.shape[0]] = val  # a record buffer kept only up to its recorded rows
+            else:
+                setattr(obj, name, val.copy() if isinstance(val, np.ndarray) else val)
+
+    put(w, snap["walker"])
+    put(w.sim, snap["sim"])
+    return w
+
+
+# ---- argument checks -----------------------------------------------------------------------------
+
+
+def _finite(name: str, value) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
+        raise ValueError(f"{name}: expected a number, got {value!r}")
+    value = float(value)
+    if not math.isfinite(value):
+        raise ValueError(f"{name}: must be finite, got {value!r}")
+    return value
+
+
+def _positive(name: str, value) -> float:
+    value = _finite(name, value)
+    if value <= 0.0:
+        raise ValueError(f"{name}: must be > 0, got {value!r}")
+    return value
+
+
+def _nonnegative(name: str, value) -> float:
+    value = _finite(name, value)
+    if value < 0.0:
+        raise ValueError(f"{name}: must be >= 0, got {value!r}")
+    return value
+
+
+def _range(name: str, value, *, lower: float, distinct: bool = False) -> tuple[float, float]:
+    try:
+        lo, hi = value
+    except (TypeError, ValueError):
+        raise ValueError(f"{name}: expected (low, high), got {value!r}") from None
+    lo, hi = _finite(f"{name}[0]", lo), _finite(f"{name}[1]", hi)
+    if lo < lower:
+        raise ValueError(f"{name}: low must be >= {lower:g}, got {lo!r}")
+    if hi < lo or (distinct and hi == lo):
+        raise ValueError(f"{name}: high must be {'>' if distinct else '>='} low, got {value!r}")
+    return lo, hi
+
+
+# ---- speed ---------------------------------------------------------------------------------------
+
+
+def _best(fn, repeats: int) -> float:
+    best = math.inf
+    for _ in range(max(int(repeats), 1)):
+        t0 = time.perf_counter()
+        fn()
+        best = min(best, time.perf_counter() - t0)
+    return best
+
+
+def _bench_env(env, action, seconds: float, dt: float, repeats: int) -> dict:
+    n = max(int(round(seconds / dt)), 1)
+    env.reset(seed=0)
+    env.step(action)  # warm-up (compiles the walking loop on a cold numba cache)
+    resets = []
+
+    def run():
+        env.reset(seed=0)
+        r = 0
+        for _ in range(n):
+            _, _, term, trunc, _ = env.step(action)
+            if term or trunc:
+                env.reset()
+                r += 1
+        resets.append(r)
+
+    wall = _best(run, repeats)
+    return {"sim_s_per_wall_s": n * dt / wall, "steps_per_s": n / wall, "us_per_step": 1e6 * wall / n,
+            "resets": int(min(resets))}
+
+
+def bench_walk_env(seconds: float = 10.0, repeats: int = 3, compare: bool = True) -> dict:
+    """Simulated seconds per wall second of ``ProsthesisWalk-v0`` (through ``gymnasium.make``, its
+    wrappers included) under a constant action (the design damping), resetting on episode end.
+
+    With ``compare`` (and mujoco installed) Gymnasium's ``Walker2d-v5`` is measured in the same
+    call and ``ratio`` = this env's sim s per wall s / Walker2d-v5's.
+    """
+    import prosthesis_env  # noqa: F401  (registers the ids)
+
+    env = gym.make("prosthesis_env:ProsthesisWalk-v0")
+    try:
+        dt = env.unwrapped.control_dt
+        env.reset(seed=0)
+        action = env.unwrapped._action_of_commands().astype(np.float32)
+        out = _bench_env(env, action, seconds, dt, repeats)
+    finally:
+        env.close()
+    if compare:
+        try:
+            peer = bench_mujoco_walker2d(seconds, repeats)
+        except ImportError as exc:
+            out["ratio_skipped"] = str(exc)
+        else:
+            out["mujoco_walker2d_v5_sim_s_per_wall_s"] = peer["sim_s_per_wall_s"]
+            out["ratio"] = out["sim_s_per_wall_s"] / peer["sim_s_per_wall_s"]
+    return out
+
+
+def bench_mujoco_walker2d(seconds: float = 10.0, repeats: int = 3) -> dict:
+    """The same measurement on Gymnasium's MuJoCo ``Walker2d-v5`` (zero action, reset on episode
+    end; simulated time = steps × ``env.unwrapped.dt``).  ImportError without mujoco."""
+    try:
+        import mujoco  # noqa: F401
+    except ImportError as exc:
+        raise ImportError("mujoco is not installed: pip install 'prosthesis_env[bench]'") from exc
+    try:
+        env = gym.make("Walker2d-v5")
+    except gym.error.DependencyNotInstalled as exc:
+        raise ImportError(str(exc)) from exc
+    try:
+        dt = float(env.unwrapped.dt)
+        action = np.zeros(env.action_space.shape, dtype=env.action_space.dtype)
+        out = _bench_env(env, action, seconds, dt, repeats)
+    finally:
+        env.close()
+    out["dt_s"] = dt
+    return out

@@ -1,0 +1,75 @@
+#!/usr/bin/env python
+"""Robustness of the walking patient: walk 60 s in each scenario and print the success table.
+
+Scenarios (MODEL.md / issue 4): body mass 55–100 kg and height 1.55–1.90 m (through the model's
+overrides), constant damping β over the MR damper's whole range, friction μ 0.5–1.0, and random
+perturbations of the initial state (±0.05 rad on every angle, ±5 % speed; 10 seeds).  Each row:
+whether it walked the whole time, speed, cadence, step length and its SI.
+
+    python scripts/robustness.py [--seconds 60] [--workers 2] [--markdown]
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from concurrent.futures import ProcessPoolExecutor
+
+
+def scenarios():
+    from prosthesis_env.devices.mr_damper import MRDamperParams
+
+    rows = [("default", {}, None)]
+    for m in (55.0, 70.0, 85.0, 100.0):
+        for hgt in (1.55, 1.75, 1.90):
+            rows.append((f"mass {m:.0f} kg, height {hgt:.2f} m",
+                         {"biped.patient.mass_kg": m, "biped.patient.height_m": hgt}, None))
+    dp = MRDamperParams()
+    for name, beta in (("beta_min", dp.beta_min), ("beta design", None), ("beta_max", dp.beta_max)):
+        ov = {} if beta is None else {"biped.prosthesis.damping_n_s_m": float(beta)}
+        rows.append((f"constant {name} ({beta or 0:.0f} N·s/m)" if beta else "constant beta design", ov, None))
+    for mu in (0.5, 0.75, 1.0):
+        rows.append((f"friction mu {mu}", {"biped.contact.mu": mu}, None))
+    for seed in range(10):
+        rows.append((f"perturbed start, seed {seed}", {}, seed))
+    return rows
+
+
+def run_one(args):
+    name, ov, seed, seconds = args
+    from prosthesis_env.commands.walk import run_walk
+
+    noise = 0.05 if seed is not None else 0.0
+    out, *_ = run_walk(seconds, "constant", ov, seed=seed, angle_noise=noise, speed_noise=noise)
+    return name, out
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--seconds", type=float, default=60.0)
+    ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--markdown", action="store_true", help="print a Markdown table (for docs/walking.md)")
+    a = ap.parse_args(argv)
+    jobs = [(n, ov, s, a.seconds) for n, ov, s in scenarios()]
+    with ProcessPoolExecutor(a.workers) as pool:
+        results = list(pool.map(run_one, jobs))
+    ok = 0
+    if a.markdown:
+        print(f"| scenario ({a.seconds:.0f} s walks) | walked | speed m/s | cadence steps/min | step length m | step-length SI % |")
+        print("|---|---|---|---|---|---|")
+    for name, out in results:
+        walked = not out["fell"] and not out["physics_error"] and out["seconds"] >= a.seconds - 1e-6
+        ok += walked
+        cells = (name, "yes" if walked else f"NO (t={out['seconds']:.1f} s)", out.get("speed_m_s", float("nan")),
+                 out.get("cadence_steps_min", float("nan")), out.get("step_length_m", float("nan")),
+                 100 * out.get("step_length_si", float("nan")))
+        if a.markdown:
+            print("| {} | {} | {:.2f} | {:.0f} | {:.2f} | {:+.1f} |".format(*cells))
+        else:
+            print("{:<34} {:<14} v={:.2f} cad={:.0f} L={:.2f} SI={:+.1f}%".format(*cells))
+    print(f"\n{ok}/{len(results)} scenarios walked {a.seconds:.0f} s")
+    return 0 if ok == len(results) else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
