@@ -28,6 +28,7 @@ import inspect
 import json
 import os
 import pathlib
+import re
 import tempfile
 import typing
 from dataclasses import dataclass, field
@@ -68,6 +69,7 @@ REPO_CONFIGS = pathlib.Path(__file__).resolve().parents[1] / "configs"
 ACTIVATIONS = ("tanh", "relu", "elu", "leaky_relu")
 LR_SCHEDULES = ("constant", "linear")
 POLICIES = ("MlpPolicy",)
+START_METHODS = ("auto", "fork", "forkserver", "spawn")
 
 
 def _doc(default: Any = dataclasses.MISSING, help: str = "", **kw):
@@ -165,6 +167,8 @@ class RunConfig:
     ppo_hyperparams: Optional[str] = _doc(
         None, "zoo-style PPO file keyed by env id (relative to this config); null: the nearest "
               "ppo.yaml in this config's folder or its parent, else configs/ppo.yaml")
+    start_method: str = _doc("auto", "SubprocVecEnv start method: auto (fork on Linux when single-threaded, "
+                                     "else forkserver), fork, forkserver, spawn")
     torch_threads: int = _doc(1, "torch intra-op threads (0: torch's default)")
     device: str = _doc("cpu", "torch device (cpu, cuda, auto)")
 
@@ -178,6 +182,8 @@ class RunConfig:
         _check(self.eval_episodes >= 1, "eval_episodes", "must be >= 1", self.eval_episodes)
         _check(self.checkpoint_freq >= 0, "checkpoint_freq", "must be >= 0", self.checkpoint_freq)
         _check(self.keep_checkpoints >= 1, "keep_checkpoints", "must be >= 1", self.keep_checkpoints)
+        _check(self.start_method in START_METHODS, "start_method", f"choose one of {START_METHODS}",
+               self.start_method)
         _check(self.torch_threads >= 0, "torch_threads", "must be >= 0", self.torch_threads)
         rollout = self.ppo.n_steps * self.n_envs
         _check(self.ppo.batch_size <= rollout, "ppo.batch_size",
@@ -246,7 +252,7 @@ def resolve_ppo(env_id: str, hyperparams: Optional[pathlib.Path]) -> tuple[dict[
     :class:`PPOConfig`.  Returns the mapping and a note saying where it came from."""
     if hyperparams is None:
         return {}, "built-in PPO defaults"
-    data = load_yaml(hyperparams)
+    data = yaml_numbers(load_yaml(hyperparams))
     for key, value in data.items():
         if not isinstance(value, Mapping):
             raise ConfigError(f"{hyperparams}: entry {key!r} must be a mapping of PPO hyperparameters")
@@ -284,6 +290,21 @@ def _nest(overrides: Mapping[str, Any]) -> dict[str, Any]:
     return out
 
 
+_SCI = re.compile(r"^[-+]?(\d+\.?\d*|\.\d+)[eE][-+]?\d+$")
+
+
+def yaml_numbers(value):
+    """Numbers PyYAML leaves as strings (YAML 1.1 needs a dot: ``1e-4`` is a string, ``1.0e-4`` a
+    float) turned into floats, through nested mappings and lists."""
+    if isinstance(value, str) and _SCI.match(value.strip()):
+        return float(value)
+    if isinstance(value, Mapping):
+        return {k: yaml_numbers(v) for k, v in value.items()}
+    if isinstance(value, list):
+        return [yaml_numbers(v) for v in value]
+    return value
+
+
 def load_run_config(
     path: Optional[str | os.PathLike] = None,
     overrides: Optional[Mapping[str, Any]] = None,
@@ -298,7 +319,8 @@ def load_run_config(
     config_path = pathlib.Path(path).resolve() if path is not None else None
     data = dict(load_yaml(config_path)) if config_path is not None else {}
     notes = [f"run config: {config_path}" if config_path else "run config: built-in defaults"]
-    overrides = dict(overrides or {})
+    data = yaml_numbers(data)
+    overrides = yaml_numbers(dict(overrides or {}))
     if overrides:
         notes.append("overrides: " + " ".join(f"{k}={v!r}" for k, v in overrides.items()))
         data = _deep_merge(data, _nest(overrides))
@@ -496,6 +518,10 @@ class RunPaths:
 # ---- atomic writes -------------------------------------------------------------------------------
 
 
+_UMASK = os.umask(0)
+os.umask(_UMASK)
+
+
 @contextlib.contextmanager
 def atomic_write(path: str | os.PathLike, mode: str = "wb") -> Iterator[Any]:
     """Open a temporary file next to ``path``; on success flush, fsync and ``os.replace`` it onto
@@ -504,6 +530,7 @@ def atomic_write(path: str | os.PathLike, mode: str = "wb") -> Iterator[Any]:
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     try:
+        os.chmod(tmp, 0o666 & ~_UMASK)  # mkstemp makes 0600; give the file the usual permissions
         with os.fdopen(fd, mode, **({} if "b" in mode else {"encoding": "utf-8"})) as fh:
             yield fh
             fh.flush()

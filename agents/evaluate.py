@@ -34,6 +34,7 @@ import os
 import pathlib
 import sys
 import tempfile
+import textwrap
 from typing import Any, Mapping, Optional, Sequence
 
 import numpy as np
@@ -520,7 +521,7 @@ def add_cli(subparsers) -> None:
     p = subparsers.add_parser(
         "evaluate",
         help="evaluate saved policies and/or the classical controllers side by side",
-        description=(
+        description=textwrap.fill(
             "Run saved PPO policies (a run folder or a model .zip) and/or the classical prosthesis "
             "controllers (--controller) through one episode loop on the same env and episode seeds; "
             "print mean ± sd over the episodes of the return, episode length, failures, physics "
@@ -586,7 +587,7 @@ def run(args: argparse.Namespace) -> int:
               file=sys.stderr)
     if kw_sets:
         env_kwargs = json.loads(kw_sets[0])
-    overrides = parse_assignments(args.env_overrides)
+    overrides = cfgmod.yaml_numbers(parse_assignments(args.env_overrides))
     if overrides:
         env_kwargs = cfgmod._deep_merge(env_kwargs, cfgmod._nest(overrides))
     cfgmod.validate_env(env_id, env_kwargs)
@@ -638,10 +639,11 @@ def run(args: argparse.Namespace) -> int:
         for lp in loaded:
             print(f"  {lp.label}: {lp.model_path}" + (f" + {lp.vecnormalize_path.name}" if lp.vecnormalize_path else
                                                       " (no VecNormalize statistics)"))
+    sys.stdout.flush()
     out = sys.stderr if args.json else sys.stdout
     if args.plot:
         plot_evaluation(results, args.plot, title=f"{env_id}")
-        print(f"plot: {args.plot}", file=out)
+        print(f"plot: {args.plot}", file=out, flush=True)
     if args.video:
         label, policy = policies[0]
         why = record_video(env_id, env_kwargs, policy, args.seed, args.video, deterministic)

@@ -35,10 +35,13 @@ import argparse
 import functools
 import importlib.util
 import json
+import multiprocessing
+import os
 import pathlib
 import shlex
 import sys
 import textwrap
+import threading
 import time
 from typing import Any, Optional
 
@@ -73,7 +76,7 @@ def add_cli(subparsers) -> None:
     p = subparsers.add_parser(
         "train",
         help="train a PPO agent from a run config (configs/envs/*.yaml)",
-        description=(
+        description=textwrap.fill(
             "Train PPO (stable-baselines3) on a prosthesis environment. The run config (YAML) gives "
             "the env id and kwargs, the budget, evaluation and checkpoint frequencies, VecNormalize "
             "and PPO settings; PPO hyperparameters default to configs/ppo.yaml's entry for the env id "
@@ -176,20 +179,58 @@ def run(args: argparse.Namespace) -> int:
 # ---- training ------------------------------------------------------------------------------------
 
 
-def _make_monitored_env(env_id: str, env_kwargs: dict):
+def _die_with_parent(parent_pid: int) -> bool:
+    """In a forked SubprocVecEnv worker on Linux: ask the kernel to SIGKILL this process when the
+    trainer dies (a forked worker would otherwise outlive a ``kill -9``-ed trainer: each worker holds
+    copies of the other workers' pipe ends, so none of them sees EOF).  Returns whether it is armed."""
+    if not sys.platform.startswith("linux") or os.getpid() == parent_pid:
+        return False
+    try:
+        import ctypes
+        import signal
+
+        libc = ctypes.CDLL(None, use_errno=True)
+        PR_SET_PDEATHSIG = 1
+        if libc.prctl(PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0) != 0:
+            return False
+    except (OSError, AttributeError):
+        return False
+    if os.getppid() != parent_pid:
+        os._exit(1)  # the trainer died before the request took effect
+    return True
+
+
+def _make_monitored_env(env_id: str, env_kwargs: dict, fork_parent: Optional[int] = None):
     from stable_baselines3.common.monitor import Monitor
 
     import prosthesis_env  # noqa: F401  (registers the env ids in a fresh worker process)
 
+    if fork_parent is not None:
+        _die_with_parent(fork_parent)
     return Monitor(make_env(env_id, env_kwargs))
+
+
+def _start_method(cfg: RunConfig) -> str:
+    method = cfg.start_method
+    if method == "auto":  # fork is fast; only safe to use before any thread exists
+        fork_ok = (sys.platform.startswith("linux") and threading.active_count() == 1
+                   and "fork" in multiprocessing.get_all_start_methods())
+        method = "fork" if fork_ok else "forkserver"
+    return method
 
 
 def build_vec_env(cfg: RunConfig, seed: int):
     """``n_envs`` monitored envs (SubprocVecEnv, or DummyVecEnv for one), seeded ``seed + i``."""
     from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 
-    fns = [functools.partial(_make_monitored_env, cfg.env_id, dict(cfg.env_kwargs)) for _ in range(cfg.n_envs)]
-    venv = SubprocVecEnv(fns) if cfg.n_envs > 1 else DummyVecEnv(fns)
+    if cfg.n_envs == 1:
+        venv = DummyVecEnv([functools.partial(_make_monitored_env, cfg.env_id, dict(cfg.env_kwargs))])
+    else:
+        method = _start_method(cfg)
+        parent = os.getpid() if method == "fork" else None
+        fns = [functools.partial(_make_monitored_env, cfg.env_id, dict(cfg.env_kwargs), parent)
+               for _ in range(cfg.n_envs)]
+        venv = SubprocVecEnv(fns, start_method=method)
     venv.seed(seed)
     return venv
 
@@ -255,6 +296,16 @@ def _baseline_returns(cfg: RunConfig, make_eval_env, episodes: int, seed: int) -
     return out
 
 
+def _remove_stale_temporaries(paths: RunPaths) -> None:
+    """Temporary files (``.NAME.XXXX.tmp``) a killed run left behind: never read, safe to drop."""
+    for folder in (paths.root, paths.checkpoints):
+        for tmp in folder.glob(".*.tmp"):
+            try:
+                tmp.unlink()
+            except OSError:
+                pass
+
+
 def train(cfg: RunConfig, paths: RunPaths, resume: bool = False) -> int:
     """Train (or continue) the run in ``paths`` to ``cfg.total_timesteps``; returns 0."""
     import torch
@@ -267,6 +318,8 @@ def train(cfg: RunConfig, paths: RunPaths, resume: bool = False) -> int:
 
     if cfg.torch_threads > 0:
         torch.set_num_threads(cfg.torch_threads)
+    if resume:
+        _remove_stale_temporaries(paths)
     manifest = paths.read_latest_checkpoint() if resume else None
     if resume and manifest is None:
         print(f"train --resume: {paths.root} has no complete checkpoint; starting from step 0", flush=True)

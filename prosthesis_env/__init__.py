@@ -25,13 +25,16 @@ _register_drop_env()
 
 
 def _register_walk_env() -> None:
-    from gymnasium.envs.registration import register, registry
+    from gymnasium.envs.registration import WrapperSpec, register, registry
 
     if "ProsthesisWalk-v0" not in registry:
         register(
             id="ProsthesisWalk-v0",
             entry_point="prosthesis_env.envs.walk_env:ProsthesisWalkEnv",
             max_episode_steps=2000,  # 20 s at the default 10 ms control period
+            # outside the TimeLimit: fresh gait metrics in the info of a truncated episode's last step
+            additional_wrappers=(WrapperSpec(
+                "GaitMetricsAtEpisodeEnd", "prosthesis_env.envs.walk_env:GaitMetricsAtEpisodeEnd", {}),),
         )
 
 

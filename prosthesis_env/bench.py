@@ -98,10 +98,15 @@ SCENARIOS = {
     "lcp_stand_4contacts": bench_lcp_stand,
     "lcp_flight": bench_lcp_flight,
     "lcp_stand_python_10ms": bench_lcp_stand_python,
+    # ProsthesisWalk-v0 stepped through gymnasium.make with a constant action; it also measures
+    # Walker2d-v5 in the same call when mujoco is installed and reports "ratio" = walk / Walker2d
+    "walk_env_constant": lambda **kw: __import__(
+        "prosthesis_env.envs.walk_env", fromlist=["bench_walk_env"]).bench_walk_env(**kw),
 }
 # name -> "module:function" of peer measurements; each returns a dict or raises ImportError
 PEERS: dict[str, str] = {
     "pybullet_stand_4contacts": "prosthesis_env.physics.pybullet_backend:bench_pybullet_stand",
+    "mujoco_walker2d_v5": "prosthesis_env.envs.walk_env:bench_mujoco_walker2d",
 }
 
 

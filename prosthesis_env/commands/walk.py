@@ -18,15 +18,19 @@ def default_walk_config_path():
 
 
 def run_walk(seconds=20.0, controller="constant", overrides=None, config=None, controller_config=None,
-             record_frames=False, seed=None, angle_noise=0.0, speed_noise=0.0):
-    """Walk and return (metrics dict, walker, controller, frames)."""
+             record_frames=False, seed=None, angle_noise=0.0, speed_noise=0.0, backend="lcp"):
+    """Walk and return (metrics dict, walker, controller, frames).
+
+    ``backend``: "lcp" (the in-house compiled loop) or "pybullet" (the same gait controller on
+    Bullet, :mod:`prosthesis_env.gait.walker_pybullet`; many times slower)."""
     from ..controllers.impedance import make_controller
     from ..devices.mr_damper import MRDamperParams
     from ..gait.metrics import gait_metrics
-    from ..gait.walker import WalkConfig, Walker
+    from ..gait.walker import WalkConfig
+    from ..gait.walker_pybullet import make_walker
 
     cfg = WalkConfig.load(config if config is not None else default_walk_config_path(), overrides)
-    w = Walker(cfg, max_seconds=seconds + 1.0)
+    w = make_walker(cfg, backend, max_seconds=seconds + 1.0)
     ctrl = make_controller(controller, w.k_design, w.beta_design, controller_config)
     dp = MRDamperParams()
     rng = np.random.default_rng(seed) if seed is not None else None
@@ -57,6 +61,7 @@ def run_walk(seconds=20.0, controller="constant", overrides=None, config=None, c
         "fell": w.fell,
         "physics_error": error,
         "controller": controller,
+        "backend": backend,
         "patient_mass_kg": mass,
         "patient_height_m": cfg.biped.patient.height_m,
         **m,
@@ -75,7 +80,9 @@ def add_cli(sub):
     p.add_argument("--seconds", type=float, default=20.0, help="simulated time (s), default 20")
     p.add_argument("--controller", choices=("constant", "fsm"), default="constant",
                    help="prosthesis impedance: constant (the paper's) or fsm (finite-state)")
-    p.add_argument("--backend", default="lcp", help="physics backend (the walking loop runs on lcp)")
+    p.add_argument("--backend", choices=("lcp", "pybullet"), default="lcp",
+                   help="physics backend: lcp (in-house, default) or pybullet (needs the pybullet extra; "
+                        "~1 simulated s per wall s)")
     p.add_argument("--config", default=None, help="walk YAML (default configs/gait/default.yaml)")
     p.add_argument("--controller-config", default=None, help="controller YAML (configs/controllers/default.yaml)")
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
@@ -89,13 +96,17 @@ def add_cli(sub):
 def _run(args) -> int:
     from ..model.config import parse_assignments
 
-    if args.backend != "lcp":
-        print(f"prosthesis walk: the walking loop runs on the lcp backend (got {args.backend!r})")
-        return 2
     noise = (0.05, 0.05) if args.seed is not None else (0.0, 0.0)
-    out, w, ctrl, frames = run_walk(args.seconds, args.controller, parse_assignments(args.overrides), args.config,
-                                    args.controller_config, record_frames=bool(args.plot), seed=args.seed,
-                                    angle_noise=noise[0], speed_noise=noise[1])
+    try:
+        out, w, ctrl, frames = run_walk(args.seconds, args.controller, parse_assignments(args.overrides),
+                                        args.config, args.controller_config, record_frames=bool(args.plot),
+                                        seed=args.seed, angle_noise=noise[0], speed_noise=noise[1],
+                                        backend=args.backend)
+    except ImportError as exc:  # the pybullet extra is not installed
+        if args.backend == "lcp":
+            raise
+        print(f"prosthesis walk: {exc}")
+        return 2
     if args.plot:
         from ..plots import plot_walk
 

@@ -15,12 +15,14 @@ with ``s`` pixels per metre; the camera follows the pelvis.
 
 from __future__ import annotations
 
+import math
 import os
 import sys
 import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
+from numba import njit
 
 __all__ = ["Canvas", "HudState", "draw_walker_frame", "HumanViewer"]
 
@@ -53,7 +55,7 @@ _GLYPHS = {
     "E": ("###", "#..", "##.", "#..", "###"), "F": ("###", "#..", "##.", "#..", "#.."),
     "G": (".##", "#..", "#.#", "#.#", ".##"), "H": ("#.#", "#.#", "###", "#.#", "#.#"),
     "I": ("###", ".#.", ".#.", ".#.", "###"), "J": ("..#", "..#", "..#", "#.#", ".#."),
-    "K": ("#.#", "#.#", "##.", "#.#", "#.#"), "L": ("#..", "#..", "#..", "#..", "###"),
+    "K": ("#.#", "##.", "#..", "##.", "#.#"), "L": ("#..", "#..", "#..", "#..", "###"),
     "M": ("#.#", "###", "###", "#.#", "#.#"), "N": ("##.", "#.#", "#.#", "#.#", "#.#"),
     "O": (".#.", "#.#", "#.#", "#.#", ".#."), "P": ("##.", "#.#", "##.", "#..", "#.."),
     "Q": (".#.", "#.#", "#.#", "##.", ".##"), "R": ("##.", "#.#", "##.", "#.#", "#.#"),
@@ -71,6 +73,33 @@ _FONT = {ch: np.array([[c == "#" for c in row] for row in rows], dtype=bool) for
 _UNKNOWN = np.ones((5, 3), dtype=bool)
 
 
+@njit(cache=True)
+def _segment(img, x0, y0, x1, y1, r, cr, cg, cb):  # pragma: no cover - compiled
+    """Set the pixels within distance r of the segment (x0, y0)-(x1, y1) (pixel centres)."""
+    h, w = img.shape[0], img.shape[1]
+    c0 = max(int(np.floor(min(x0, x1) - r)), 0)
+    c1 = min(int(np.ceil(max(x0, x1) + r)) + 1, w)
+    r0 = max(int(np.floor(min(y0, y1) - r)), 0)
+    r1 = min(int(np.ceil(max(y0, y1) + r)) + 1, h)
+    dx, dy = x1 - x0, y1 - y0
+    L2 = dx * dx + dy * dy
+    rr = r * r
+    for row in range(r0, r1):
+        py = row - y0
+        for col in range(c0, c1):
+            px = col - x0
+            t = (px * dx + py * dy) / L2 if L2 > 0.0 else 0.0
+            if t < 0.0:
+                t = 0.0
+            elif t > 1.0:
+                t = 1.0
+            ex, ey = px - t * dx, py - t * dy
+            if ex * ex + ey * ey <= rr:
+                img[row, col, 0] = cr
+                img[row, col, 1] = cg
+                img[row, col, 2] = cb
+
+
 class Canvas:
     """An RGB image (``height`` × ``width`` × 3, uint8) with a few rasterising primitives.
 
@@ -82,9 +111,20 @@ class Canvas:
             raise ValueError(f"Canvas: width and height must be >= 16 pixels, got {width}x{height}")
         self.width, self.height = int(width), int(height)
         self.image = np.zeros((self.height, self.width, 3), dtype=np.uint8)
+        self._backgrounds: dict = {}
+        self._glyphs: dict = {}
 
     def fill(self, color) -> None:
-        self.image[:] = color
+        self.image[:] = np.asarray(color, dtype=np.uint8)
+
+    def background(self, key, draw) -> None:
+        """Copy a cached background (``draw(canvas)`` fills it the first time ``key`` is seen)."""
+        bg = self._backgrounds.get(key)
+        if bg is None:
+            draw(self)
+            self._backgrounds[key] = self.image.copy()
+        else:
+            np.copyto(self.image, bg)
 
     def rect(self, x0, y0, x1, y1, color) -> None:
         """Filled axis-aligned rectangle [x0, x1) × [y0, y1) (clipped to the image)."""
@@ -95,24 +135,10 @@ class Canvas:
 
     def line(self, x0, y0, x1, y1, color, width: float = 2.0) -> None:
         """A segment of ``width`` pixels with round caps."""
-        r = 0.5 * max(float(width), 1.0)
-        c0 = max(int(np.floor(min(x0, x1) - r)), 0)
-        c1 = min(int(np.ceil(max(x0, x1) + r)) + 1, self.width)
-        r0 = max(int(np.floor(min(y0, y1) - r)), 0)
-        r1 = min(int(np.ceil(max(y0, y1) + r)) + 1, self.height)
-        if c1 <= c0 or r1 <= r0:
+        x0, y0, x1, y1 = float(x0), float(y0), float(x1), float(y1)
+        if not (math.isfinite(x0) and math.isfinite(y0) and math.isfinite(x1) and math.isfinite(y1)):
             return
-        px = np.arange(c0, c1, dtype=np.float64)[None, :] - x0
-        py = np.arange(r0, r1, dtype=np.float64)[:, None] - y0
-        dx, dy = x1 - x0, y1 - y0
-        L2 = dx * dx + dy * dy
-        if L2 > 0.0:
-            t = np.clip((px * dx + py * dy) / L2, 0.0, 1.0)
-            ex, ey = px - t * dx, py - t * dy
-        else:
-            ex, ey = px + 0.0 * py, py + 0.0 * px
-        mask = ex * ex + ey * ey <= r * r
-        self.image[r0:r1, c0:c1][mask] = color
+        _segment(self.image, x0, y0, x1, y1, 0.5 * max(float(width), 1.0), color[0], color[1], color[2])
 
     def polyline(self, points, color, width: float = 2.0) -> None:
         pts = np.asarray(points, dtype=np.float64)
@@ -142,8 +168,10 @@ class Canvas:
         cx = int(round(x))
         y = int(round(y))
         for ch in s.upper():
-            glyph = _FONT.get(ch, _UNKNOWN)
-            big = np.repeat(np.repeat(glyph, scale, axis=0), scale, axis=1)
+            big = self._glyphs.get((ch, scale))
+            if big is None:
+                glyph = _FONT.get(ch, _UNKNOWN)
+                big = self._glyphs[(ch, scale)] = np.repeat(np.repeat(glyph, scale, axis=0), scale, axis=1)
             r0, c0 = y, cx
             r1, c1 = r0 + big.shape[0], c0 + big.shape[1]
             rr0, cc0 = max(r0, 0), max(c0, 0)
@@ -207,7 +235,7 @@ def _spring_points(p0, p1, coils: int = 5, amplitude: float = 5.0):
 
 def draw_walker_frame(canvas: Canvas, model, poses, vertices, contact_forces, hud: HudState,
                       pixels_per_m: float = 150.0, ground_row: float | None = None,
-                      force_px_per_n: float = 0.06) -> np.ndarray:
+                      force_px_per_n: float = 0.08) -> np.ndarray:
     """Draw one frame of the patient on ``canvas`` and return its image (a view, not a copy).
 
     poses (n, 3): body frame x, y (m), angle (rad) (``LcpBackend.body_poses``); vertices (nv, 2):
@@ -220,25 +248,30 @@ def draw_walker_frame(canvas: Canvas, model, poses, vertices, contact_forces, hu
     s = float(pixels_per_m)
     poses = np.asarray(poses, float)
     pel = next((i for i, b in enumerate(model.bodies) if b.name == "pelvis"), 2)
-    cam = poses[pel, 0] if np.isfinite(poses[pel, 0]) else 0.0
+    cam = float(poses[pel, 0]) if np.isfinite(poses[pel, 0]) else 0.0
 
     def px(x, y):
         return W / 2 + (x - cam) * s, gr - y * s
 
-    def world(b, local):
-        c, sn = np.cos(poses[b, 2]), np.sin(poses[b, 2])
-        return poses[b, 0] + c * local[0] - sn * local[1], poses[b, 1] + sn * local[0] + c * local[1]
+    P = poses.tolist()
 
-    canvas.fill(SKY)
-    canvas.rect(0, gr, W, H, GROUND)
-    canvas.line(0, gr, W, gr, GROUND_LINE, 2)
-    tick = 0.25
-    first = np.floor((cam - W / (2 * s)) / tick) * tick
+    def world(b, local):
+        x, y, a = P[b]
+        c, sn = math.cos(a), math.sin(a)
+        return x + c * local[0] - sn * local[1], y + sn * local[0] + c * local[1]
+
+    def ground(c):
+        c.fill(SKY)
+        c.rect(0, gr, W, H, GROUND)
+        c.rect(0, gr - 1, W, gr + 1, GROUND_LINE)
+
+    canvas.background(("walk", gr), ground)
+    tick = 0.25  # m; ticks move with the ground, a long one every metre
+    first = math.floor((cam - W / (2 * s)) / tick)
     for i in range(int(W / (s * tick)) + 3):
-        x = first + i * tick
+        x = (first + i) * tick
         cx, _ = px(x, 0.0)
-        big = abs(x / 1.0 - round(x / 1.0)) < 1e-6
-        canvas.line(cx, gr, cx, gr + (10 if big else 5), GROUND_LINE, 2)
+        canvas.rect(cx - 1, gr, cx + 1, gr + (10 if (first + i) % 4 == 0 else 5), GROUND_LINE)
 
     # bodies: the sound leg first, then the trunk, then the prosthetic side in front
     order = sorted(range(len(model.bodies)),
@@ -253,7 +286,7 @@ def draw_walker_frame(canvas: Canvas, model, poses, vertices, contact_forces, hu
         width = 7.0 if body.name == "pelvis" else 4.0
         canvas.line(a[0], a[1], c[0], c[1], color, width)
         if "foot" in body.name:  # the foot as a triangle from the ankle
-            o = px(poses[b, 0], poses[b, 1])
+            o = px(P[b][0], P[b][1])
             canvas.line(o[0], o[1], a[0], a[1], color, 3.0)
             canvas.line(o[0], o[1], c[0], c[1], color, 3.0)
         if body.name == "pelvis":  # head above the trunk
@@ -263,14 +296,14 @@ def draw_walker_frame(canvas: Canvas, model, poses, vertices, contact_forces, hu
     # joints as dots
     for b, body in enumerate(model.bodies):
         if b > pel and model.joints[b].kind == "revolute":
-            o = px(poses[b, 0], poses[b, 1])
+            o = px(P[b][0], P[b][1])
             canvas.disk(o[0], o[1], 2.5, TEXT)
     # the prosthesis spring–damper: a prismatic joint below the pelvis
     for j, joint in enumerate(model.joints):
         if joint.kind == "prismatic" and joint.parent > pel - 1 and joint.parent >= 0 and j > pel:
             a = px(*world(joint.parent, joint.origin))
-            c = px(poses[j, 0], poses[j, 1])
-            canvas.polyline(_spring_points(a, c, amplitude=max(3.0, 0.035 * s)), SPRING, 2.0)
+            c = px(P[j][0], P[j][1])
+            canvas.polyline(_spring_points(a, c, coils=3, amplitude=max(3.0, 0.03 * s)), SPRING, 2.0)
     # contact forces
     vertices = np.asarray(vertices, float)
     forces = np.asarray(contact_forces, float)

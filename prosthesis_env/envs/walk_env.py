@@ -14,7 +14,7 @@ from gymnasium import spaces
 
 from prosthesis_env.devices.mr_damper import MRDamperParams
 from prosthesis_env.gait.controller import S_CONTACT_L, S_CONTACT_R, S_NEVENTS, S_STANCE, S_T, S_VCOM
-from prosthesis_env.gait.metrics import clean_events, gait_metrics, step_table, symmetry_index
+from prosthesis_env.gait.metrics import GaitEvents, clean_events, gait_metrics, step_table, symmetry_index
 from prosthesis_env.gait.walk_kernel import SIG
 from prosthesis_env.gait.walker import Walker, WalkConfig
 from prosthesis_env.model.biped import IDX
@@ -23,6 +23,7 @@ from prosthesis_env.physics.backend import PhysicsError, available_backends
 
 __all__ = [
     "ProsthesisWalkEnv",
+    "GaitMetricsAtEpisodeEnd",
     "ACTION_MODES",
     "OBSERVATION_NAMES",
     "RANDOMIZE_KEYS",
@@ -55,13 +56,15 @@ PATIENT_KEYS = {
 DEVICE_KEYS = ("beta_scale", "tau_s")
 RANDOMIZE_KEYS = tuple(PATIENT_KEYS) + DEVICE_KEYS
 
-#: Keys of ``info["gait_metrics"]`` that are always present (NaN until they can be computed).
+#: Keys of ``info["gait_metrics"]`` that are always present (None until they can be computed).
 GAIT_METRIC_KEYS = ("distance_m", "speed_m_s", "peak_stump_decel_g_mean", "step_length_si", "step_time_si")
 
 _G = 9.81
 _COL = {name: i for i, name in enumerate(SIG)}
 _DEFAULT_RECORD_S = 60.0
 _SI_CLIP = 2.0  # |SI| of positive quantities never exceeds 2
+#: s: a contact registered this early is the stance foot standing at reset, not a heel strike
+_START_CONTACT_S = 0.05
 
 
 class ProsthesisWalkEnv(gym.Env):
@@ -72,7 +75,8 @@ class ProsthesisWalkEnv(gym.Env):
     coordinates (floating base, pelvis pitch, sound hip/knee/ankle, a residual-limb hip, the
     prosthesis spring–damper q2 along the thigh, prosthetic knee and ankle) on the in-house
     velocity–impulse LCP stepper at 1 ms, under its own SIMBICON-style gait controller
-    (:class:`~prosthesis_env.gait.walker.Walker`, all in one compiled loop).  The agent is the
+    (:class:`~prosthesis_env.gait.walker.Walker`, all in one compiled loop; the patient's
+    parameters come from ``configs/gait/default.yaml`` when it exists).  The agent is the
     prosthesis: every control period (10 ms) it commands the semi-active magnetorheological (MR)
     damper in the pylon, its damping β (and/or a variable stiffness k), to cushion each heel strike
     (the stump should not be decelerated hard: stump oedema, discomfort) while keeping the gait
@@ -90,11 +94,11 @@ class ProsthesisWalkEnv(gym.Env):
     ``"stiffness"``, ``n = 2`` for ``"both"``.  Each entry maps linearly, −1 → minimum, +1 →
     maximum (outside [−1, 1] is clipped; NaN or inf raises ``ValueError``):
 
-    | Num | Action                                   | Control Min | Control Max | Maps to       | Unit  |
-    |-----|------------------------------------------|-------------|-------------|---------------|-------|
-    | 0   | damping command β* (``damping``, ``both``) | -1        | 1           | β_min … β_max | N·s/m |
-    | 0   | stiffness command k* (``stiffness``)     | -1          | 1           | k_min … k_max | N/m   |
-    | 1   | stiffness command k* (``both``)          | -1          | 1           | k_min … k_max | N/m   |
+    | Num | Action                                     | Control Min | Control Max | Maps to       | Unit  |
+    |-----|--------------------------------------------|-------------|-------------|---------------|-------|
+    | 0   | damping command β* (``damping``, ``both``) | -1          | 1           | β_min … β_max | N·s/m |
+    | 0   | stiffness command k* (``stiffness``)       | -1          | 1           | k_min … k_max | N/m   |
+    | 1   | stiffness command k* (``both``)            | -1          | 1           | k_min … k_max | N/m   |
 
     β_max = ``beta_max_factor`` (2.5) × the paper's §3.4 design β for the design load
     m1 = ``biped.design_load_kg`` (40 kg for the 75 kg default patient: β_d ≈ 1 023 N·s/m, so
@@ -123,7 +127,7 @@ class ProsthesisWalkEnv(gym.Env):
     | 11–17 | velocities of entries 4–10, same order (pylon: m/s, ±10)              | -50  | 50   | rad/s |
     | 18    | pylon compression (l0 − q2) / l0                                      | -1   | 1    | –     |
     | 19    | compression rate −q2' / l0                                            | -100 | 100  | 1/s   |
-    | 20    | stump acceleration along the pylon, filtered (deceleration of the stump +) | -50 | 50 | g   |
+    | 20    | stump acceleration along the pylon, filtered (stump deceleration +)   | -50  | 50   | g     |
     | 21    | prosthetic (right) foot in contact                                    | 0    | 1    | –     |
     | 22    | sound (left) foot in contact                                          | 0    | 1    | –     |
     | 23    | gait phase: the gait controller has the prosthetic leg in stance      | 0    | 1    | –     |
@@ -150,7 +154,8 @@ class ProsthesisWalkEnv(gym.Env):
       :func:`~prosthesis_env.gait.metrics.clean_events`), else 0; the symmetry indices
       SI = (X_R − X_L) / (0.5 (X_R + X_L)) use the means of the last two steps of each side
       (step length: heel-strike x minus the other foot's previous one; step time likewise), each
-      clipped to |SI| ≤ 2; no penalty until both sides have a step;
+      clipped to |SI| ≤ 2; no penalty until both sides have a step (a contact in the first 50 ms is
+      the stance foot standing at reset, not a heel strike);
     - ``reward_impedance_rate = -impedance_rate_weight · mean_i (a_i - a_prev,i)²`` on the
       (clipped) actions, ``a_prev`` at reset: the action of the design impedance;
     - ``reward_failure = -failure_penalty`` on a fall or a physics failure, else 0.
@@ -186,44 +191,69 @@ class ProsthesisWalkEnv(gym.Env):
     ``info["gait_metrics"]`` holds :func:`~prosthesis_env.gait.metrics.gait_metrics` of the
     episode so far (from ``metrics_warmup_s``), always with the keys ``GAIT_METRIC_KEYS``
     (``distance_m``, ``speed_m_s``, ``peak_stump_decel_g_mean``, ``step_length_si``,
-    ``step_time_si``; NaN until defined) plus ``seconds`` and ``fell``.  It is recomputed (a few
-    ms) every ``metrics_every`` steps, on termination, and on the step where the registration's
-    time limit (``self.spec.max_episode_steps``) truncates, so the last ``info`` of an episode always
-    carries the final figures; in between it is the last computed dict
-    (``info["gait_metrics_time_s"]`` says when).  :meth:`gait_metrics` computes it on demand.
-    The record buffer holds ``record_seconds`` of signals (default: the time limit + 1 s, or
-    60 s); beyond it the metrics cover the first ``record_seconds``.
+    ``step_time_si``) plus ``seconds`` and ``fell``; a value not defined (yet), e.g. an SI before
+    both sides have stepped, is ``None`` (gait_metrics' NaN).  It is recomputed (a few
+    ms) every ``metrics_every`` steps and on termination, and on the step that the time limit
+    truncates by the wrapper :class:`GaitMetricsAtEpisodeEnd` that ``gymnasium.make`` adds
+    outside the ``TimeLimit`` (the registration's ``additional_wrappers``), so the last ``info`` of
+    an episode made that way always carries the final figures; in between it is the last computed
+    dict (``info["gait_metrics_time_s"]`` says when).  :meth:`gait_metrics` computes it on demand
+    (use it with the bare class and a time limit of your own).  The record buffer holds
+    ``record_seconds`` of signals (default: max(60 s, the registered time limit + 1 s)); beyond it
+    the metrics cover the first ``record_seconds``.
+
+    ### Info
+    Every step: the ``reward_*`` terms; ``fell``, ``physics_error``; ``time_s``; ``speed_m_s``
+    (v̄) and ``target_speed_m_s``; ``stump_decel_g`` (peak a_f of the period); the device now and
+    commanded: ``beta_n_s_m``, ``k_n_m``, ``beta_command_n_s_m``, ``k_command_n_m``;
+    ``heel_strike`` ("prosthetic", "sound" or None) and the last ``step_length_si``,
+    ``step_time_si`` (None before both sides have stepped); ``gait_metrics`` and
+    ``gait_metrics_time_s``.  ``reset`` returns the patient (mass, height, design load), the
+    device ranges and lag, the speed target and the randomised draws.
 
     ## Arguments
 
     ``gymnasium.make("prosthesis_env:ProsthesisWalk-v0", **kwargs)``:
 
-    | Parameter               | Type                         | Default          | Description |
-    |-------------------------|------------------------------|------------------|-------------|
-    | `action_mode`           | str                          | `"damping"`      | `"damping"` (β), `"stiffness"` (k) or `"both"` |
-    | `config`                | str \| dict \| WalkConfig \| None | `None`      | walk config: a YAML path (built-in defaults, then the file), a mapping of WalkConfig fields (nested or dotted, applied on top of the default), or a WalkConfig; None: `configs/gait/default.yaml` when it exists, else the built-in defaults. A top-level `randomize:` mapping is taken as the `randomize` argument |
-    | `backend`               | str                          | `"lcp"`          | physics backend; the compiled walking loop runs on `"lcp"` only (`"pybullet"` raises NotImplementedError) |
-    | `target_speed`          | float \| None                | `None`           | m/s, the speed reward's target; None: the gait controller's `gait.v_target` |
-    | `alive_weight`          | float                        | `1.0`            | per step |
-    | `speed_weight`          | float                        | `1.0`            | per (m/s)² |
-    | `deceleration_weight`   | float                        | `1.0`            | per g² |
-    | `comfort_decel_g`       | float                        | `1.5`            | g, stump deceleration above this is penalised |
-    | `asymmetry_weight`      | float                        | `5.0`            | per unit of \|SI\|, at each heel strike |
-    | `impedance_rate_weight` | float                        | `0.1`            | per unit² of action change |
-    | `failure_penalty`       | float                        | `50.0`           | once, on a fall or physics failure |
-    | `stiffness_range`       | (float, float)               | `(0.5, 2.0)`     | k_min, k_max as factors of the design k |
-    | `beta_max_factor`       | float                        | `2.5`            | β_max / design β |
-    | `on_off_ratio`          | float                        | `10.0`           | β_max / β_min |
-    | `damper_tau_s`          | float                        | `0.015`          | s, MR damper lag time constant |
-    | `k_rate_limit`          | float \| None                | `None`           | N/m/s, largest rate of change of k; None: instant |
-    | `reset_angle_noise`     | float                        | `0.01`           | rad, uniform noise on the initial joint angles |
-    | `reset_speed_noise`     | float                        | `0.02`           | fraction, uniform noise on the initial speed |
-    | `randomize`             | dict \| None                 | `None` (off)     | uniform ranges `[lo, hi]`: patient `mass_kg`, `height_m`, `friction`; device `beta_scale` (β range factor), `tau_s` (lag, s) |
-    | `metrics_every`         | int                          | `500`            | steps between refreshes of `info["gait_metrics"]` |
-    | `metrics_warmup_s`      | float                        | `0.0`            | s, the metrics start here |
-    | `record_seconds`        | float \| None                | `None`           | s of signals kept for the metrics (see above) |
-    | `render_mode`           | str \| None                  | `None`           | `"rgb_array"` (numpy frames) or `"human"` (matplotlib window) |
-    | `render_width`, `render_height` | int                  | `400`, `300`     | frame size in pixels |
+    | Parameter               | Type                | Default       | Description |
+    |-------------------------|---------------------|---------------|-------------|
+    | `action_mode`           | str                 | `"damping"`   | `"damping"` (β), `"stiffness"` (k), `"both"` |
+    | `config`                | str, dict, WalkConfig | `None`      | walk config (below) |
+    | `backend`               | str                 | `"lcp"`       | `"lcp"` only (the compiled walking loop) |
+    | `target_speed`          | float or None       | `None`        | m/s; None: the config's `gait.v_target` |
+    | `alive_weight`          | float               | `1.0`         | per step |
+    | `speed_weight`          | float               | `1.0`         | per (m/s)² |
+    | `deceleration_weight`   | float               | `1.0`         | per g² |
+    | `comfort_decel_g`       | float               | `1.5`         | g, penalised above this |
+    | `asymmetry_weight`      | float               | `5.0`         | per unit of \|SI\|, at each heel strike |
+    | `impedance_rate_weight` | float               | `0.1`         | per unit² of action change |
+    | `failure_penalty`       | float               | `50.0`        | once, on a fall or physics failure |
+    | `stiffness_range`       | (float, float)      | `(0.5, 2.0)`  | k_min, k_max as factors of the design k |
+    | `beta_max_factor`       | float               | `2.5`         | β_max / design β |
+    | `on_off_ratio`          | float               | `10.0`        | β_max / β_min (> 1) |
+    | `damper_tau_s`          | float               | `0.015`       | s, MR damper lag (0: none) |
+    | `k_rate_limit`          | float or None       | `None`        | N/m/s, k rate limit; None: instant |
+    | `reset_angle_noise`     | float               | `0.01`        | rad, initial joint-angle noise |
+    | `reset_speed_noise`     | float               | `0.02`        | fraction, initial speed noise |
+    | `randomize`             | dict or None        | `None` (off)  | uniform ranges (below) |
+    | `metrics_every`         | int                 | `500`         | steps between metric refreshes |
+    | `metrics_warmup_s`      | float               | `0.05`        | s, start of the metrics window |
+    | `record_seconds`        | float or None       | `None`        | s of signals kept (Gait metrics) |
+    | `render_mode`           | str or None         | `None`        | `"rgb_array"` or `"human"` |
+    | `render_width`          | int                 | `400`         | frame width, pixels |
+    | `render_height`         | int                 | `300`         | frame height, pixels |
+
+    ``config``: a YAML path (built-in defaults, then the file: ``WalkConfig.load(path)``), a
+    mapping of :class:`~prosthesis_env.gait.walker.WalkConfig` fields (nested or dotted, e.g.
+    ``{"gait": {"v_target": 1.0}}`` or ``{"biped.patient.mass_kg": 90}``, applied on top of the
+    default), or a ``WalkConfig``; None: ``configs/gait/default.yaml`` when it exists (the tuned
+    gait), else the built-in defaults.  A top-level ``randomize:`` mapping in it is taken as the
+    ``randomize`` argument (the argument wins).
+
+    ``randomize``: ``{key: [low, high]}`` drawn uniformly at each reset; patient keys
+    ``mass_kg``, ``height_m``, ``friction`` (ground μ) rebuild the walker (and re-size the damper
+    for the new design load), device keys ``beta_scale`` (factor on β_min and β_max) and
+    ``tau_s`` (lag, s) do not.  Off by default.
 
     ## Version History
 
@@ -255,7 +285,7 @@ class ProsthesisWalkEnv(gym.Env):
         reset_speed_noise: float = 0.02,
         randomize: Optional[Mapping[str, Any]] = None,
         metrics_every: int = 500,
-        metrics_warmup_s: float = 0.0,
+        metrics_warmup_s: float = 0.05,
         record_seconds: Optional[float] = None,
         render_mode: Optional[str] = None,
         render_width: int = 400,
@@ -301,7 +331,7 @@ class ProsthesisWalkEnv(gym.Env):
         self.metrics_warmup_s = _nonnegative("metrics_warmup_s", metrics_warmup_s)
         self.record_seconds = None if record_seconds is None else _positive("record_seconds", record_seconds)
         self.render_width, self.render_height = int(render_width), int(render_height)
-        self.control_dt = float(self.config.control_dt)
+        self.control_period_s = float(self.config.control_dt)
 
         n_act = 2 if action_mode == "both" else 1
         self.action_space = spaces.Box(-1.0, 1.0, shape=(n_act,), dtype=np.float32)
@@ -463,8 +493,7 @@ class ProsthesisWalkEnv(gym.Env):
             obs = self._last_obs.copy()
         terminated = bool(failed or not alive)
         self._done = terminated
-        limit = getattr(self.spec, "max_episode_steps", None) if self.spec is not None else None
-        if terminated or self._steps % self.metrics_every == 0 or (limit is not None and self._steps >= limit):
+        if terminated or self._steps % self.metrics_every == 0:
             self._refresh_metrics()
         k_now, b_now = self._device_now()
         info: dict[str, Any] = dict(rewards)
@@ -491,7 +520,8 @@ class ProsthesisWalkEnv(gym.Env):
 
     def render(self):
         if self.render_mode is None:
-            gym.logger.warn("ProsthesisWalk.render() called with render_mode=None; pass render_mode='rgb_array' or 'human'")
+            gym.logger.warn("ProsthesisWalk.render() called with render_mode=None; "
+                            "pass render_mode='rgb_array' or 'human'")
             return None
         frame = self._frame()
         if self.render_mode == "rgb_array":
@@ -520,6 +550,41 @@ class ProsthesisWalkEnv(gym.Env):
         """The MR damper of the current episode (bounds, lag, k range)."""
         return self._damper
 
+    @property
+    def dt(self) -> float:
+        """s, the control period (one ``step``): the walker's ``control_dt``."""
+        return self.control_period_s
+
+    @property
+    def k_design(self) -> float:
+        """N/m, the prosthesis spring's design stiffness for the current patient (§3.4)."""
+        return float((self._episode_config or self.config).biped.spring_stiffness)
+
+    @property
+    def beta_design(self) -> float:
+        """N·s/m, the paper's design damping for the current patient (§3.4)."""
+        return float((self._episode_config or self.config).biped.spring_damping)
+
+    def controller_observation(self) -> dict:
+        """The named sensors a classical prosthesis controller reads
+        (:meth:`~prosthesis_env.gait.walker.Walker.observation`)."""
+        if self._walker is None:
+            raise RuntimeError("ProsthesisWalk: call reset() before controller_observation()")
+        return self._walker.observation()
+
+    def impedance_to_action(self, k: float, beta: float) -> np.ndarray:
+        """The action (float32, clipped to [-1, 1]) that commands stiffness ``k`` (N/m) and damping
+        ``beta`` (N·s/m) in this env's action mode (the other one is ignored where it is held)."""
+        if self._damper is None:
+            raise RuntimeError("ProsthesisWalk: call reset() before impedance_to_action()")
+        if self.action_mode == "damping":
+            a = [self._norm_beta(float(beta))]
+        elif self.action_mode == "stiffness":
+            a = [self._norm_k(float(k))]
+        else:
+            a = [self._norm_beta(float(beta)), self._norm_k(float(k))]
+        return np.clip(np.array(a, dtype=np.float32), -1.0, 1.0)
+
     def gait_metrics(self) -> dict:
         """:func:`~prosthesis_env.gait.metrics.gait_metrics` of the episode so far, computed now."""
         if self._walker is None:
@@ -532,10 +597,15 @@ class ProsthesisWalkEnv(gym.Env):
     def _record_seconds(self) -> float:
         if self.record_seconds is not None:
             return self.record_seconds
-        limit = getattr(self.spec, "max_episode_steps", None) if self.spec is not None else None
-        if limit:
-            return float(limit) * self.control_dt + 1.0
-        return _DEFAULT_RECORD_S
+        limit = None
+        if self.spec is not None:  # gymnasium >= 1.1 keeps the limit only on the TimeLimit wrapper
+            limit = self.spec.max_episode_steps
+            if limit is None:
+                try:
+                    limit = gym.spec(self.spec.id).max_episode_steps
+                except gym.error.Error:
+                    limit = None
+        return max(_DEFAULT_RECORD_S, float(limit or 0) * self.control_period_s + 1.0)
 
     def _check_action(self, action) -> np.ndarray:
         try:
@@ -584,7 +654,8 @@ class ProsthesisWalkEnv(gym.Env):
         w = self._walker
         sim, cs = w.sim, w.cs
         rest = w.rest
-        sig = getattr(w, "last_sig", None)
+        # the walker keeps the previous episode's last signals until its first step
+        sig = getattr(w, "last_sig", None) if self._steps > 0 else None
         acc = sig[-1, _COL["acc_axial"]] / _G if sig is not None and len(sig) else 0.0
         k_now, b_now = self._device_now()
         obs = np.empty(len(OBSERVATION_NAMES), dtype=np.float64)
@@ -614,8 +685,10 @@ class ProsthesisWalkEnv(gym.Env):
         if ne == self._n_events_seen:
             return None, None
         self._n_events_seen = ne
-        ev = w.events()[-48:]  # the recent contact transitions are enough for the last two steps
-        steps = step_table(clean_events(ev))
+        ev = clean_events(w.events()[-48:])  # the recent transitions are enough for two steps a side
+        # the stance foot's contact registered in the first sub-steps is where it stood, not a strike
+        hs = ev.heel_strikes[ev.heel_strikes[:, 0] > _START_CONTACT_S]
+        steps = step_table(GaitEvents(hs, ev.toe_offs, ev.scuffs))
         if not len(steps) or steps[-1, 0] <= self._last_hs_time:
             return None, None
         self._last_hs_time = float(steps[-1, 0])
@@ -635,7 +708,8 @@ class ProsthesisWalkEnv(gym.Env):
         cfg = self._episode_config
         m = _empty_metrics()
         if w.time > 0.0:
-            m.update(gait_metrics(w.signals(), w.events(), cfg.biped.patient.mass_kg, t_start=self.metrics_warmup_s))
+            m.update(_none_for_nan(gait_metrics(w.signals(), w.events(), cfg.biped.patient.mass_kg,
+                                                t_start=self.metrics_warmup_s)))
         m["seconds"] = float(w.time)
         m["fell"] = bool(w.fell)
         m["_nested"] = tuple(k for k, v in m.items() if isinstance(v, dict))
@@ -665,9 +739,10 @@ class ProsthesisWalkEnv(gym.Env):
             stump_accel_g=float(last[20]), fell=bool(w.fell),
             extra=[f"STANCE {'PROSTH' if last[23] > 0.5 else 'SOUND'}"],
         )
-        pixels_per_m = 0.5 * self.render_height / max(self._episode_config.biped.patient.height_m, 1.0)
+        ground_row = 0.9 * self.render_height
+        pixels_per_m = 0.78 * ground_row / max(self._episode_config.biped.patient.height_m, 1.0)
         img = draw_walker_frame(self._canvas, w.model, sim.body_poses(), sim.vertex_positions(), forces, hud,
-                                pixels_per_m=pixels_per_m * 1.7)
+                                pixels_per_m=pixels_per_m, ground_row=ground_row)
         return img.copy()
 
     # ---- pickling: the config and the walker's state arrays, rebuilt on load -------------------
@@ -686,6 +761,26 @@ class ProsthesisWalkEnv(gym.Env):
         self._walker = None if snap is None else _walker_restore(snap)
 
 
+class GaitMetricsAtEpisodeEnd(gym.Wrapper, gym.utils.RecordConstructorArgs):
+    """Puts fresh gait metrics in the ``info`` of an episode's last step when a wrapper outside
+    the env (the registration's ``TimeLimit``) truncates it, so evaluators read final figures
+    whatever ``max_episode_steps`` is.  Applied by ``gymnasium.make`` (the registration's
+    ``additional_wrappers``); the env refreshes them itself on termination."""
+
+    def __init__(self, env: gym.Env):
+        gym.utils.RecordConstructorArgs.__init__(self)
+        gym.Wrapper.__init__(self, env)
+
+    def step(self, action):
+        obs, reward, terminated, truncated, info = self.env.step(action)
+        if truncated and not terminated and isinstance(info, dict) and "gait_metrics" in info:
+            compute = getattr(self.env.unwrapped, "gait_metrics", None)
+            if callable(compute):
+                info["gait_metrics"] = compute()
+                info["gait_metrics_time_s"] = info.get("time_s")
+        return obs, reward, terminated, truncated, info
+
+
 # ---- module helpers ------------------------------------------------------------------------------
 
 _JOINT_IDX = np.array([IDX[j] for j in JOINTS])
@@ -699,7 +794,20 @@ _QV_IDX = np.concatenate((
 
 
 def _empty_metrics() -> dict:
-    return {key: float("nan") for key in GAIT_METRIC_KEYS}
+    return {key: None for key in GAIT_METRIC_KEYS}
+
+
+def _none_for_nan(m: dict) -> dict:
+    """NaN (undefined) metrics as None, recursively (so equal infos compare equal)."""
+    out = {}
+    for k, v in m.items():
+        if isinstance(v, dict):
+            out[k] = _none_for_nan(v)
+        elif isinstance(v, (float, np.floating)) and not math.isfinite(v):
+            out[k] = None
+        else:
+            out[k] = v
+    return out
 
 
 def _mean_sq(x: np.ndarray) -> float:
@@ -887,7 +995,7 @@ def bench_walk_env(seconds: float = 10.0, repeats: int = 3, compare: bool = True
 
     env = gym.make("prosthesis_env:ProsthesisWalk-v0")
     try:
-        dt = env.unwrapped.control_dt
+        dt = env.unwrapped.control_period_s
         env.reset(seed=0)
         action = env.unwrapped._action_of_commands().astype(np.float32)
         out = _bench_env(env, action, seconds, dt, repeats)

@@ -16,6 +16,9 @@ Definitions (per side X ∈ {R, L}; R is the prosthetic side):
   acceleration by finite difference at the physics rate, low-pass filtered (2nd-order Butterworth,
   30 Hz), along the pylon and vertical; its peak per stride, in g.  (The raw one-step difference of
   a velocity–impulse scheme is an impulse divided by h and grows as h shrinks.)
+* **Peak joint torque** (N·m/kg): the largest |torque| after a centred 20 ms moving average (as
+  inverse-dynamics torques from motion capture are smoothed; a 1-ms impulse at an impact is not a
+  peak, and the average never exceeds a saturated torque's limit).
 * **Socket force**: the prosthesis spring–damper force along the pylon (N, compression +); its
   peak per stride and peak loading rate (N/s, after the same 30 Hz filter).
 """
@@ -36,6 +39,15 @@ def _lowpass(x, dt, fc=30.0):
         return x
     b, a = butter(2, fc, fs=1.0 / dt)
     return filtfilt(b, a, x)
+
+
+def _moving_average(x, dt, window_s=0.02):
+    k = max(1, int(round(window_s / dt)) | 1)  # odd
+    if len(x) < k:
+        return x
+    pad = np.pad(x, (k // 2, k // 2), mode="edge")
+    c = np.cumsum(np.concatenate([[0.0], pad]))
+    return (c[k:] - c[:-k]) / k
 
 
 def symmetry_index(right: float, left: float) -> float:
@@ -175,10 +187,11 @@ def gait_metrics(signals: dict, events: np.ndarray, mass_kg: float, t_start: flo
         out["peak_stump_vertical_accel_g_mean"] = float(np.mean(peaks_vy))
         out["peak_socket_force_n_mean"] = float(np.mean(peaks_f))
         out["peak_socket_loading_rate_n_s_mean"] = float(np.mean(rates))
-    # joint torques low-passed like inverse-dynamics torques from motion capture (zero-phase
-    # 2nd-order Butterworth at 30 Hz), so a 1-ms impulsive spike at an impact is not a "peak"
+    # joint torques smoothed like inverse-dynamics torques from motion capture (a centred 20 ms
+    # moving average: a low-pass that never overshoots a saturated torque), so a 1-ms impulsive
+    # spike at an impact is not a "peak"
     out["peak_torque_n_m_kg"] = {
-        j: float(np.abs(_lowpass(signals[f"tau_{j}"], dt)[m]).max() / mass_kg) if m.any() else float("nan")
+        j: float(np.abs(_moving_average(signals[f"tau_{j}"], dt)[m]).max() / mass_kg) if m.any() else float("nan")
         for j in ("hip_r", "knee_r", "ankle_r", "hip_l", "knee_l", "ankle_l")
     }
     return out

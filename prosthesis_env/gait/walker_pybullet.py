@@ -1,0 +1,232 @@
+"""The walking patient on the PyBullet backend: the same gait controller, stepped by Bullet.
+
+:class:`PyBulletWalker` is a :class:`~prosthesis_env.gait.walker.Walker` whose control period is
+a Python loop of physics sub-steps.  Each sub-step calls the compiled gait logic of
+:mod:`prosthesis_env.gait.walk_kernel` exactly as the in-house loop does, around Bullet's step:
+
+1. :func:`~prosthesis_env.gait.walk_kernel.pre_step` — gait controller and prosthesis device →
+   joint inputs (τ, K, B, q_ref; the pylon's spring–damper is already in K, B, q_ref);
+2. the joint-torque limits (below), then one :meth:`PyBulletBackend.step` of h (no passive
+   elements added: they are in the inputs);
+3. Bullet's (q, v) copied into the in-house backend ``self.sim``, which stays the kinematic model:
+   :meth:`observation`, :meth:`initial_state`, the frames a plot draws and the forward kinematics
+   of pre/post_step all read it;
+4. :func:`~prosthesis_env.gait.walk_kernel.post_step` with Bullet's per-vertex normal impulses of
+   the sub-step (accelerometer, gait events, the stance swap, the signals row, the fall).
+
+Torque limits
+-------------
+The in-house loop runs a step, computes each implicit PD joint's *realised* torque
+τ + K (q_ref − q⁺) − B v⁺ at the end-of-step state the LCP solved (impacts included) and, where it
+breaks the joint's limit, redoes the step once with that joint's torque saturated explicitly.
+
+Bullet cannot redo a step cheaply (a ``resetJointState`` perturbs its next solves), but it does not
+need to: the PyBullet backend turns an implicit impedance into an explicit joint torque *before*
+the step, from its predicted end-of-step state (its "stable PD", the module docstring of
+:mod:`prosthesis_env.physics.pybullet_backend`), and that torque is held over the step.  So here the
+prediction is made first (the backend's ``_impedance_torque``, the very computation its ``step``
+makes); any actuated implicit joint whose predicted torque breaks its limit is switched to the
+saturated torque explicitly and the prediction is redone for the others, until none breaks (at
+most one pass per joint; one redo in the in-house loop).  The resulting torques, the pylon's
+spring–damper force included, are then handed to Bullet as explicit forces (K = B = 0), so Bullet
+steps with exactly the torques that were checked.  What differs from the in-house loop:
+
+* the limit is checked on the *predicted* torque (active contacts held sticking, joint limits
+  the prediction would cross held), not on the torque at the state Bullet's contact solver then
+  reaches; the applied torque respects the limit exactly, but it is the prediction's
+  τ + K (q_ref − q − h v̂⁺) − B v̂⁺, which differs from the in-house realised torque while contacts
+  change mode (a heel strike) — the same difference as the backend's implicit impedance itself;
+* the in-house loop redoes at most once (a joint that breaks its limit only after another joint's
+  switch keeps its implicit PD); here the switching is repeated until every joint is within limits;
+* the recorded joint torques (``tau_*`` signals) are the torques Bullet applied (in-house: the
+  realised implicit torques), so the two are the same quantity.
+
+``counts``: [sub-steps, 0, 0, 0, 0, limit switches] (Bullet reports no fallbacks, regularised
+solves or pivots).
+
+Agreement and the one known difference
+--------------------------------------
+With the default gait config both backends walk 20 s at the same speed, cadence, step length,
+socket force and stump deceleration to within 1 % (``tests/test_walk_backends.py``).  They differ
+in the first step: from :meth:`Walker.initial_state` the prosthetic heel touches down at 0.095 s
+with the knee still flexed (−0.6 rad).  There the backend's prediction treats its rows as
+*equalities*: at the impact step the pylon, at its upper limit, is held at zero speed (its
+damper predicted to push 0 N where the LCP's realised force is about 110 N), and on the next step
+the heel is held to the ground, predicting a 560 N *tension* in the pylon.  Bullet applies those
+forces: the pylon compresses at 1 m/s, the knee extends at 14 rad/s, the heel bounces and chatters
+and lifts off (a scuff at 0.15 s), and the first stance swap comes 0.3 s later than in-house.  A
+prediction whose contact and limit rows are unilateral (an active-set pass that drops a normal
+row with a pulling impulse and a limit row pushing the wrong way) removes the bounce and the
+scuff and follows the in-house heel strike (pylon speed −0.12 vs −0.10 m/s) — a change for
+:mod:`prosthesis_env.physics.pybullet_backend`, not made here.  Steady-gait heel strikes (knee
+near extension) are not affected.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..physics.backend import PhysicsError
+from ..physics.stepper import model_views
+from .controller import S_FELL
+from .walk_kernel import ACT, post_step, pre_step, torque_limits
+from .walker import WalkConfig, Walker
+
+BACKENDS = ("lcp", "pybullet")
+_EXTRA_HINT = "pip install 'prosthesis_env[pybullet]'"
+
+
+def _import_pybullet_backend():
+    try:
+        from ..physics import pybullet_backend
+    except ModuleNotFoundError as exc:
+        if exc.name == "pybullet":
+            raise ImportError(f"the pybullet walking backend needs the optional extra: {_EXTRA_HINT}") from exc
+        raise
+    return pybullet_backend
+
+
+class PyBulletWalker(Walker):
+    """The walking patient on Bullet (see the module docstring); the interface of :class:`Walker`.
+
+    ``bullet_options``: keyword arguments for :class:`PyBulletBackend` (solver iterations, ERPs,
+    impedance mode...; ``h`` is the walk's).  :attr:`bullet` is the backend; :meth:`close` (or
+    a ``with`` block) disconnects it.
+    """
+
+    def __init__(self, config: WalkConfig | None = None, record: bool = True, max_seconds: float = 600.0,
+                 bullet_options: dict | None = None):
+        pbb = _import_pybullet_backend()
+        super().__init__(config, record, max_seconds)
+        opts = dict(bullet_options or {})
+        opts.pop("h", None)
+        self.bullet = pbb.PyBulletBackend(self.model, h=self.h, **opts)
+        n = self.model.ndof
+        self._mv = model_views(self.sim._mf, self.sim._mi)
+        self._pos = np.zeros((n, 2))
+        self._ang = np.zeros(n)
+        self._Jx = np.zeros(n)
+        self._Jy = np.zeros(n)
+        self._limits = np.empty(6)
+        torque_limits(self.gp, self._limits)
+        self._act = np.array(ACT)
+        self._zn = np.zeros(n)
+
+    def close(self):
+        self.bullet.close()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+    def reset(self, q=None, v=None, rng=None, angle_noise=0.0, speed_noise=0.0):
+        q, v = super().reset(q, v, rng, angle_noise, speed_noise)
+        self.bullet.reset(q, v)
+        # Bullet's joint state (read back) is what the loop starts from
+        self.sim.q[:] = self.bullet.q
+        self.sim.v[:] = self.bullet.v
+        self._pn[:] = 0.0
+        self._pt[:] = 0.0
+        return q, v
+
+    def _limited_torques(self, tau, K, B, qref):
+        """Joint torques for this sub-step: the backend's implicit prediction with any actuated
+        joint over its limit switched to its saturated torque (module docstring)."""
+        bl = self.bullet
+        h = self.h
+        vref = self._vref
+        for _ in range(len(ACT) + 1):
+            c0 = tau + K * qref + B * vref
+            d = h * h * K + h * B
+            u = bl._impedance_torque(c0, K, B, d) if (np.any(K != 0.0) or np.any(B != 0.0)) else tau.copy()
+            switched = False
+            for jj, j in enumerate(ACT):
+                if K[j] > 0.0 or B[j] > 0.0:
+                    lim = self._limits[jj]
+                    if abs(u[j]) > lim:
+                        tau[j] = lim if u[j] > 0.0 else -lim
+                        K[j] = 0.0
+                        B[j] = 0.0
+                        qref[j] = 0.0
+                        switched = True
+                        self.counts[5] += 1
+            if not switched:
+                return u
+        return u  # unreachable: each pass switches at least one of the 6 joints
+
+    def step(self, k: float | None = None, beta: float | None = None, rest: float | None = None,
+             damper_tau: float = 0.0, k_rate: float = np.inf) -> bool:
+        """One control period (see :meth:`Walker.step`), sub-step by sub-step on Bullet."""
+        k = self.k_design if k is None else float(k)
+        beta = self.beta_design if beta is None else float(beta)
+        rest = self.rest if rest is None else float(rest)
+        if not (np.isfinite(k) and np.isfinite(beta) and np.isfinite(rest)) or k < 0 or beta < 0:
+            raise ValueError(f"prosthesis impedance must be finite and >= 0, got k={k!r}, beta={beta!r}")
+        if self.fell:
+            return False
+        dev = self._dev
+        if not self._dev_started:
+            dev[0], dev[2] = k, beta
+            self._dev_started = True
+        dev[1], dev[3], dev[4], dev[5], dev[6] = k, beta, rest, damper_tau, k_rate
+        if self.record and self._nrec + self.substeps <= self._sig.shape[0]:
+            sig = self._sig[self._nrec:self._nrec + self.substeps]
+            recorded = True
+        else:
+            sig = self._scratch_sig
+            recorded = False
+        sim, bl, model = self.sim, self.bullet, self._mv
+        q, v, h = sim.q, sim.v, self.h
+        pos, ang, Jx, Jy = self._pos, self._ang, self._Jx, self._Jy
+        tau, K, B, qref = self._tau, self._K, self._B, self._qref
+        pn, zn = self._pn, self._zn
+        self._vref[:] = 0.0
+        done = 0
+        for s in range(self.substeps):
+            pre_step(model, pos, ang, q, v, self.gp, self.cs, dev, h, s == 0, tau, K, B, qref)
+            u = self._limited_torques(tau, K, B, qref)
+            try:
+                bl.step(u, None, None, None, None, nsteps=1, include_passive=False)
+            except PhysicsError as exc:
+                sim.time += done * h
+                if recorded:
+                    self._nrec += done
+                self.last_sig = sig[:done]
+                self.status = exc.status
+                raise PhysicsError(f"walking step failed at t = {sim.time:.3f} s: {exc.status}",
+                                   exc.status, sim.time) from exc
+            q[:] = bl.q
+            v[:] = bl.v
+            pn[:], self._pt[:] = bl.last_impulses
+            # the applied torques are recorded: explicit τ = u, no impedance left
+            tau[:] = u
+            K[:] = 0.0
+            B[:] = 0.0
+            qref[:] = zn
+            self.counts[0] += 1
+            done += 1
+            if post_step(model, pos, ang, Jx, Jy, q, v, self.gp, self.cs, dev, h, pn, self._filt, self._fstate,
+                         self._sock, sig, s, self._events, tau, K, B, qref, self.socket_local, self.fall_height):
+                break
+        sim.time += done * h
+        bl.time = sim.time
+        if recorded:
+            self._nrec += done
+        self.last_sig = sig[:done]
+        return not self.cs[S_FELL]
+
+
+def make_walker(config: WalkConfig | None = None, backend: str = "lcp", **kw) -> Walker:
+    """The walking patient on ``backend``: "lcp" (in-house, compiled loop) or "pybullet".
+
+    ``kw`` go to the walker's constructor (``record``, ``max_seconds``; for pybullet also
+    ``bullet_options``).  Raises ValueError for an unknown backend and ImportError (naming the
+    extra to install) when pybullet is missing.
+    """
+    if backend == "lcp":
+        return Walker(config, **kw)
+    if backend == "pybullet":
+        return PyBulletWalker(config, **kw)
+    raise ValueError(f"unknown walking backend {backend!r}; choose one of {list(BACKENDS)}")

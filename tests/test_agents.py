@@ -1,0 +1,334 @@
+"""agents/: ``prosthesis train`` / ``prosthesis evaluate`` end to end, with tiny budgets in tmp dirs.
+
+The scripts run as subprocesses (``python -m prosthesis_env.cli``), like a user runs them: train a
+few hundred steps over two SubprocVecEnv workers, evaluate the saved run (its table checked against
+an episode run by hand), resume it, ``kill -9`` a run mid-training and resume it, refuse bad
+configs with exit status 2 naming the field.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import pathlib
+import pickle
+import shutil
+import signal
+import subprocess
+import sys
+import time
+import zipfile
+
+import numpy as np
+import pytest
+import yaml
+
+pytest.importorskip("stable_baselines3")
+
+import gymnasium as gym  # noqa: E402
+
+import prosthesis_env  # noqa: E402,F401
+from agents.baselines import make_baseline, paper_action  # noqa: E402
+from agents.config import ConfigError, RunPaths, load_run_config, validate_env  # noqa: E402
+from agents.evaluate import format_table, record_video, run_episodes, summarize  # noqa: E402
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+DROP = "ProsthesisDrop-v0"
+
+# 2 workers x 64 steps = 128 steps per rollout; 3 rollouts; a checkpoint and an evaluation each 128.
+TINY = {
+    "env_id": DROP,
+    "n_envs": 2,
+    "total_timesteps": 384,
+    "seed": 3,
+    "eval_freq": 128,
+    "eval_episodes": 2,
+    "checkpoint_freq": 128,
+    "keep_checkpoints": 2,
+    "ppo": {"n_steps": 64, "batch_size": 64, "n_epochs": 2},
+}
+
+
+def _cli(*args, timeout=180, **kw) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "prosthesis_env.cli", *map(str, args)], cwd=ROOT,
+                          capture_output=True, text=True, timeout=timeout, **kw)
+
+
+def _write_config(path: pathlib.Path, data: dict) -> pathlib.Path:
+    path.write_text(yaml.safe_dump(data), encoding="utf-8")
+    return path
+
+
+def _check_files_intact(root: pathlib.Path, allow_temporaries: bool = False) -> None:
+    """Every file of a run folder is complete: JSON parses, zips open, pickles load, PNGs have
+    their signature.  Temporaries (``.NAME.XXXX.tmp``, never read) only after a kill."""
+    from stable_baselines3.common.save_util import load_from_zip_file
+
+    temporaries = [p for p in root.rglob(".*.tmp")]
+    assert allow_temporaries or not temporaries, temporaries
+    for p in root.rglob("*"):
+        if p.name.startswith(".") or not p.is_file() or p.parent.name == "tensorboard":
+            continue
+        if p.suffix == ".json":
+            json.loads(p.read_text())
+        elif p.suffix == ".zip":
+            assert zipfile.is_zipfile(p), p
+            load_from_zip_file(p, device="cpu")
+        elif p.suffix == ".pkl":
+            with open(p, "rb") as fh:
+                pickle.load(fh)
+        elif p.suffix in (".yaml", ".csv", ".txt"):
+            p.read_text()
+        elif p.suffix == ".png":
+            assert p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n", p
+
+
+def _num_timesteps(zip_path: pathlib.Path) -> int:
+    from stable_baselines3.common.save_util import load_from_zip_file
+
+    data, _, _ = load_from_zip_file(zip_path, device="cpu", load_data=True)
+    return int(data["num_timesteps"])
+
+
+@pytest.fixture(scope="module")
+def trained_run(tmp_path_factory):
+    """One tiny training run (2 SubprocVecEnv workers), shared by the tests that read it."""
+    tmp = tmp_path_factory.mktemp("agents")
+    cfg = _write_config(tmp / "tiny.yaml", TINY)
+    run = tmp / "run"
+    r = _cli("train", "--config", cfg, "--out", run)
+    assert r.returncode == 0, r.stdout + r.stderr
+    return run
+
+
+# ---- configuration -------------------------------------------------------------------------------
+
+
+def test_ppo_hyperparameters_are_resolved_zoo_style(tmp_path):
+    cfg, notes = load_run_config(ROOT / "configs" / "envs" / "drop.yaml")
+    zoo = yaml.safe_load((ROOT / "configs" / "ppo.yaml").read_text())
+    assert cfg.env_id == DROP and cfg.ppo.n_steps == zoo[DROP]["n_steps"]  # the env id's entry
+    assert any("ppo.yaml [ProsthesisDrop-v0]" in n for n in notes)
+    cfg, _ = load_run_config(ROOT / "configs" / "envs" / "drop.yaml",
+                             {"ppo.learning_rate": "1e-4", "env_kwargs.alive_weight": 0.2, "n_envs": 1})
+    assert cfg.ppo.learning_rate == 1e-4 and cfg.env_kwargs["alive_weight"] == 0.2 and cfg.n_envs == 1
+    # an env id without an entry takes `default`
+    (tmp_path / "ppo.yaml").write_text("default: {n_steps: 32, batch_size: 16}\nOther-v0: {n_steps: 8}\n")
+    run_cfg = _write_config(tmp_path / "run.yaml", {"env_id": DROP})
+    cfg, _ = load_run_config(run_cfg)
+    assert (cfg.ppo.n_steps, cfg.ppo.batch_size) == (32, 16)
+
+
+@pytest.mark.parametrize(
+    "override, field",
+    [
+        ("bogus_key=1", "bogus_key"),
+        ("n_envs=-2", "n_envs"),
+        ("ppo.lerning_rate=0.1", "ppo.lerning_rate"),
+        ("env_kwargs.alive_weight=abc", "env_kwargs.alive_weight"),
+    ],
+)
+def test_bad_config_is_refused_naming_the_field(tmp_path, override, field):
+    cfg = _write_config(tmp_path / "tiny.yaml", TINY)
+    r = _cli("train", "--config", cfg, "--out", tmp_path / "run", "--set", override, timeout=60)
+    assert r.returncode == 2, r.stdout + r.stderr
+    assert "configuration error" in r.stderr and field in r.stderr, r.stderr
+    assert not (tmp_path / "run").exists()  # nothing written for a refused config
+
+
+def test_bad_config_file_key(tmp_path):
+    cfg = _write_config(tmp_path / "bad.yaml", {**TINY, "n_env": 2})
+    r = _cli("train", "--config", cfg, "--out", tmp_path / "run", timeout=60)
+    assert r.returncode == 2 and "'n_env'" in r.stderr, r.stderr
+    with pytest.raises(ConfigError, match="env_kwargs: unknown key 'nope'"):
+        validate_env(DROP, {"nope": 1})
+
+
+# ---- classical controllers -----------------------------------------------------------------------
+
+
+def test_constant_controller_is_the_papers_beta():
+    env = gym.make(DROP)
+    a = paper_action(env)
+    assert a.shape == (1,) and a[0] == pytest.approx(-1.0 / 3.0, abs=5e-3)
+    dp = env.unwrapped.damper_params
+    beta = dp.beta_min + (a[0] + 1.0) / 2.0 * (dp.beta_max - dp.beta_min)
+    assert beta == pytest.approx(env.unwrapped.params.beta_value, rel=1e-6)  # ≈ 1 022.9 N·s/m
+    pol = make_baseline("constant", env)
+    obs, _ = env.reset(seed=0)
+    assert np.array_equal(pol.predict(obs)[0], a)
+    with pytest.raises(ConfigError, match="not defined"):
+        make_baseline("nope", env)
+    fsm = make_baseline("fsm", env)
+    fsm.reset()
+    assert fsm.predict(obs)[0].shape == (1,) and fsm.phase == "swing"
+
+
+class _FakeWalk(gym.Env):
+    """Ends with a gait_metrics dict and a fall flag, to check the aggregation is generic."""
+
+    observation_space = gym.spaces.Box(-1, 1, (2,), np.float32)
+    action_space = gym.spaces.Box(-1, 1, (1,), np.float32)
+
+    def reset(self, *, seed=None, options=None):
+        super().reset(seed=seed)
+        self.t = 0
+        self.fall = bool(seed % 2)
+        return np.zeros(2, np.float32), {}
+
+    def step(self, action):
+        self.t += 1
+        done = self.t == 3
+        info = {"reward_alive": 1.0, "reward_effort": -0.5 * float(action[0]) ** 2, "fell": done and self.fall,
+                "physics_error": None}
+        if done:
+            info["gait_metrics"] = {"distance_m": 2.0 * self.t, "step_time_si": 0.1, "n_strides": 3,
+                                    "label": "not a number", "per_leg": {"stance_s": 0.6}}
+        return np.zeros(2, np.float32), 1.0 - 0.5 * float(action[0]) ** 2, done, False, info
+
+
+def test_aggregation_is_generic_over_reward_terms_and_gait_metrics():
+    class Half:
+        def predict(self, obs, deterministic=True):
+            return np.array([0.5], np.float32), None
+
+    res = run_episodes(_FakeWalk(), Half(), 4, seed=10)
+    s = summarize(res)
+    assert s["failures"]["count"] == 2 and s["physics_errors"]["count"] == 0
+    assert s["return"]["mean"] == pytest.approx(3 * (1 - 0.125))
+    assert s["reward_terms"]["reward_effort"]["mean"] == pytest.approx(-3 * 0.125)
+    assert set(s["metrics"]) == {"distance_m", "step_time_si", "n_strides", "per_leg.stance_s"}
+    table = format_table({"half": s})
+    assert "distance_m" in table and "2/4" in table and "reward_effort" in table
+
+
+def test_video_is_skipped_with_a_clear_message(tmp_path):
+    env = gym.make(DROP)
+    why = record_video(DROP, {}, make_baseline("constant", env), 0, tmp_path / "v.mp4")
+    assert why is not None and "does not render" in why and not (tmp_path / "v.mp4").exists()
+
+
+# ---- train, evaluate, resume, kill -9 ------------------------------------------------------------
+
+
+def test_train_writes_a_complete_run_folder(trained_run):
+    p = RunPaths(trained_run)
+    for f in (p.model, p.vecnormalize, p.best_model, p.best_vecnormalize, p.config, p.command,
+              p.evaluations_json, p.evaluations_csv, p.curve, p.latest_checkpoint):
+        assert f.is_file(), f
+    _check_files_intact(trained_run)
+    assert _num_timesteps(p.model) == 384
+    manifest = json.loads(p.latest_checkpoint.read_text())
+    assert manifest["step"] == 384
+    assert len(list(p.checkpoints.glob("ckpt_*.zip"))) == TINY["keep_checkpoints"]  # rolling
+    evals = json.loads(p.evaluations_json.read_text())
+    assert [e["timesteps"] for e in evals] == [0, 128, 256, 384]
+    assert "prosthesis train --config" in p.command.read_text()
+    # the resolved config reloads to the same run config
+    again, _ = load_run_config(p.config)
+    stored = yaml.safe_load(p.config.read_text())
+    assert again.to_dict() == {**stored, "ppo_hyperparams": None}
+
+
+def _hand_episode(env, act, seed):
+    """One episode by hand: the return and every reward_* term summed."""
+    obs, _ = env.reset(seed=seed)
+    ret, terms, done = 0.0, {}, False
+    while not done:
+        obs, r, term, trunc, info = env.step(act(obs))
+        ret += r
+        for k, v in info.items():
+            if k.startswith("reward_"):
+                terms[k] = terms.get(k, 0.0) + v
+        done = term or trunc
+    return ret, terms
+
+
+def test_evaluate_table_matches_a_hand_run_episode(trained_run, tmp_path):
+    from stable_baselines3 import PPO
+
+    plot = tmp_path / "eval.png"
+    r = _cli("evaluate", trained_run, "--controller", "constant", "--episodes", 2, "--seed", 7, "--json",
+             "--plot", plot, timeout=120)
+    assert r.returncode == 0, r.stdout + r.stderr
+    out = json.loads(r.stdout)
+    assert out["env_id"] == DROP and out["deterministic"] is True
+    agent, const = out["policies"][trained_run.name], out["policies"]["constant"]
+    assert plot.read_bytes()[:4] == b"\x89PNG"
+    # the same policy by hand: SB3 model + its VecNormalize statistics, seeds 7 and 8
+    model = PPO.load(trained_run / "model.zip", device="cpu")
+    with open(trained_run / "vecnormalize.pkl", "rb") as fh:
+        vn = pickle.load(fh)
+    env = gym.make(DROP)
+    hand_returns = []
+    for i, ep in enumerate(agent["per_episode"]):
+        ret, terms = _hand_episode(env, lambda o: model.predict(vn.normalize_obs(o), deterministic=True)[0], 7 + i)
+        hand_returns.append(ret)
+        assert ep["seed"] == 7 + i and ep["return"] == pytest.approx(ret, rel=1e-9, abs=1e-12)
+        assert ep["reward_terms"].keys() == terms.keys()
+        for k, v in terms.items():
+            assert ep["reward_terms"][k] == pytest.approx(v, rel=1e-9, abs=1e-12), k
+    assert agent["return"]["mean"] == pytest.approx(np.mean(hand_returns), rel=1e-9)
+    assert agent["return"]["sd"] == pytest.approx(np.std(hand_returns, ddof=1), rel=1e-9)
+    a = paper_action(env)
+    ret0, terms0 = _hand_episode(env, lambda o: a, 7)
+    assert const["per_episode"][0]["return"] == pytest.approx(ret0, rel=1e-9)
+    assert const["reward_terms"]["reward_deceleration"]["mean"] == pytest.approx(
+        np.mean([e["reward_terms"]["reward_deceleration"] for e in const["per_episode"]]), rel=1e-12)
+    peak = const["metrics"]["peak_stump_decel_g"]
+    assert peak["n"] == 2 and math.isfinite(peak["mean"]) and peak["mean"] > 0
+    # the table form carries the same rows
+    t = _cli("evaluate", trained_run, "--controller", "constant", "--episodes", 2, "--seed", 7, timeout=120)
+    assert t.returncode == 0 and "peak_stump_decel_g" in t.stdout and "reward_settling" in t.stdout
+    assert f"{agent['return']['mean']:.3f}" in t.stdout
+
+
+def test_resume_continues_the_step_counter(trained_run, tmp_path):
+    run = tmp_path / "run"
+    shutil.copytree(trained_run, run)
+    r = _cli("train", "--out", run, "--resume", "--total-timesteps", 640)
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert "from step 384" in r.stdout
+    p = RunPaths(run)
+    _check_files_intact(run)
+    assert _num_timesteps(p.model) == 640 and json.loads(p.latest_checkpoint.read_text())["step"] == 640
+    steps = [e["timesteps"] for e in json.loads(p.evaluations_json.read_text())]
+    assert steps == [0, 128, 256, 384, 512, 640]
+    assert p.command.read_text().count("prosthesis train") == 2
+    assert yaml.safe_load(p.config.read_text())["total_timesteps"] == 640
+
+
+def test_kill_9_mid_run_then_resume(tmp_path):
+    cfg = _write_config(tmp_path / "long.yaml", {**TINY, "n_envs": 1, "total_timesteps": 1_000_000,
+                                                 "eval_freq": 0, "checkpoint_freq": 64,
+                                                 "ppo": {"n_steps": 64, "batch_size": 32, "n_epochs": 1}})
+    run = tmp_path / "run"
+    p = RunPaths(run)
+    proc = subprocess.Popen([sys.executable, "-m", "prosthesis_env.cli", "train", "--config", str(cfg),
+                             "--out", str(run)], cwd=ROOT, stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL, start_new_session=True)
+    try:
+        deadline = time.time() + 120
+        while time.time() < deadline:
+            m = p.read_latest_checkpoint()
+            if m is not None and m["step"] >= 256:
+                break
+            assert proc.poll() is None, "training exited early"
+            time.sleep(0.05)
+        else:
+            pytest.fail("no checkpoint within 120 s")
+        time.sleep(0.3)  # somewhere mid-run: during a rollout, an update or a checkpoint write
+    finally:
+        os.killpg(proc.pid, signal.SIGKILL)
+        proc.wait(timeout=30)
+    _check_files_intact(run, allow_temporaries=True)
+    manifest = p.read_latest_checkpoint()
+    step = manifest["step"]
+    assert step >= 256 and _num_timesteps(p.checkpoints / manifest["model"]) == step
+    assert not p.model.exists()  # never finished
+    r = _cli("train", "--out", run, "--resume", "--total-timesteps", step + 128)
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert f"from step {step}" in r.stdout
+    assert _num_timesteps(p.model) == step + 128
+    _check_files_intact(run)

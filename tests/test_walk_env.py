@@ -1,0 +1,321 @@
+"""ProsthesisWalk-v0: the Gymnasium contract, rewards, determinism, pickling, vector envs, rendering.
+
+One env is shared where the test allows it (the walking loop's numba compile takes ~30 s the first
+time, then loads from its cache).
+"""
+
+from __future__ import annotations
+
+import math
+import pickle
+import subprocess
+import sys
+import warnings
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import prosthesis_env  # noqa: F401  (registers the ids)
+from prosthesis_env.envs.walk_env import GAIT_METRIC_KEYS, OBSERVATION_NAMES, ProsthesisWalkEnv
+from prosthesis_env.gait.controller import S_FELL
+from prosthesis_env.physics.backend import PhysicsError
+
+ENV_ID = "prosthesis_env:ProsthesisWalk-v0"
+DESIGN = np.array([-1.0 / 3.0], dtype=np.float32)  # ≈ the paper's β on the default device
+
+
+@pytest.fixture(scope="module")
+def env():
+    e = ProsthesisWalkEnv(render_mode="rgb_array")
+    e.reset(seed=0)
+    e.step(DESIGN)  # compile / load the walking loop once
+    yield e
+    e.close()
+
+
+def _actions(n, dim=1, seed=0):
+    return np.random.default_rng(seed).uniform(-1, 1, size=(n, dim)).astype(np.float32)
+
+
+def _rollout(e, seed, actions):
+    obs, _ = e.reset(seed=seed)
+    out = [obs]
+    rewards = []
+    for a in actions:
+        obs, r, term, trunc, _ = e.step(a)
+        out.append(obs)
+        rewards.append(r)
+        if term:
+            break
+    return np.array(out), np.array(rewards)
+
+
+def _same(a, b) -> bool:
+    """Equal, NaN == NaN, recursively over dicts."""
+    if isinstance(a, dict):
+        return a.keys() == b.keys() and all(_same(a[k], b[k]) for k in a)
+    if isinstance(a, float) and isinstance(b, float):
+        return (math.isnan(a) and math.isnan(b)) or a == b
+    return a == b
+
+
+def test_registered_light_and_makeable():
+    spec = gym.spec("ProsthesisWalk-v0")
+    assert spec.max_episode_steps == 2000
+    assert spec.entry_point == "prosthesis_env.envs.walk_env:ProsthesisWalkEnv"
+    code = ("import sys, prosthesis_env; "
+            "assert 'prosthesis_env.envs.walk_env' not in sys.modules; assert 'numba' not in sys.modules")
+    subprocess.run([sys.executable, "-c", code], check=True)
+    e = gym.make(ENV_ID)
+    assert isinstance(e.unwrapped, ProsthesisWalkEnv)
+    assert e.observation_space.shape == (len(OBSERVATION_NAMES),) == (29,)
+    assert e.action_space.dtype == np.float32 and e.action_space.shape == (1,)
+    e.close()
+
+
+def test_backends_and_arguments():
+    with pytest.raises(NotImplementedError, match="lcp"):
+        ProsthesisWalkEnv(backend="pybullet")
+    with pytest.raises(ValueError, match="choose one of"):
+        ProsthesisWalkEnv(backend="mujoco")
+    with pytest.raises(ValueError, match="action_mode"):
+        ProsthesisWalkEnv(action_mode="torque")
+    with pytest.raises(ValueError, match="randomize"):
+        ProsthesisWalkEnv(randomize={"shoe_size": [1, 2]})
+    with pytest.raises(ValueError, match="render_mode"):
+        ProsthesisWalkEnv(render_mode="ascii")
+
+
+def test_gymnasium_check_env_no_warnings():
+    from gymnasium.utils.env_checker import check_env
+
+    e = ProsthesisWalkEnv()
+    with warnings.catch_warnings(record=True) as rec:
+        warnings.simplefilter("always")
+        check_env(e, skip_render_check=True)
+    assert not [str(w.message) for w in rec]
+    # through gymnasium.make (a spec), so the checker also builds every declared render mode;
+    # headless, "human" warns once that there is no display (its documented behaviour)
+    e = gym.make(ENV_ID, action_mode="both", render_mode="rgb_array").unwrapped
+    with warnings.catch_warnings(record=True) as rec:
+        warnings.simplefilter("always")
+        check_env(e)
+    assert not [str(w.message) for w in rec if "render_mode='human'" not in str(w.message)]
+
+
+def test_sb3_check_env_no_warnings():
+    pytest.importorskip("stable_baselines3")
+    from stable_baselines3.common.env_checker import check_env
+
+    e = ProsthesisWalkEnv()
+    with warnings.catch_warnings(record=True) as rec:
+        warnings.simplefilter("always")
+        check_env(e, warn=True)
+    assert not [str(w.message) for w in rec]
+
+
+def test_reward_is_sum_of_terms_and_obs_valid(env):
+    env.reset(seed=3)
+    terms_seen = set()
+    heel_strikes = 0
+    for a in _actions(250, seed=3):
+        obs, r, term, trunc, info = env.step(a)
+        terms = {k: v for k, v in info.items() if k.startswith("reward_")}
+        assert set(terms) == {"reward_alive", "reward_speed", "reward_deceleration", "reward_asymmetry",
+                              "reward_impedance_rate", "reward_failure"}
+        assert r == pytest.approx(sum(terms.values()), abs=1e-12)
+        assert obs.dtype == np.float32 and env.observation_space.contains(obs)
+        assert np.all(np.isfinite(obs))
+        assert trunc is False
+        terms_seen |= {k for k, v in terms.items() if v != 0.0}
+        heel_strikes += info["heel_strike"] is not None
+        assert set(GAIT_METRIC_KEYS) <= set(info["gait_metrics"])
+        if term:
+            break
+    assert {"reward_alive", "reward_speed", "reward_impedance_rate"} <= terms_seen
+    assert heel_strikes >= 1
+
+
+def test_same_seed_same_trajectory_side_by_side(env):
+    other = ProsthesisWalkEnv()
+    acts = _actions(150, seed=1)
+    o1, r1 = _rollout(env, 11, acts)
+    o2, r2 = _rollout(other, 11, acts)
+    assert np.array_equal(o1, o2) and np.array_equal(r1, r2)
+    o3, _ = other.reset(seed=12)
+    assert not np.array_equal(o1[0], o3)
+
+
+def test_pickle_round_trip_mid_episode(env):
+    acts = _actions(120, seed=2)
+    env.reset(seed=5)
+    for a in acts[:60]:
+        env.step(a)
+    clone = pickle.loads(pickle.dumps(env))
+    for a in acts[60:]:
+        s1 = env.step(a)
+        s2 = clone.step(a)
+        assert np.array_equal(s1[0], s2[0])
+        assert s1[1:4] == s2[1:4]
+        assert _same(s1[4]["gait_metrics"], s2[4]["gait_metrics"])
+        assert s1[4]["time_s"] == s2[4]["time_s"]
+    assert _same(env.gait_metrics(), clone.gait_metrics())
+    # a made (wrapped) env pickles too
+    made = gym.make(ENV_ID)
+    made.reset(seed=0)
+    made.step(DESIGN)
+    again = pickle.loads(pickle.dumps(made))
+    assert np.array_equal(made.step(DESIGN)[0], again.step(DESIGN)[0])
+
+
+def test_non_finite_actions_raise(env):
+    env.reset(seed=0)
+    for bad in ([np.nan], [np.inf], [-np.inf]):
+        with pytest.raises(ValueError, match="finite"):
+            env.step(np.array(bad, dtype=np.float32))
+    with pytest.raises(ValueError, match="shape"):
+        env.step(np.zeros(2, dtype=np.float32))
+
+
+def test_action_modes_map_through_the_damper():
+    e = ProsthesisWalkEnv(action_mode="both")
+    _, info0 = e.reset(seed=0)
+    bmin, bmax = info0["beta_range_n_s_m"]
+    kmin, kmax = info0["k_range_n_m"]
+    _, _, _, _, info = e.step(np.array([1.0, 1.0], dtype=np.float32))
+    assert info["beta_command_n_s_m"] == pytest.approx(bmax)
+    assert info["k_command_n_m"] == pytest.approx(kmax)
+    assert info["k_n_m"] == pytest.approx(kmax)  # no k rate limit by default
+    # β lags: after one 10 ms period with τ = 15 ms it has moved 1 - exp(-2/3) of the way
+    frac = (info["beta_n_s_m"] - e.beta_design) / (bmax - e.beta_design)
+    assert frac == pytest.approx(1.0 - math.exp(-0.01 / 0.015), rel=1e-6)
+    s = ProsthesisWalkEnv(action_mode="stiffness", k_rate_limit=1e5)
+    s.reset(seed=0)
+    _, _, _, _, info = s.step(np.array([-1.0], dtype=np.float32))
+    assert info["beta_n_s_m"] == pytest.approx(s.beta_design)
+    assert info["k_n_m"] == pytest.approx(s.k_design - 1e5 * 0.01)  # rate-limited
+    assert info["k_command_n_m"] == pytest.approx(kmin)
+    a = e.impedance_to_action(e.k_design, e.beta_design)
+    assert a.shape == (2,) and a[0] == pytest.approx(-1.0 / 3.0, abs=1e-6)
+
+
+def test_randomization_config_and_options():
+    e = ProsthesisWalkEnv(config={"gait": {"v_target": 1.1}},
+                          randomize={"mass_kg": [60, 90], "beta_scale": [0.8, 1.2]})
+    _, i1 = e.reset(seed=1)
+    w1 = e.walker
+    _, i2 = e.reset(seed=2)
+    assert i1["patient_mass_kg"] != i2["patient_mass_kg"] and 60 <= i2["patient_mass_kg"] <= 90
+    assert e.walker is not w1  # a new patient: the walker is rebuilt
+    assert i2["target_speed_m_s"] == pytest.approx(1.1)
+    _, i3 = e.reset(seed=3, options={"mass_kg": 70.0})
+    assert i3["patient_mass_kg"] == 70.0 and i3["design_load_kg"] == pytest.approx(70.0 * 40 / 75)
+    plain = ProsthesisWalkEnv()
+    plain.reset(seed=1)
+    w = plain.walker
+    plain.reset(seed=2)
+    assert plain.walker is w  # same patient: the walker is reused
+    with pytest.raises(ValueError, match="unknown"):
+        plain.reset(options={"shoe_size": 3})
+
+
+def test_fall_and_physics_error_terminate(env, monkeypatch):
+    env.reset(seed=0)
+    env.walker.cs[S_FELL] = 1.0
+    _, r, term, trunc, info = env.step(DESIGN)
+    assert term and not trunc and info["fell"] is True and info["physics_error"] is None
+    assert info["reward_failure"] == -env.failure_penalty and info["reward_alive"] == 0.0
+    assert info["gait_metrics"]["fell"] is True
+    obs0, _ = env.reset(seed=0)
+
+    def boom(*args, **kwargs):
+        raise PhysicsError("walking step failed at t = 0.010 s: failed", "failed", 0.01)
+
+    monkeypatch.setattr(env.walker, "step", boom)
+    obs, r, term, trunc, info = env.step(DESIGN)
+    assert term and "failed" in info["physics_error"]
+    assert np.array_equal(obs, obs0) and np.all(np.isfinite(obs))
+    assert r == pytest.approx(sum(v for k, v in info.items() if k.startswith("reward_")))
+    monkeypatch.undo()
+    env.reset(seed=0)
+
+
+def test_gait_metrics_at_the_time_limit():
+    e = gym.make(ENV_ID, max_episode_steps=120, metrics_every=10_000)
+    e.reset(seed=0)
+    for _ in range(200):
+        _, _, term, trunc, info = e.step(DESIGN)
+        if term or trunc:
+            break
+    assert trunc or term
+    m = info["gait_metrics"]
+    assert set(GAIT_METRIC_KEYS) <= set(m)
+    assert m["seconds"] == pytest.approx(info["time_s"])
+    if trunc:
+        assert np.isfinite(m["distance_m"]) and np.isfinite(m["speed_m_s"])
+
+
+def test_vector_envs():
+    venv = gym.make_vec(ENV_ID, num_envs=2, vectorization_mode="async")
+    try:
+        obs, _ = venv.reset(seed=0)
+        assert obs.shape == (2, 29)
+        for _ in range(3):
+            obs, r, term, trunc, info = venv.step(np.tile(DESIGN, (2, 1)))
+        assert r.shape == (2,) and np.all(np.isfinite(obs))
+    finally:
+        venv.close()
+    pytest.importorskip("stable_baselines3")
+    from stable_baselines3.common.vec_env import SubprocVecEnv
+
+    sb = SubprocVecEnv([lambda: gym.make(ENV_ID) for _ in range(2)])
+    try:
+        sb.seed(0)
+        obs = sb.reset()
+        for _ in range(3):
+            obs, r, done, infos = sb.step(np.tile(DESIGN, (2, 1)))
+        assert obs.shape == (2, 29) and len(infos) == 2
+    finally:
+        sb.close()
+
+
+def test_rgb_array_frames(env):
+    env.reset(seed=0)
+    f0 = env.render()
+    for _ in range(8):
+        env.step(DESIGN)
+    f1 = env.render()
+    assert f0.shape == f1.shape == (300, 400, 3) and f0.dtype == np.uint8
+    assert not np.array_equal(f0, f1)
+    # the prosthesis (red) and the spring (orange) are drawn
+    red = np.all(f1 == (214, 39, 40), axis=-1).sum()
+    orange = np.all(f1 == (255, 140, 0), axis=-1).sum()
+    assert red > 50 and orange > 5
+
+
+def test_human_mode_without_display_warns_once(monkeypatch):
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    e = ProsthesisWalkEnv(render_mode="human")
+    with pytest.warns(RuntimeWarning, match="display"):
+        e.reset(seed=0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        e.step(DESIGN)
+    e.close()
+
+
+def test_record_video(tmp_path):
+    pytest.importorskip("moviepy")
+    from gymnasium.wrappers import RecordVideo
+
+    e = RecordVideo(gym.make(ENV_ID, render_mode="rgb_array", max_episode_steps=30), str(tmp_path),
+                    episode_trigger=lambda i: True, disable_logger=True)
+    e.reset(seed=0)
+    for _ in range(40):
+        *_, term, trunc, _ = e.step(DESIGN)
+        if term or trunc:
+            break
+    e.close()
+    assert list(tmp_path.glob("*.mp4"))
