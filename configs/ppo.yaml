@@ -21,8 +21,9 @@ default:                    # stable-baselines3's own defaults
 
 ProsthesisDrop-v0:          # 100-step episodes (1 s at 10 ms), one damping command
   policy: MlpPolicy
-  learning_rate: 3.0e-4
-  n_steps: 512              # per env: rollout = 512 * n_envs steps (~10 episodes per env)
+  learning_rate: 1.0e-3     # a short budget: large steps early...
+  lr_schedule: linear       # ...decayed to 0 at total_timesteps (steadier late evaluations)
+  n_steps: 256              # per env: rollout = 256 * n_envs steps (~5 drops per env)
   batch_size: 128
   n_epochs: 10
   gamma: 0.98               # the landing's consequences play out within ~0.3 s (30 steps)

@@ -15,8 +15,8 @@ n_envs: 2                   # SubprocVecEnv workers (1: DummyVecEnv in-process)
 total_timesteps: 60000      # env steps, all envs together (600 drops)
 seed: 0
 
-eval_freq: 5000             # evaluate every 5 000 steps on 20 fixed-seed drops, deterministic
-eval_episodes: 20
+eval_freq: 10000            # evaluate every 10 000 steps on 20 fixed-seed drops, deterministic
+eval_episodes: 20           # (training_curve.png, best_model.zip)
 checkpoint_freq: 5000       # resume point every 5 000 steps; keep the last 3
 keep_checkpoints: 3
 

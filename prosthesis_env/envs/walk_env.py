@@ -363,7 +363,6 @@ class ProsthesisWalkEnv(gym.Env):
         self._si = (None, None)
         self._metrics: dict[str, Any] = {}
         self._metrics_time = None
-        self._done = False
         self._walker_record_s: Optional[float] = None
         self._canvas = None
         self._viewer = None
@@ -401,8 +400,6 @@ class ProsthesisWalkEnv(gym.Env):
         if "beta_scale" in draw:
             s = _positive("beta_scale", draw["beta_scale"])
             dp = dataclasses.replace(dp, beta_min=s * dp.beta_min, beta_max=s * dp.beta_max)
-        if "tau_s" in draw:
-            _nonnegative("tau_s", draw["tau_s"])
         self._damper = dp
         self._k_range = (dp.k_min, dp.k_max)
         self._k_hold = float(w.k_design)
@@ -420,7 +417,6 @@ class ProsthesisWalkEnv(gym.Env):
         self._si = (None, None)
         self._metrics = _empty_metrics()
         self._metrics_time = None
-        self._done = False
         obs = self._observation()
         self._last_obs = obs.copy()
         info = {
@@ -492,7 +488,6 @@ class ProsthesisWalkEnv(gym.Env):
         else:
             obs = self._last_obs.copy()
         terminated = bool(failed or not alive)
-        self._done = terminated
         if terminated or self._steps % self.metrics_every == 0:
             self._refresh_metrics()
         k_now, b_now = self._device_now()

@@ -273,12 +273,17 @@ def step_kernel(model, ws, q, v, tau, K, B, qref, vref, h, gap_tol, erp, explici
             gap = upper[-code - 1] - q[-code - 1]
         b[nc + r] = gap / h if gap > 0.0 else erp * gap / h
     # X = L^-1 J^T (row r of X is L^-1 J[r]); W = X X^T = J A^-1 J^T; free velocities J v*
-    for r in range(m):
-        _forward(L, J[r], X[r], n)
+    # (written out, without row views: this block runs every step)
+    for i in range(n):
+        tmp[i] = 1.0 / L[i, i]
     for r in range(m):
         s = 0.0
-        for k in range(n):
-            s += J[r, k] * vstar[k]
+        for i in range(n):
+            xi = J[r, i]
+            s += xi * vstar[i]
+            for k in range(i):
+                xi -= L[i, k] * X[r, k]
+            X[r, i] = xi * tmp[i]
         b[r] += s
         for t in range(r + 1):
             s = 0.0
