@@ -19,8 +19,8 @@ from ..physics.backend import PhysicsError
 from ..physics.lcp_backend import LcpBackend
 from ..physics.stepper import STATUS_NAMES
 from . import controller as gc
-from .controller import (NSTATE, S_COMX, S_FELL, S_LIFT_X, S_LIFT_Y, S_NEVENTS, S_STANCE, S_STEP_X, S_T,
-                         S_VCOM)
+from .controller import (NSTATE, S_COMX, S_CONTACT_L, S_CONTACT_R, S_FELL, S_LIFT_X, S_LIFT_Y, S_NEVENTS,
+                         S_STANCE, S_STEP_X, S_T, S_VCOM)
 from .walk_kernel import NSIG, SIG, walk_kernel
 
 
@@ -126,7 +126,10 @@ class Walker:
     ``fell`` tells a fall; ``signals()``, ``events()`` give what was recorded.
     """
 
-    def __init__(self, config: WalkConfig | None = None, record: bool = True, max_seconds: float = 600.0):
+    def __init__(self, config: WalkConfig | None = None, record: bool = True, max_seconds: float = 120.0):
+        """``record``: keep every sub-step's signals (``signals()``) for the first ``max_seconds``
+        of simulated time (17 floats a sub-step; later sub-steps are not recorded, see
+        ``recording_full``); gait events are kept for as long."""
         self.config = cfg = config or WalkConfig()
         self.model = cfg.biped.build()
         self.sim = LcpBackend(self.model, h=cfg.h)
@@ -228,6 +231,11 @@ class Walker:
         self.status = "solved"
         self._dev[:] = 0.0
         self._dev_started = False
+        self.last_sig = None
+        # feet that start on the ground are in contact: no heel strike is logged for them at t = 0
+        low = self.sim.vertex_positions(q)[:, 1]
+        cs[S_CONTACT_R] = float(min(low[0], low[1]) < 1e-3)
+        cs[S_CONTACT_L] = float(min(low[2], low[3]) < 1e-3)
         return q, v
 
     # ---- run ---------------------------------------------------------------------------------
@@ -331,6 +339,10 @@ class Walker:
             "k_n_m": k,
             "beta_n_s_m": beta,
         }
+
+    @property
+    def recording_full(self) -> bool:
+        return self.record and self._nrec + self.substeps > self._sig.shape[0]
 
     @property
     def fell(self) -> bool:
