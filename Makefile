@@ -17,8 +17,11 @@ $(BIN)/prosthesis: pyproject.toml
 
 setup: $(BIN)/prosthesis
 
+# the main job on its defaults: a short PPO run on the default run config, then its evaluation
+# beside the classical controller (--resume: a second `make run` reuses the finished run)
 run: setup
-	$(BIN)/prosthesis stand --seconds 5
+	$(BIN)/prosthesis train --config configs/envs/drop.yaml --out runs/quickstart --resume
+	$(BIN)/prosthesis evaluate runs/quickstart --controller constant --episodes 20
 
 test: setup
 	$(BIN)/python -m pytest -q

@@ -39,7 +39,6 @@ import yaml
 from prosthesis_env.model.config import (
     ConfigError,
     apply_mapping,
-    apply_overrides,
     load_yaml,
     to_dict,
 )
@@ -57,10 +56,16 @@ __all__ = [
     "validate_env",
     "make_env",
     "atomic_write",
+    "atomic_save",
     "atomic_write_text",
     "atomic_write_json",
     "atomic_write_yaml",
     "field_help",
+    "deep_merge",
+    "nest_dotted",
+    "plain_data",
+    "yaml_numbers",
+    "json_default",
 ]
 
 #: ``configs/`` of this checkout (used when a run config does not name its hyperparameter file).
@@ -195,18 +200,18 @@ class RunConfig:
 
     def to_dict(self) -> dict[str, Any]:
         d = to_dict(self)
-        d["env_kwargs"] = _plain(dict(self.env_kwargs))
+        d["env_kwargs"] = plain_data(dict(self.env_kwargs))
         return d
 
 
-def _plain(value):
+def plain_data(value):
     """YAML/JSON-ready copy (tuples as lists, nested mappings as dicts)."""
     if isinstance(value, Mapping):
-        return {str(k): _plain(v) for k, v in value.items()}
+        return {str(k): plain_data(v) for k, v in value.items()}
     if isinstance(value, (list, tuple)):
-        return [_plain(v) for v in value]
+        return [plain_data(v) for v in value]
     if dataclasses.is_dataclass(value) and not isinstance(value, type):
-        return _plain(to_dict(value))
+        return plain_data(to_dict(value))
     return value
 
 
@@ -266,17 +271,17 @@ def resolve_ppo(env_id: str, hyperparams: Optional[pathlib.Path]) -> tuple[dict[
     return dict(data[key]), f"{hyperparams} [{key}]"
 
 
-def _deep_merge(base: Mapping, extra: Mapping) -> dict:
+def deep_merge(base: Mapping, extra: Mapping) -> dict:
     out = dict(base)
     for k, v in extra.items():
         if isinstance(v, Mapping) and isinstance(out.get(k), Mapping):
-            out[k] = _deep_merge(out[k], v)
+            out[k] = deep_merge(out[k], v)
         else:
             out[k] = v
     return out
 
 
-def _nest(overrides: Mapping[str, Any]) -> dict[str, Any]:
+def nest_dotted(overrides: Mapping[str, Any]) -> dict[str, Any]:
     """``{"ppo.learning_rate": 1e-4}`` -> ``{"ppo": {"learning_rate": 1e-4}}`` (later keys win)."""
     out: dict[str, Any] = {}
     for key, value in overrides.items():
@@ -286,7 +291,7 @@ def _nest(overrides: Mapping[str, Any]) -> dict[str, Any]:
         nested: Any = value
         for part in reversed(parts):
             nested = {part: nested}
-        out = _deep_merge(out, nested)
+        out = deep_merge(out, nested)
     return out
 
 
@@ -323,7 +328,7 @@ def load_run_config(
     overrides = yaml_numbers(dict(overrides or {}))
     if overrides:
         notes.append("overrides: " + " ".join(f"{k}={v!r}" for k, v in overrides.items()))
-        data = _deep_merge(data, _nest(overrides))
+        data = deep_merge(data, nest_dotted(overrides))
     env_id = data.get("env_id", RunConfig.env_id)
     hp = data.get("ppo_hyperparams")
     if not isinstance(env_id, str):
@@ -337,7 +342,7 @@ def load_run_config(
         ppo = {}
     if not isinstance(ppo, Mapping):
         raise ConfigError(f"ppo: expected a mapping, got {ppo!r}")
-    data["ppo"] = _deep_merge(entry, ppo)
+    data["ppo"] = deep_merge(entry, ppo)
     if data.get("env_kwargs") is None:
         data["env_kwargs"] = {}
     return apply_mapping(RunConfig(), data), notes
@@ -548,7 +553,7 @@ def atomic_write_text(path, text: str) -> None:
 
 
 def atomic_write_json(path, data: Any) -> None:
-    atomic_write_text(path, json.dumps(data, indent=2, sort_keys=False, default=_json_default) + "\n")
+    atomic_write_text(path, json.dumps(data, indent=2, sort_keys=False, default=json_default) + "\n")
 
 
 def atomic_write_yaml(path, data: Any, header: str = "") -> None:
@@ -562,7 +567,7 @@ def atomic_save(path, save: Callable[[Any], None]) -> None:
         save(fh)
 
 
-def _json_default(o):
+def json_default(o):
     try:
         import numpy as np
 

@@ -451,43 +451,55 @@ def _env_render_modes(env_id: str) -> list[str]:
 
 def record_video(env_id: str, env_kwargs: Mapping[str, Any], policy, seed: int, path,
                  deterministic: bool = True) -> Optional[str]:
-    """One episode rendered with ``render_mode="rgb_array"`` into an MP4.  Returns None on success,
-    else the reason it was skipped (the env does not render, no MP4 writer installed)."""
+    """One episode rendered with ``render_mode="rgb_array"`` into an MP4, frame by frame (nothing
+    held in memory).  Returns None on success, else the reason it was skipped (the env does not
+    render, no MP4 writer installed, the writer failed)."""
     modes = _env_render_modes(env_id)
     if "rgb_array" not in modes:
         return f"{env_id} does not render (its render_modes: {modes or 'none'}); no video written"
-    writer = _mp4_writer()
-    if writer is None:
-        return "no MP4 writer: pip install imageio imageio-ffmpeg (or put ffmpeg on PATH); no video written"
+    open_writer = _mp4_writer()
+    if open_writer is None:
+        return ("no MP4 writer: pip install imageio imageio-ffmpeg (or put ffmpeg on PATH for "
+                "matplotlib); no video written")
     env = cfgmod.make_env(env_id, env_kwargs, render_mode="rgb_array")
-    frames = []
-    obs, _ = env.reset(seed=seed)
-    if callable(getattr(policy, "reset", None)):
-        policy.reset()
-    frames.append(env.render())
-    while True:
-        action, _ = policy.predict(obs, deterministic=deterministic)
-        obs, _, term, trunc, _ = env.step(action)
-        frames.append(env.render())
-        if term or trunc:
-            break
     fps = int(env.unwrapped.metadata.get("render_fps", 30))
-    env.close()
-    with _atomic_path(path) as tmp:
-        writer(tmp, [np.asarray(f) for f in frames if f is not None], fps)
+    try:
+        with _atomic_path(path) as tmp:
+            obs, _ = env.reset(seed=seed)
+            if callable(getattr(policy, "reset", None)):
+                policy.reset()
+            append, close = open_writer(tmp, fps)
+            try:
+                append(env.render())
+                while True:
+                    action, _ = policy.predict(obs, deterministic=deterministic)
+                    obs, _, term, trunc, _ = env.step(action)
+                    append(env.render())
+                    if term or trunc:
+                        break
+            finally:
+                close()
+    except Exception as exc:  # a writer / codec problem: report it, the evaluation stands
+        return f"the MP4 writer failed ({type(exc).__name__}: {exc}); no video written"
+    finally:
+        env.close()
     return None
 
 
 def _mp4_writer():
-    try:
+    """``open(path, fps) -> (append(frame), close())`` for the first MP4 writer available, or None."""
+    import importlib.util
+
+    if importlib.util.find_spec("imageio") is not None and (
+        importlib.util.find_spec("imageio_ffmpeg") is not None or importlib.util.find_spec("av") is not None
+    ):
         import imageio.v2 as imageio  # type: ignore
 
-        def write(path, frames, fps):
-            imageio.mimsave(path, frames, fps=fps)
+        def open_imageio(path, fps):
+            w = imageio.get_writer(path, fps=fps, macro_block_size=1)
+            return (lambda f: w.append_data(np.asarray(f))), w.close
 
-        return write
-    except ImportError:
-        pass
+        return open_imageio
     import matplotlib
 
     matplotlib.use("Agg")
@@ -496,22 +508,33 @@ def _mp4_writer():
     if not animation.writers.is_available("ffmpeg"):
         return None
 
-    def write_mpl(path, frames, fps):
+    def open_mpl(path, fps):
         import matplotlib.pyplot as plt
 
-        h, w = frames[0].shape[:2]
-        fig = plt.figure(figsize=(w / 100, h / 100), dpi=100)
-        ax = fig.add_axes([0, 0, 1, 1])
-        ax.axis("off")
-        im = ax.imshow(frames[0])
-        wr = animation.FFMpegWriter(fps=fps)
-        with wr.saving(fig, path, dpi=100):
-            for f in frames:
-                im.set_data(f)
-                wr.grab_frame()
-        plt.close(fig)
+        state: dict[str, Any] = {}
 
-    return write_mpl
+        def append(frame):
+            frame = np.asarray(frame)
+            if not state:
+                h, w = frame.shape[:2]
+                fig = plt.figure(figsize=(w / 100, h / 100), dpi=100)
+                ax = fig.add_axes([0, 0, 1, 1])
+                ax.axis("off")
+                state["im"] = ax.imshow(frame)
+                state["fig"] = fig
+                state["writer"] = wr = animation.FFMpegWriter(fps=fps)
+                wr.setup(fig, path, dpi=100)
+            state["im"].set_data(frame)
+            state["writer"].grab_frame()
+
+        def close():
+            if state:
+                state["writer"].finish()
+                plt.close(state["fig"])
+
+        return append, close
+
+    return open_mpl
 
 
 # ---- the command ---------------------------------------------------------------------------------
@@ -589,7 +612,7 @@ def run(args: argparse.Namespace) -> int:
         env_kwargs = json.loads(kw_sets[0])
     overrides = cfgmod.yaml_numbers(parse_assignments(args.env_overrides))
     if overrides:
-        env_kwargs = cfgmod._deep_merge(env_kwargs, cfgmod._nest(overrides))
+        env_kwargs = cfgmod.deep_merge(env_kwargs, cfgmod.nest_dotted(overrides))
     cfgmod.validate_env(env_id, env_kwargs)
     env = cfgmod.make_env(env_id, env_kwargs)
 
@@ -622,7 +645,7 @@ def run(args: argparse.Namespace) -> int:
     if args.json:
         out = {
             "env_id": env_id,
-            "env_kwargs": cfgmod._plain(env_kwargs),
+            "env_kwargs": cfgmod.plain_data(env_kwargs),
             "episodes": args.episodes,
             "seed": args.seed,
             "deterministic": deterministic,
@@ -631,7 +654,7 @@ def run(args: argparse.Namespace) -> int:
                                    "vecnormalize": str(lp.vecnormalize_path) if lp.vecnormalize_path else None}
                         for lp in loaded},
         }
-        print(json.dumps(out, indent=2, default=cfgmod._json_default))
+        print(json.dumps(out, indent=2, default=cfgmod.json_default))
     else:
         title = (f"{env_id}: {args.episodes} episodes per policy, seeds {args.seed}..{args.seed + args.episodes - 1}, "
                  f"{'deterministic' if deterministic else 'stochastic'} actions; mean ± sd")

@@ -19,6 +19,7 @@ when 1) wrapped in ``VecNormalize``; evaluation, the best model and rolling chec
                             ``best_model.json``)
 ``checkpoints/``            the last ``keep_checkpoints`` checkpoints + ``latest.json``
 ``evaluations.json/.csv``   the evaluation history; ``training_curve.png`` its plot
+``baselines.json``          the paper's constant controller on the same evaluation episodes
 ``tensorboard/``            TensorBoard logs (when tensorboard is installed)
 ==========================  =================================================================
 
@@ -277,22 +278,29 @@ def _read_json(path: pathlib.Path):
         return None
 
 
-def _baseline_returns(cfg: RunConfig, make_eval_env, episodes: int, seed: int) -> dict[str, float]:
-    """Mean return of the classical controllers on the evaluation episodes (lines on the curve)."""
+def _baseline_returns(cfg: RunConfig, paths: RunPaths, make_eval_env, episodes: int, seed: int) -> dict[str, float]:
+    """Mean return of the paper's constant controller on the evaluation episodes (the reference line
+    of ``training_curve.png``), cached in ``baselines.json`` for the same env and episodes."""
     from .baselines import available_baselines, make_baseline
+    from .config import atomic_write_json
     from .evaluate import run_episodes, summarize
 
+    key = {"env_id": cfg.env_id, "env_kwargs": cfg.to_dict()["env_kwargs"], "episodes": episodes, "seed": seed}
+    cache = paths.root / "baselines.json"
+    cached = _read_json(cache)
+    if isinstance(cached, dict) and cached.get("key") == key:
+        return dict(cached.get("mean_return", {}))
     env = make_eval_env()
     out = {}
     try:
-        for name in available_baselines(env):
+        if "constant" in available_baselines(env):
             try:
-                pol = make_baseline(name, env)
+                out["constant"] = summarize(run_episodes(env, make_baseline("constant", env), episodes, seed))["return"]["mean"]
             except ConfigError:
-                continue
-            out[name] = summarize(run_episodes(env, pol, episodes, seed))["return"]["mean"]
+                pass
     finally:
         env.close()
+    atomic_write_json(cache, {"key": key, "mean_return": out})
     return out
 
 
@@ -360,7 +368,7 @@ def train(cfg: RunConfig, paths: RunPaths, resume: bool = False) -> int:
         return make_env(cfg.env_id, cfg.env_kwargs)
 
     eval_seed = cfg.seed + EVAL_SEED_OFFSET
-    baselines = _baseline_returns(cfg, make_eval_env, cfg.eval_episodes, eval_seed)
+    baselines = _baseline_returns(cfg, paths, make_eval_env, cfg.eval_episodes, eval_seed)
     bar = _progress_bar_available()
     cb = RunCallback(cfg, paths, make_eval_env, history, best_mean, last_checkpoint_step=start,
                      total_timesteps=cfg.total_timesteps, progress_line=not bar, baselines=baselines)

@@ -209,6 +209,45 @@ def test_video_is_skipped_with_a_clear_message(tmp_path):
     assert why is not None and "does not render" in why and not (tmp_path / "v.mp4").exists()
 
 
+class _FakeRender(gym.Env):
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 25}
+    observation_space = gym.spaces.Box(-1, 1, (1,), np.float32)
+    action_space = gym.spaces.Box(-1, 1, (1,), np.float32)
+
+    def __init__(self, render_mode=None):
+        self.render_mode = render_mode
+
+    def reset(self, *, seed=None, options=None):
+        super().reset(seed=seed)
+        self.t = 0
+        return np.zeros(1, np.float32), {}
+
+    def step(self, action):
+        self.t += 1
+        return np.zeros(1, np.float32), 0.0, self.t == 4, False, {}
+
+    def render(self):
+        return np.full((8, 8, 3), self.t, np.uint8)
+
+
+def test_video_streams_the_rendered_frames(tmp_path, monkeypatch):
+    import agents.evaluate as ev
+
+    if "AgentsTestRender-v0" not in gym.registry:
+        gym.register("AgentsTestRender-v0", entry_point=_FakeRender)
+    frames, closed = [], []
+
+    def fake_writer(path, fps):
+        assert fps == 25 and pathlib.Path(path).parent == tmp_path
+        return frames.append, lambda: (pathlib.Path(path).write_bytes(b"mp4"), closed.append(True))
+
+    monkeypatch.setattr(ev, "_mp4_writer", lambda: fake_writer)
+    const = type("C", (), {"predict": lambda self, o, deterministic=True: (np.zeros(1, np.float32), None)})()
+    assert ev.record_video("AgentsTestRender-v0", {}, const, 0, tmp_path / "v.mp4") is None
+    assert [int(f[0, 0, 0]) for f in frames] == [0, 1, 2, 3, 4] and closed == [True]
+    assert (tmp_path / "v.mp4").read_bytes() == b"mp4"
+
+
 # ---- train, evaluate, resume, kill -9 ------------------------------------------------------------
 
 

@@ -17,6 +17,7 @@ from prosthesis_env.model.drop_model import DropParams
 from prosthesis_env.model.drop_multibody import PYLON, drop_multibody
 from prosthesis_env.physics.backend import PhysicsError
 from prosthesis_env.physics.lcp_backend import LcpBackend
+from .checks import finite, nonnegative, positive, value_range
 
 __all__ = ["ProsthesisDropEnv", "ACTION_MODES", "OBSERVATION_NAMES"]
 
@@ -216,8 +217,8 @@ class ProsthesisDropEnv(gym.Env):
             raise ValueError(f"render_mode: this environment does not render, got {render_mode!r}")
         self.render_mode = None
         self.action_mode = action_mode
-        self.physics_dt_s = _positive("physics_dt_s", physics_dt_s)
-        self.control_period_s = _positive("control_period_s", control_period_s)
+        self.physics_dt_s = positive("physics_dt_s", physics_dt_s)
+        self.control_period_s = positive("control_period_s", control_period_s)
         n_sub = int(round(self.control_period_s / self.physics_dt_s))
         if n_sub < 1 or abs(n_sub * self.physics_dt_s - self.control_period_s) > 1e-9:
             raise ValueError(
@@ -225,13 +226,13 @@ class ProsthesisDropEnv(gym.Env):
                 f"got {control_period_s!r}"
             )
         self.n_substeps = n_sub
-        self.drop_height_range = _range("drop_height_range", drop_height_range, lower=0.0)
-        self.load_mass_range = _range("load_mass_range", load_mass_range, lower=0.0, strict=True)
+        self.drop_height_range = value_range("drop_height_range", drop_height_range, lower=0.0)
+        self.load_mass_range = value_range("load_mass_range", load_mass_range, lower=0.0, strict=True)
         self.params = params if params is not None else DropParams()
         if not isinstance(self.params, DropParams):
             raise ValueError(f"params: expected a DropParams, got {type(params).__name__}")
         self.spring_stiffness = (
-            None if spring_stiffness is None else _positive("spring_stiffness", spring_stiffness)
+            None if spring_stiffness is None else positive("spring_stiffness", spring_stiffness)
         )
         nominal_k = design.spring_stiffness(_NOMINAL_LOAD_KG, self.params.l0, self.params.g)
         base = damper if damper is not None else MRDamperParams()
@@ -241,24 +242,24 @@ class ProsthesisDropEnv(gym.Env):
             stiffness_range = (
                 (base.k_min, base.k_max) if base.variable_stiffness else (0.5 * nominal_k, 2.0 * nominal_k)
             )
-        self.stiffness_range = _range("stiffness_range", stiffness_range, lower=0.0, distinct=True)
+        self.stiffness_range = value_range("stiffness_range", stiffness_range, lower=0.0, distinct=True)
         if action_mode == "both":
             self.damper_params = dataclasses.replace(
                 base, k_min=self.stiffness_range[0], k_max=self.stiffness_range[1]
             )
         else:
             self.damper_params = dataclasses.replace(base, k_min=None, k_max=None)
-        self.accel_filter_hz = _positive("accel_filter_hz", accel_filter_hz)
+        self.accel_filter_hz = positive("accel_filter_hz", accel_filter_hz)
         LowPass2(self.accel_filter_hz, self.physics_dt_s)  # validates the cut-off against the step
-        self.comfort_decel_g = _finite("comfort_decel_g", comfort_decel_g)
-        self.compression_limit = _positive("compression_limit", compression_limit)
-        self.compression_soft_limit = _finite("compression_soft_limit", compression_soft_limit)
-        self.alive_weight = _finite("alive_weight", alive_weight)
-        self.deceleration_weight = _nonnegative("deceleration_weight", deceleration_weight)
-        self.compression_weight = _nonnegative("compression_weight", compression_weight)
-        self.action_rate_weight = _nonnegative("action_rate_weight", action_rate_weight)
-        self.settling_weight = _nonnegative("settling_weight", settling_weight)
-        self.failure_penalty = _nonnegative("failure_penalty", failure_penalty)
+        self.comfort_decel_g = finite("comfort_decel_g", comfort_decel_g)
+        self.compression_limit = positive("compression_limit", compression_limit)
+        self.compression_soft_limit = finite("compression_soft_limit", compression_soft_limit)
+        self.alive_weight = finite("alive_weight", alive_weight)
+        self.deceleration_weight = nonnegative("deceleration_weight", deceleration_weight)
+        self.compression_weight = nonnegative("compression_weight", compression_weight)
+        self.action_rate_weight = nonnegative("action_rate_weight", action_rate_weight)
+        self.settling_weight = nonnegative("settling_weight", settling_weight)
+        self.failure_penalty = nonnegative("failure_penalty", failure_penalty)
 
         n_act = 1 if action_mode == "damping" else 2
         self.action_space = spaces.Box(-1.0, 1.0, shape=(n_act,), dtype=np.float32)
@@ -300,9 +301,9 @@ class ProsthesisDropEnv(gym.Env):
         height = float(self.np_random.uniform(*self.drop_height_range))
         load = float(self.np_random.uniform(*self.load_mass_range))
         if "drop_height" in options:
-            height = _nonnegative("drop_height", options["drop_height"])
+            height = nonnegative("drop_height", options["drop_height"])
         if "load_mass" in options:
-            load = _positive("load_mass", options["load_mass"])
+            load = positive("load_mass", options["load_mass"])
         p = self.params
         k_spring = (
             self.spring_stiffness
@@ -492,45 +493,3 @@ class ProsthesisDropEnv(gym.Env):
         )
         obs = np.nan_to_num(obs, nan=0.0)
         return np.clip(obs, self._obs_low, self._obs_high).astype(np.float32)
-
-
-# ---- argument checks -----------------------------------------------------------------------------
-
-
-def _finite(name: str, value) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
-        raise ValueError(f"{name}: expected a number, got {value!r}")
-    value = float(value)
-    if not math.isfinite(value):
-        raise ValueError(f"{name}: must be finite, got {value!r}")
-    return value
-
-
-def _positive(name: str, value) -> float:
-    value = _finite(name, value)
-    if value <= 0.0:
-        raise ValueError(f"{name}: must be > 0, got {value!r}")
-    return value
-
-
-def _nonnegative(name: str, value) -> float:
-    value = _finite(name, value)
-    if value < 0.0:
-        raise ValueError(f"{name}: must be >= 0, got {value!r}")
-    return value
-
-
-def _range(name: str, value, *, lower: float, strict: bool = False,
-           distinct: bool = False) -> tuple[float, float]:
-    """(low, high) with ``low >= lower`` (``> lower`` if strict) and ``high >= low`` (``>`` if
-    distinct)."""
-    try:
-        lo, hi = value
-    except (TypeError, ValueError):
-        raise ValueError(f"{name}: expected (low, high), got {value!r}") from None
-    lo, hi = _finite(f"{name}[0]", lo), _finite(f"{name}[1]", hi)
-    if lo < lower or (strict and lo == lower):
-        raise ValueError(f"{name}: low must be {'>' if strict else '>='} {lower:g}, got {lo!r}")
-    if hi < lo or (distinct and hi == lo):
-        raise ValueError(f"{name}: high must be {'>' if distinct else '>='} low, got {value!r}")
-    return lo, hi

@@ -20,6 +20,7 @@ from prosthesis_env.gait.walker import Walker, WalkConfig
 from prosthesis_env.model.biped import IDX
 from prosthesis_env.model.config import ConfigError, apply_overrides, load_yaml
 from prosthesis_env.physics.backend import PhysicsError, available_backends
+from .checks import finite, nonnegative, positive, value_range
 
 __all__ = [
     "ProsthesisWalkEnv",
@@ -307,29 +308,29 @@ class ProsthesisWalkEnv(gym.Env):
         self.backend = backend
         self.render_mode = render_mode
         self.config, cfg_randomize = _load_config(config)
-        self.target_speed = None if target_speed is None else _finite("target_speed", target_speed)
-        self.alive_weight = _finite("alive_weight", alive_weight)
-        self.speed_weight = _nonnegative("speed_weight", speed_weight)
-        self.deceleration_weight = _nonnegative("deceleration_weight", deceleration_weight)
-        self.comfort_decel_g = _finite("comfort_decel_g", comfort_decel_g)
-        self.asymmetry_weight = _nonnegative("asymmetry_weight", asymmetry_weight)
-        self.impedance_rate_weight = _nonnegative("impedance_rate_weight", impedance_rate_weight)
-        self.failure_penalty = _nonnegative("failure_penalty", failure_penalty)
-        self.stiffness_range = _range("stiffness_range", stiffness_range, lower=0.0, distinct=True)
-        self.beta_max_factor = _positive("beta_max_factor", beta_max_factor)
-        self.on_off_ratio = _positive("on_off_ratio", on_off_ratio)
+        self.target_speed = None if target_speed is None else finite("target_speed", target_speed)
+        self.alive_weight = finite("alive_weight", alive_weight)
+        self.speed_weight = nonnegative("speed_weight", speed_weight)
+        self.deceleration_weight = nonnegative("deceleration_weight", deceleration_weight)
+        self.comfort_decel_g = finite("comfort_decel_g", comfort_decel_g)
+        self.asymmetry_weight = nonnegative("asymmetry_weight", asymmetry_weight)
+        self.impedance_rate_weight = nonnegative("impedance_rate_weight", impedance_rate_weight)
+        self.failure_penalty = nonnegative("failure_penalty", failure_penalty)
+        self.stiffness_range = value_range("stiffness_range", stiffness_range, lower=0.0, distinct=True)
+        self.beta_max_factor = positive("beta_max_factor", beta_max_factor)
+        self.on_off_ratio = positive("on_off_ratio", on_off_ratio)
         if self.on_off_ratio <= 1.0:
             raise ValueError(f"on_off_ratio: must be > 1, got {on_off_ratio!r}")
-        self.damper_tau_s = _nonnegative("damper_tau_s", damper_tau_s)
-        self.k_rate_limit = None if k_rate_limit is None else _positive("k_rate_limit", k_rate_limit)
-        self.reset_angle_noise = _nonnegative("reset_angle_noise", reset_angle_noise)
-        self.reset_speed_noise = _nonnegative("reset_speed_noise", reset_speed_noise)
+        self.damper_tau_s = nonnegative("damper_tau_s", damper_tau_s)
+        self.k_rate_limit = None if k_rate_limit is None else positive("k_rate_limit", k_rate_limit)
+        self.reset_angle_noise = nonnegative("reset_angle_noise", reset_angle_noise)
+        self.reset_speed_noise = nonnegative("reset_speed_noise", reset_speed_noise)
         self.randomize = _randomize_ranges(randomize if randomize is not None else cfg_randomize)
         if isinstance(metrics_every, bool) or not isinstance(metrics_every, (int, np.integer)) or metrics_every < 1:
             raise ValueError(f"metrics_every: expected an int >= 1, got {metrics_every!r}")
         self.metrics_every = int(metrics_every)
-        self.metrics_warmup_s = _nonnegative("metrics_warmup_s", metrics_warmup_s)
-        self.record_seconds = None if record_seconds is None else _positive("record_seconds", record_seconds)
+        self.metrics_warmup_s = nonnegative("metrics_warmup_s", metrics_warmup_s)
+        self.record_seconds = None if record_seconds is None else positive("record_seconds", record_seconds)
         self.render_width, self.render_height = int(render_width), int(render_height)
         self.control_period_s = float(self.config.control_dt)
 
@@ -378,7 +379,7 @@ class ProsthesisWalkEnv(gym.Env):
         draw = {key: float(self.np_random.uniform(*self.randomize[key]))
                 for key in RANDOMIZE_KEYS if key in self.randomize}
         for key, value in options.items():
-            draw[key] = _finite(key, value)
+            draw[key] = finite(key, value)
         patient = {PATIENT_KEYS[k]: v for k, v in draw.items() if k in PATIENT_KEYS}
         cfg = apply_overrides(self.config, patient) if patient else self.config
         record_s = self._record_seconds()
@@ -398,7 +399,7 @@ class ProsthesisWalkEnv(gym.Env):
             k_rate_limit=self.k_rate_limit,
         )
         if "beta_scale" in draw:
-            s = _positive("beta_scale", draw["beta_scale"])
+            s = positive("beta_scale", draw["beta_scale"])
             dp = dataclasses.replace(dp, beta_min=s * dp.beta_min, beta_max=s * dp.beta_max)
         self._damper = dp
         self._k_range = (dp.k_min, dp.k_max)
@@ -860,7 +861,7 @@ def _randomize_ranges(spec) -> dict[str, tuple[float, float]]:
     for key, rng in spec.items():
         if key not in RANDOMIZE_KEYS:
             raise ValueError(f"randomize: unknown key {key!r} (known: {', '.join(RANDOMIZE_KEYS)})")
-        lo, hi = _range(f"randomize.{key}", rng, lower=0.0 if key != "beta_scale" else 1e-12)
+        lo, hi = value_range(f"randomize.{key}", rng, lower=0.0 if key != "beta_scale" else 1e-12)
         out[key] = (lo, hi)
     return out
 
@@ -908,42 +909,6 @@ def _walker_restore(snap: dict) -> Walker:
 
 
 # ---- argument checks -----------------------------------------------------------------------------
-
-
-def _finite(name: str, value) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
-        raise ValueError(f"{name}: expected a number, got {value!r}")
-    value = float(value)
-    if not math.isfinite(value):
-        raise ValueError(f"{name}: must be finite, got {value!r}")
-    return value
-
-
-def _positive(name: str, value) -> float:
-    value = _finite(name, value)
-    if value <= 0.0:
-        raise ValueError(f"{name}: must be > 0, got {value!r}")
-    return value
-
-
-def _nonnegative(name: str, value) -> float:
-    value = _finite(name, value)
-    if value < 0.0:
-        raise ValueError(f"{name}: must be >= 0, got {value!r}")
-    return value
-
-
-def _range(name: str, value, *, lower: float, distinct: bool = False) -> tuple[float, float]:
-    try:
-        lo, hi = value
-    except (TypeError, ValueError):
-        raise ValueError(f"{name}: expected (low, high), got {value!r}") from None
-    lo, hi = _finite(f"{name}[0]", lo), _finite(f"{name}[1]", hi)
-    if lo < lower:
-        raise ValueError(f"{name}: low must be >= {lower:g}, got {lo!r}")
-    if hi < lo or (distinct and hi == lo):
-        raise ValueError(f"{name}: high must be {'>' if distinct else '>='} low, got {value!r}")
-    return lo, hi
 
 
 # ---- speed ---------------------------------------------------------------------------------------

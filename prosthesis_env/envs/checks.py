@@ -1,0 +1,46 @@
+"""Argument checks shared by the environments: ValueError naming the argument."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+
+def finite(name: str, value) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
+        raise ValueError(f"{name}: expected a number, got {value!r}")
+    value = float(value)
+    if not math.isfinite(value):
+        raise ValueError(f"{name}: must be finite, got {value!r}")
+    return value
+
+
+def positive(name: str, value) -> float:
+    value = finite(name, value)
+    if value <= 0.0:
+        raise ValueError(f"{name}: must be > 0, got {value!r}")
+    return value
+
+
+def nonnegative(name: str, value) -> float:
+    value = finite(name, value)
+    if value < 0.0:
+        raise ValueError(f"{name}: must be >= 0, got {value!r}")
+    return value
+
+
+def value_range(name: str, value, *, lower: float, strict: bool = False,
+           distinct: bool = False) -> tuple[float, float]:
+    """(low, high) with ``low >= lower`` (``> lower`` if strict) and ``high >= low`` (``>`` if
+    distinct)."""
+    try:
+        lo, hi = value
+    except (TypeError, ValueError):
+        raise ValueError(f"{name}: expected (low, high), got {value!r}") from None
+    lo, hi = finite(f"{name}[0]", lo), finite(f"{name}[1]", hi)
+    if lo < lower or (strict and lo == lower):
+        raise ValueError(f"{name}: low must be {'>' if strict else '>='} {lower:g}, got {lo!r}")
+    if hi < lo or (distinct and hi == lo):
+        raise ValueError(f"{name}: high must be {'>' if distinct else '>='} low, got {value!r}")
+    return lo, hi
