@@ -26,19 +26,18 @@ gives mean ± sd (sample standard deviation) over the episodes.
 from __future__ import annotations
 
 import argparse
-import contextlib
 import dataclasses
 import json
 import math
 import os
 import pathlib
 import sys
-import tempfile
 import textwrap
 from typing import Any, Mapping, Optional, Sequence
 
 import numpy as np
 
+from prosthesis_env.atomic import atomic_path
 from prosthesis_env.model.config import ConfigError, load_yaml, parse_assignments
 
 from . import config as cfgmod
@@ -375,21 +374,7 @@ def load_policy(target: str | os.PathLike, which: str = "final") -> LoadedPolicy
 # ---- plot and video ------------------------------------------------------------------------------
 
 
-@contextlib.contextmanager
-def _atomic_path(path: str | os.PathLike):
-    """A temporary file name next to ``path`` (same suffix, for writers that need one); replaced onto
-    ``path`` on success."""
-    path = pathlib.Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=path.suffix, dir=path.parent)
-    os.close(fd)
-    try:
-        yield tmp
-        os.replace(tmp, path)
-    except BaseException:
-        with contextlib.suppress(OSError):
-            os.unlink(tmp)
-        raise
+_atomic_path = atomic_path  # the shared implementation (prosthesis_env.atomic)
 
 
 def plot_evaluation(results: Mapping[str, Sequence[EpisodeResult]], path, title: str = "") -> None:

@@ -15,7 +15,6 @@ import json
 import math
 import os
 import sys
-import tempfile
 
 from prosthesis_env.model.config import parse_assignments
 from prosthesis_env.model.drop_model import DropParams
@@ -178,18 +177,8 @@ def plot_figure5(result, path: str) -> None:
         fontsize=10,
     )
 
-    path = os.fspath(path)
-    folder = os.path.dirname(os.path.abspath(path))
-    ext = os.path.splitext(path)[1].lstrip(".").lower() or "png"
-    fd, tmp = tempfile.mkstemp(prefix=".drop-", suffix=f".{ext}", dir=folder)
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            fig.savefig(fh, format=ext, dpi=120)
-        os.chmod(tmp, 0o644)  # mkstemp makes it private; an image is for everyone to read
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except FileNotFoundError:
-            pass
-        raise
+    from .atomic import atomic_path
+
+    ext = os.path.splitext(os.fspath(path))[1].lstrip(".").lower() or "png"
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, format=ext, dpi=120)

@@ -16,9 +16,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import math
-import os
 import sys
-import tempfile
 import time
 from concurrent.futures import ProcessPoolExecutor
 
@@ -122,13 +120,11 @@ def evaluate(args):
 
 
 def write_yaml_atomic(path: str, data: dict, header: str = ""):
-    d = os.path.dirname(os.path.abspath(path))
-    os.makedirs(d, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=d, suffix=".tmp")
-    with os.fdopen(fd, "w") as fh:
+    from prosthesis_env.atomic import atomic_write
+
+    with atomic_write(path, "w") as fh:
         fh.write(header)
         yaml.safe_dump(data, fh, sort_keys=False)
-    os.replace(tmp, path)
 
 
 def main(argv=None):

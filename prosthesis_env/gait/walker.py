@@ -8,13 +8,12 @@ or an agent's.  Signals and gait events are kept for :mod:`prosthesis_env.gait.m
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field, fields
 
 import numpy as np
 
 from ..model.biped import IDX, BipedConfig
-from ..model.config import ConfigError, apply_mapping, apply_overrides, check_positive, load_yaml
+from ..model.config import ConfigError, check_positive, load_config
 from ..physics.backend import PhysicsError
 from ..physics.lcp_backend import LcpBackend
 from ..physics.stepper import STATUS_NAMES
@@ -111,12 +110,8 @@ class WalkConfig:
 
     @classmethod
     def load(cls, path=None, overrides=None) -> "WalkConfig":
-        cfg = cls()
-        if path is not None:
-            cfg = apply_mapping(cfg, load_yaml(path))
-        if overrides:
-            cfg = apply_overrides(cfg, overrides)
-        return cfg
+        """Defaults, then the YAML file ``path`` (if given), then dotted ``overrides``."""
+        return load_config(cls, path, overrides)
 
 
 class Walker:
@@ -267,20 +262,26 @@ class Walker:
         else:
             sig = self._scratch_sig
             recorded = False
-        sim = self.sim
-        st, done = walk_kernel(sim._mf, sim._mi, sim._wsf, sim._wsi, sim.q, sim.v, self.gp, self.cs, dev,
-                               self.substeps, self.h, sim.gap_tol, sim.erp, sim.max_pivots, sim.lcp_tol,
-                               self.fall_height, self._filt, self._fstate, self._sock, sig, self._events,
-                               self._pn, self._pt, self._pl, self._tau, self._K, self._B, self._qref,
-                               self._vref, self.counts, self.socket_local)
-        sim.time += done * self.h
+        st, done = self._advance(dev, sig)
+        self.sim.time += done * self.h
         if recorded:
             self._nrec += done
         self.last_sig = sig[:done]
         if st >= 3:
             self.status = STATUS_NAMES[int(st)]
-            raise PhysicsError(f"walking step failed at t = {sim.time:.3f} s: {self.status}", self.status, sim.time)
+            raise PhysicsError(f"walking step failed at t = {self.sim.time:.3f} s: {self.status}", self.status,
+                               self.sim.time)
         return not self.fell
+
+    def _advance(self, dev, sig):
+        """Run one control period's sub-steps; returns (stepper status, sub-steps done).  The
+        in-house backend runs the whole period in the compiled loop; other backends override this."""
+        sim = self.sim
+        return walk_kernel(sim._mf, sim._mi, sim._wsf, sim._wsi, sim.q, sim.v, self.gp, self.cs, dev,
+                           self.substeps, self.h, sim.gap_tol, sim.erp, sim.max_pivots, sim.lcp_tol,
+                           self.fall_height, self._filt, self._fstate, self._sock, sig, self._events,
+                           self._pn, self._pt, self._pl, self._tau, self._K, self._B, self._qref,
+                           self._vref, self.counts, self.socket_local)
 
     @property
     def device_state(self):

@@ -68,7 +68,6 @@ import numpy as np
 
 from ..physics.backend import PhysicsError
 from ..physics.stepper import model_views
-from .controller import S_FELL
 from .walk_kernel import ACT, post_step, pre_step, torque_limits
 from .walker import WalkConfig, Walker
 
@@ -156,27 +155,9 @@ class PyBulletWalker(Walker):
                 return u
         return u  # unreachable: each pass switches at least one of the 6 joints
 
-    def step(self, k: float | None = None, beta: float | None = None, rest: float | None = None,
-             damper_tau: float = 0.0, k_rate: float = np.inf) -> bool:
-        """One control period (see :meth:`Walker.step`), sub-step by sub-step on Bullet."""
-        k = self.k_design if k is None else float(k)
-        beta = self.beta_design if beta is None else float(beta)
-        rest = self.rest if rest is None else float(rest)
-        if not (np.isfinite(k) and np.isfinite(beta) and np.isfinite(rest)) or k < 0 or beta < 0:
-            raise ValueError(f"prosthesis impedance must be finite and >= 0, got k={k!r}, beta={beta!r}")
-        if self.fell:
-            return False
-        dev = self._dev
-        if not self._dev_started:
-            dev[0], dev[2] = k, beta
-            self._dev_started = True
-        dev[1], dev[3], dev[4], dev[5], dev[6] = k, beta, rest, damper_tau, k_rate
-        if self.record and self._nrec + self.substeps <= self._sig.shape[0]:
-            sig = self._sig[self._nrec:self._nrec + self.substeps]
-            recorded = True
-        else:
-            sig = self._scratch_sig
-            recorded = False
+    def _advance(self, dev, sig):
+        """The control period sub-step by sub-step on Bullet, around the shared pre/post sub-step
+        logic of the compiled loop.  Returns (0, sub-steps done); a Bullet failure raises."""
         sim, bl, model = self.sim, self.bullet, self._mv
         q, v, h = sim.q, sim.v, self.h
         pos, ang, Jx, Jy = self._pos, self._ang, self._Jx, self._Jy
@@ -190,13 +171,9 @@ class PyBulletWalker(Walker):
             try:
                 bl.step(u, None, None, None, None, nsteps=1, include_passive=False)
             except PhysicsError as exc:
-                sim.time += done * h
-                if recorded:
-                    self._nrec += done
-                self.last_sig = sig[:done]
+                t = sim.time + done * h
                 self.status = exc.status
-                raise PhysicsError(f"walking step failed at t = {sim.time:.3f} s: {exc.status}",
-                                   exc.status, sim.time) from exc
+                raise PhysicsError(f"walking step failed at t = {t:.3f} s: {exc.status}", exc.status, t) from exc
             q[:] = bl.q
             v[:] = bl.v
             pn[:], self._pt[:] = bl.last_impulses
@@ -210,12 +187,8 @@ class PyBulletWalker(Walker):
             if post_step(model, pos, ang, Jx, Jy, q, v, self.gp, self.cs, dev, h, pn, self._filt, self._fstate,
                          self._sock, sig, s, self._events, tau, K, B, qref, self.socket_local, self.fall_height):
                 break
-        sim.time += done * h
-        bl.time = sim.time
-        if recorded:
-            self._nrec += done
-        self.last_sig = sig[:done]
-        return not self.cs[S_FELL]
+        bl.time = sim.time + done * h
+        return 0, done
 
 
 def make_walker(config: WalkConfig | None = None, backend: str = "lcp", **kw) -> Walker:

@@ -36,7 +36,7 @@ import math
 from dataclasses import dataclass, field
 from typing import Optional
 
-from .config import ConfigError, apply_mapping, apply_overrides, check_nonnegative, check_positive, load_yaml
+from .config import ConfigError, check_nonnegative, check_positive, load_config
 from .multibody import Body, ContactVertex, Joint, MultibodyModel
 
 COORDINATES = (
@@ -189,12 +189,7 @@ class BipedConfig:
     @classmethod
     def load(cls, path=None, overrides=None) -> "BipedConfig":
         """Defaults, then the YAML file ``path`` (if given), then dotted ``overrides``."""
-        cfg = cls()
-        if path is not None:
-            cfg = apply_mapping(cfg, load_yaml(path))
-        if overrides:
-            cfg = apply_overrides(cfg, overrides)
-        return cfg
+        return load_config(cls, path, overrides)
 
     # ---- derived quantities -------------------------------------------------------------
     @property

@@ -24,6 +24,7 @@ __all__ = [
     "apply_mapping",
     "apply_overrides",
     "load_yaml",
+    "load_config",
     "to_dict",
     "check_positive",
     "check_nonnegative",
@@ -155,6 +156,17 @@ def apply_overrides(obj, overrides: Mapping[str, Any]):
         cursor[parts[-1]] = value
         obj = apply_mapping(obj, nested)
     return obj
+
+
+def load_config(cls, path=None, overrides: Mapping[str, Any] | None = None):
+    """A config dataclass ``cls`` from its defaults, then the YAML file ``path`` (if given), then
+    dotted ``overrides`` — each step validated."""
+    cfg = cls()
+    if path is not None:
+        cfg = apply_mapping(cfg, load_yaml(path))
+    if overrides:
+        cfg = apply_overrides(cfg, overrides)
+    return cfg
 
 
 def to_dict(obj) -> dict[str, Any]:

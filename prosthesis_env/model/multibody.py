@@ -16,7 +16,6 @@ Conventions (every body, every backend):
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from dataclasses import dataclass, field
 from typing import Optional
