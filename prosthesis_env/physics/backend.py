@@ -21,6 +21,27 @@ from dataclasses import dataclass
 import numpy as np
 
 
+def joint_vector(x, n: int, name: str) -> np.ndarray:
+    """``x`` as a float64 array of shape (n,) (no copy if it already is one); ValueError naming it."""
+    if type(x) is np.ndarray and x.dtype == np.float64 and x.shape == (n,):
+        return x
+    x = np.asarray(x, dtype=float)
+    if x.shape != (n,):
+        raise ValueError(f"{name}: expected shape ({n},), got {x.shape}")
+    return x
+
+
+def checked_state(q, v, n: int):
+    """(q, v) for ``Backend.reset``: shape (n,) each (v = 0 if None), finite; else ValueError."""
+    q = np.asarray(q, float)
+    v = np.zeros(n) if v is None else np.asarray(v, float)
+    if q.shape != (n,) or v.shape != (n,):
+        raise ValueError(f"state must be two arrays of shape ({n},)")
+    if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))):
+        raise ValueError("state must be finite")
+    return q, v
+
+
 class PhysicsError(RuntimeError):
     """The simulation diverged (non-finite state) or the contact solver failed beyond its fallback."""
 

@@ -5,19 +5,10 @@ from __future__ import annotations
 import numpy as np
 
 from . import dynamics as dyn
-from .backend import PhysicsError, StepInfo
+from .backend import PhysicsError, StepInfo, checked_state, joint_vector
 from .stepper import STATUS_NAMES, make_workspace, pack_model, step_n_kernel
 
 POSITION_UPDATES = ("semi-implicit", "explicit")
-
-
-def _vec(x, n, name):
-    if type(x) is np.ndarray and x.dtype == np.float64 and x.shape == (n,):
-        return x
-    x = np.asarray(x, dtype=float)
-    if x.shape != (n,):
-        raise ValueError(f"{name}: expected shape ({n},), got {x.shape}")
-    return x
 
 
 class LcpBackend:
@@ -73,12 +64,7 @@ class LcpBackend:
 
     # ---- state ---------------------------------------------------------------------------
     def reset(self, q, v=None, time: float = 0.0):
-        q = np.asarray(q, float)
-        v = np.zeros(self.n) if v is None else np.asarray(v, float)
-        if q.shape != (self.n,) or v.shape != (self.n,):
-            raise ValueError(f"state must be two arrays of shape ({self.n},)")
-        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))):
-            raise ValueError("state must be finite")
+        q, v = checked_state(q, v, self.n)
         self.q[:] = q
         self.v[:] = v
         self.time = float(time)
@@ -99,11 +85,11 @@ class LcpBackend:
         the given impedance; pass False when the caller sets that coordinate's K, B, q_ref itself.
         """
         z = self._zeros
-        tau = z if tau is None else _vec(tau, self.n, "tau")
-        K = z if stiffness is None else _vec(stiffness, self.n, "stiffness")
-        B = z if damping is None else _vec(damping, self.n, "damping")
-        qr = z if q_ref is None else _vec(q_ref, self.n, "q_ref")
-        vr = z if v_ref is None else _vec(v_ref, self.n, "v_ref")
+        tau = z if tau is None else joint_vector(tau, self.n, "tau")
+        K = z if stiffness is None else joint_vector(stiffness, self.n, "stiffness")
+        B = z if damping is None else joint_vector(damping, self.n, "damping")
+        qr = z if q_ref is None else joint_vector(q_ref, self.n, "q_ref")
+        vr = z if v_ref is None else joint_vector(v_ref, self.n, "v_ref")
         if include_passive:
             K, B, qr = self.combine_passive(K, B, qr)
         self._counts[:] = 0

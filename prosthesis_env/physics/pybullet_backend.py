@@ -115,7 +115,7 @@ import numpy as np
 import pybullet as p
 from scipy.linalg.lapack import dposv as _dposv
 
-from .backend import PhysicsError, StepInfo
+from .backend import PhysicsError, StepInfo, checked_state, joint_vector
 
 IMPEDANCE_MODES = ("implicit", "explicit")
 SLIDER_MASS = 1e-6  # kg (and kg·m²): what a massless model body weighs in Bullet
@@ -190,13 +190,6 @@ def _load_urdf_text(text: str, client: int, flags: int) -> int:
     if body < 0:
         raise RuntimeError("pybullet could not load the generated URDF")
     return body
-
-
-def _vec(x, n, name):
-    x = np.asarray(x, dtype=float)
-    if x.shape != (n,):
-        raise ValueError(f"{name}: expected shape ({n},), got {x.shape}")
-    return x
 
 
 def _spd_solve(M, b):
@@ -353,12 +346,7 @@ class PyBulletBackend:
             p.resetJointState(self.body, i, float(q[i]), float(v[i]), **self._cid)
 
     def reset(self, q, v=None, time: float = 0.0):
-        q = np.asarray(q, float)
-        v = np.zeros(self.n) if v is None else np.asarray(v, float)
-        if q.shape != (self.n,) or v.shape != (self.n,):
-            raise ValueError(f"state must be two arrays of shape ({self.n},)")
-        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))):
-            raise ValueError("state must be finite")
+        q, v = checked_state(q, v, self.n)
         self._write(q, v)
         self._read()
         self.time = float(time)
@@ -508,11 +496,11 @@ class PyBulletBackend:
         the given impedance; pass False when the caller sets that coordinate's K, B, q_ref itself.
         """
         z, n = self._zeros, self.n
-        tau = z if tau is None else _vec(tau, n, "tau")
-        K = z if stiffness is None else _vec(stiffness, n, "stiffness")
-        B = z if damping is None else _vec(damping, n, "damping")
-        qr = z if q_ref is None else _vec(q_ref, n, "q_ref")
-        vr = z if v_ref is None else _vec(v_ref, n, "v_ref")
+        tau = z if tau is None else joint_vector(tau, n, "tau")
+        K = z if stiffness is None else joint_vector(stiffness, n, "stiffness")
+        B = z if damping is None else joint_vector(damping, n, "damping")
+        qr = z if q_ref is None else joint_vector(q_ref, n, "q_ref")
+        vr = z if v_ref is None else joint_vector(v_ref, n, "v_ref")
         if include_passive:
             K, B, qr = self.combine_passive(K, B, qr)
         stiff = bool(np.any(K != 0.0) or np.any(B != 0.0))
