@@ -34,6 +34,7 @@ from typing import Any, Callable, Mapping, Optional
 
 import numpy as np
 
+from prosthesis_env.envs.checks import to_unit
 from prosthesis_env.model.config import ConfigError, apply_mapping, load_yaml
 
 __all__ = [
@@ -140,7 +141,7 @@ class ConstantActionPolicy:
 
 def _to_action(value: float, lo: float, hi: float) -> float:
     """Inverse of the env's linear map -1 -> lo, +1 -> hi, clipped to [-1, 1]."""
-    return float(np.clip(2.0 * (value - lo) / (hi - lo) - 1.0, -1.0, 1.0))
+    return float(np.clip(to_unit(value, lo, hi), -1.0, 1.0))
 
 
 def paper_action(env, k_factor: float = 1.0, beta_factor: float = 1.0) -> np.ndarray:

@@ -44,3 +44,24 @@ def value_range(name: str, value, *, lower: float, strict: bool = False,
     if hi < lo or (distinct and hi == lo):
         raise ValueError(f"{name}: high must be {'>' if distinct else '>='} low, got {value!r}")
     return lo, hi
+
+
+def check_action(action, shape: tuple, env_name: str, action_mode: str) -> np.ndarray:
+    """An agent's action as a fresh float64 vector of ``shape``, clipped to [-1, 1]; a wrong shape
+    or a NaN/inf entry raises ValueError saying what was expected (never a NaN state)."""
+    try:
+        a = np.array(action, dtype=np.float64).reshape(-1)
+    except (TypeError, ValueError):
+        raise ValueError(f"{env_name}: action must be an array of shape {shape} in [-1, 1], got {action!r}") from None
+    if a.size != shape[0]:
+        raise ValueError(f"{env_name}: action must have shape {shape} (action_mode={action_mode!r}), "
+                         f"got shape {np.shape(action)}")
+    if not np.all(np.isfinite(a)):
+        raise ValueError(f"{env_name}: action must be finite (numbers in [-1, 1]), got {a.tolist()!r}")
+    np.clip(a, -1.0, 1.0, out=a)
+    return a
+
+
+def to_unit(x: float, lo: float, hi: float) -> float:
+    """A physical value in [lo, hi] as an action/observation coordinate in [-1, 1]."""
+    return 2.0 * (x - lo) / (hi - lo) - 1.0

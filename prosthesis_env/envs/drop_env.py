@@ -17,7 +17,7 @@ from prosthesis_env.model.drop_model import DropParams
 from prosthesis_env.model.drop_multibody import PYLON, drop_multibody
 from prosthesis_env.physics.backend import PhysicsError
 from prosthesis_env.physics.lcp_backend import LcpBackend
-from .checks import finite, nonnegative, positive, value_range
+from .checks import check_action, finite, nonnegative, positive, to_unit, value_range
 
 __all__ = ["ProsthesisDropEnv", "ACTION_MODES", "OBSERVATION_NAMES"]
 
@@ -433,33 +433,15 @@ class ProsthesisDropEnv(gym.Env):
     # ---- helpers -------------------------------------------------------------------------------
 
     def _check_action(self, action) -> np.ndarray:
-        try:
-            a = np.asarray(action, dtype=np.float64)
-        except (TypeError, ValueError):
-            raise ValueError(
-                f"ProsthesisDrop: action must be an array of shape {self.action_space.shape} in "
-                f"[-1, 1], got {action!r}"
-            ) from None
-        n = self.action_space.shape[0]
-        if a.size != n:
-            raise ValueError(
-                f"ProsthesisDrop: action must have shape {self.action_space.shape} "
-                f"(action_mode={self.action_mode!r}), got shape {a.shape}"
-            )
-        a = a.reshape(n)
-        if not np.all(np.isfinite(a)):
-            raise ValueError(
-                f"ProsthesisDrop: action must be finite (numbers in [-1, 1]), got {a.tolist()!r}"
-            )
-        return np.clip(a, -1.0, 1.0)
+        return check_action(action, self.action_space.shape, "ProsthesisDrop", self.action_mode)
 
     def _norm_beta(self, beta: float) -> float:
         lo, hi = self.damper_params.beta_min, self.damper_params.beta_max
-        return 2.0 * (beta - lo) / (hi - lo) - 1.0
+        return to_unit(beta, lo, hi)
 
     def _norm_k(self, k: float) -> float:
         lo, hi = self.stiffness_range
-        return 2.0 * (k - lo) / (hi - lo) - 1.0
+        return to_unit(k, lo, hi)
 
     def _action_of_state(self) -> np.ndarray:
         a = [self._norm_beta(self._damper.beta_target)]

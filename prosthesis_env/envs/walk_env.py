@@ -20,7 +20,7 @@ from prosthesis_env.gait.walker import Walker, WalkConfig
 from prosthesis_env.model.biped import IDX
 from prosthesis_env.model.config import ConfigError, apply_overrides, load_yaml
 from prosthesis_env.physics.backend import PhysicsError, available_backends
-from .checks import finite, nonnegative, positive, value_range
+from .checks import check_action, finite, nonnegative, positive, to_unit, value_range
 
 __all__ = [
     "ProsthesisWalkEnv",
@@ -604,32 +604,15 @@ class ProsthesisWalkEnv(gym.Env):
         return max(_DEFAULT_RECORD_S, float(limit or 0) * self.control_period_s + 1.0)
 
     def _check_action(self, action) -> np.ndarray:
-        try:
-            a = np.array(action, dtype=np.float64).reshape(-1)
-        except (TypeError, ValueError):
-            raise ValueError(
-                f"ProsthesisWalk: action must be an array of shape {self.action_space.shape} in [-1, 1], "
-                f"got {action!r}"
-            ) from None
-        n = self.action_space.shape[0]
-        if a.size != n:
-            raise ValueError(
-                f"ProsthesisWalk: action must have shape {self.action_space.shape} "
-                f"(action_mode={self.action_mode!r}), got shape {np.shape(action)}"
-            )
-        for x in a:
-            if not math.isfinite(x):
-                raise ValueError(f"ProsthesisWalk: action must be finite (numbers in [-1, 1]), got {a.tolist()!r}")
-        np.clip(a, -1.0, 1.0, out=a)
-        return a
+        return check_action(action, self.action_space.shape, "ProsthesisWalk", self.action_mode)
 
     def _norm_beta(self, beta: float) -> float:
         lo, hi = self._damper.beta_min, self._damper.beta_max
-        return 2.0 * (beta - lo) / (hi - lo) - 1.0
+        return to_unit(beta, lo, hi)
 
     def _norm_k(self, k: float) -> float:
         lo, hi = self._k_range
-        return 2.0 * (k - lo) / (hi - lo) - 1.0
+        return to_unit(k, lo, hi)
 
     def _action_of_commands(self) -> np.ndarray:
         if self.action_mode == "damping":
