@@ -53,9 +53,13 @@ def torque_limits(gp, limits):
 
 @njit(cache=True)
 def pre_step(model, pos, ang, q, v, gp, cs, dev, h, first, tau, K, B, qref):
-    """Controller and device for the coming sub-step: writes tau, K, B, qref (all coordinates)."""
+    """Controller and device for the coming sub-step: writes tau, K, B, qref (all coordinates).
+
+    pos/ang must hold the kinematics of q except on the ``first`` sub-step of a call: every later
+    one follows a :func:`post_step`, which has just computed them for this q."""
     parent, jtype, origin, axis, mass, com, inertia, lower, upper, vbody, vpos, gravity, mu, eps = model
-    forward_kinematics(parent, jtype, origin, axis, q, pos, ang)
+    if first:
+        forward_kinematics(parent, jtype, origin, axis, q, pos, ang)
     cx, cy, mt = com_position(jtype, mass, com, pos, ang)
     if cs[S_COMX] != cs[S_COMX]:  # NaN = first call
         cs[S_COMX] = cx
