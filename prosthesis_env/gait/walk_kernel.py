@@ -27,7 +27,13 @@ from .controller import (BY, I_ANKLE_TORQUE_LIMIT, I_HIP_TORQUE_LIMIT, I_KNEE_TO
 # recorded signals per sub-step (columns of ``sig``)
 SIG = ("time", "acc_axial", "acc_vertical", "socket_force", "pylon", "com_x", "com_vx", "pelvis_y",
        "tau_hip_r", "tau_knee_r", "tau_ankle_r", "tau_hip_l", "tau_knee_l", "tau_ankle_l",
-       "clear_r", "clear_l", "stance")
+       "clear_r", "clear_l", "stance",
+       # the ten coordinates (model.biped.COORDINATES), then each foot's ground reaction force (N:
+       # the contact impulse of its vertices over the step / h; x forward, y up)
+       "x", "y", "pelvis", "hip_r", "q_pylon", "knee_r", "ankle_r", "hip_l", "knee_l", "ankle_l",
+       "grf_x_r", "grf_y_r", "grf_x_l", "grf_y_l")
+SIG_Q = 17  # column of the first coordinate
+SIG_GRF = 27  # column of grf_x_r
 NSIG = len(SIG)
 # event types
 HEEL_STRIKE, TOE_OFF = 0, 1
@@ -87,7 +93,7 @@ def pre_step(model, pos, ang, q, v, gp, cs, dev, h, first, tau, K, B, qref):
 
 
 @njit(cache=True)
-def post_step(model, pos, ang, Jx, Jy, q, v, gp, cs, dev, h, pn_out, filt, fstate, sock, sig, s, events,
+def post_step(model, pos, ang, Jx, Jy, q, v, gp, cs, dev, h, pn_out, pt_out, filt, fstate, sock, sig, s, events,
               tau, K, B, qref, socket_local, fall_height):
     """After a sub-step: accelerometer, gait events, stance swap, signals row ``s``; True if fallen."""
     parent, jtype, origin, axis, mass, com, inertia, lower, upper, vbody, vpos, gravity, mu, eps = model
@@ -171,6 +177,12 @@ def post_step(model, pos, ang, Jx, Jy, q, v, gp, cs, dev, h, pn_out, filt, fstat
     sig[s, 14] = min(point_world(pos, ang, 6, vpos[0])[1], point_world(pos, ang, 6, vpos[1])[1])
     sig[s, 15] = min(point_world(pos, ang, 9, vpos[2])[1], point_world(pos, ang, 9, vpos[3])[1])
     sig[s, 16] = cs[S_STANCE]
+    for i in range(n):
+        sig[s, SIG_Q + i] = q[i]
+    for side in range(2):
+        c0 = 2 * side
+        sig[s, SIG_GRF + 2 * side] = (pt_out[c0] + pt_out[c0 + 1]) / h
+        sig[s, SIG_GRF + 2 * side + 1] = (pn_out[c0] + pn_out[c0 + 1]) / h
     # ---- fall: pelvis too low or trunk too far from upright
     if q[BY] < fall_height or abs(q[PEL]) > 1.0:
         cs[S_FELL] = 1.0
@@ -237,7 +249,7 @@ def walk_kernel(mf, mi, wsf, wsi, q, v, gp, cs, dev, nsteps, h, gap_tol, erp,
             counts[2] += 1
         if st >= FAILED:
             return st, s
-        if post_step(model, pos, ang, Jx, Jy, q, v, gp, cs, dev, h, pn_out, filt, fstate, sock, sig, s,
+        if post_step(model, pos, ang, Jx, Jy, q, v, gp, cs, dev, h, pn_out, pt_out, filt, fstate, sock, sig, s,
                      events, tau, K, B, qref, socket_local, fall_height):
             return 0, s + 1
     return 0, nsteps

@@ -123,7 +123,7 @@ class Walker:
 
     def __init__(self, config: WalkConfig | None = None, record: bool = True, max_seconds: float = 120.0):
         """``record``: keep every sub-step's signals (``signals()``) for the first ``max_seconds``
-        of simulated time (17 floats a sub-step; later sub-steps are not recorded, see
+        of simulated time (``NSIG`` floats a sub-step; later sub-steps are not recorded, see
         ``recording_full``); gait events are kept for as long."""
         self.config = cfg = config or WalkConfig()
         self.model = cfg.biped.build()
