@@ -169,9 +169,12 @@ def test_standing_settles_like_in_house(model, pb):
     weight = model.total_mass * model.gravity
     y_lcp, f_lcp, _, _ = stand(LcpBackend(model))
     y_pb, f_pb, pen, info = stand(pb)
-    assert abs(y_pb - y_lcp) < 2e-3  # measured: 1e-7 m
+    # both backends stand on the same compliant heel pads (Bullet's contact stiffness/damping)
+    assert abs(y_pb - y_lcp) < 1e-4  # measured: 2.6e-5 m
     assert f_pb == pytest.approx(weight, rel=0.01) and f_lcp == pytest.approx(weight, rel=0.01)
-    assert pen < 1e-3
+    # the pads compress by about their static deflection (a quarter of the weight on each vertex)
+    x_st = weight / 4 / model.vertices[0].stiffness
+    assert 0.5 * x_st < pen < 3 * x_st
     assert np.all(info.normal_force > 0)  # heel and toe of both feet
 
 

@@ -87,8 +87,10 @@ def standing_sim(**overrides):
     return model, sim, ctrl
 
 
-def test_biped_dropped_from_5cm_settles_on_its_weight():
-    model, sim, ctrl = standing_sim()
+@pytest.mark.parametrize("deflection", [0.0, 0.01])
+def test_biped_dropped_from_5cm_settles_on_its_weight(deflection):
+    """Rigid feet (deflection 0) and the default heel pad + shoe (1 cm under one body weight)."""
+    model, sim, ctrl = standing_sim(**{"contact.deflection_m": deflection})
     q, v = ctrl.initial_state(0.05)
     sim.reset(q, v)
     tau, K, B, qref = ctrl.inputs()
@@ -102,7 +104,20 @@ def test_biped_dropped_from_5cm_settles_on_its_weight():
     weight = model.total_mass * model.gravity
     assert np.mean(forces) == pytest.approx(weight, rel=5e-3)
     res, pen, cone, _ = sim.stats
-    assert pen < 1e-3  # penetration below 1 mm at every step
+    if deflection == 0.0:
+        assert pen < 1e-3  # rigid: penetration below 1 mm at every step
+    else:
+        # compliant: the pad compresses, never more than the undamped spring–mass bound of the
+        # body (mass m on the four vertices in parallel, landing at v0 = sqrt(2 g 5 cm))
+        k4 = 4 * model.vertices[0].stiffness
+        m = model.total_mass
+        x_st = m * model.gravity / k4
+        x_max = x_st + np.sqrt(x_st**2 + 2 * model.gravity * 0.05 * m / k4)
+        assert 0.5 * x_max < pen < x_max
+        # at rest each vertex sits at its static Kelvin–Voigt deflection: its load over k
+        pn, _ = sim.last_impulses
+        gaps = sim.vertex_positions(sim.q)[:, 1]
+        np.testing.assert_allclose(-gaps, pn / sim.h / model.vertices[0].stiffness, rtol=1e-2, atol=1e-5)
     assert cone < 1e-8  # |ft| <= mu fn at every step
     assert res < 1e-8  # complementarity residual (relative) at every step
     pn, _ = sim.last_impulses

@@ -63,7 +63,7 @@ def pre_step(model, pos, ang, q, v, gp, cs, dev, h, first, tau, K, B, qref):
 
     pos/ang must hold the kinematics of q except on the ``first`` sub-step of a call: every later
     one follows a :func:`post_step`, which has just computed them for this q."""
-    parent, jtype, origin, axis, mass, com, inertia, lower, upper, vbody, vpos, gravity, mu, eps = model
+    parent, jtype, origin, axis, mass, com, inertia, lower, upper, vbody, vpos, gravity, mu, eps, vstiff, vdamp = model
     if first:
         forward_kinematics(parent, jtype, origin, axis, q, pos, ang)
     cx, cy, mt = com_position(jtype, mass, com, pos, ang)
@@ -96,7 +96,7 @@ def pre_step(model, pos, ang, q, v, gp, cs, dev, h, first, tau, K, B, qref):
 def post_step(model, pos, ang, Jx, Jy, q, v, gp, cs, dev, h, pn_out, pt_out, filt, fstate, sock, sig, s, events,
               tau, K, B, qref, socket_local, fall_height):
     """After a sub-step: accelerometer, gait events, stance swap, signals row ``s``; True if fallen."""
-    parent, jtype, origin, axis, mass, com, inertia, lower, upper, vbody, vpos, gravity, mu, eps = model
+    parent, jtype, origin, axis, mass, com, inertia, lower, upper, vbody, vpos, gravity, mu, eps, vstiff, vdamp = model
     n = q.shape[0]
     cs[S_TIME] += h
     cs[S_T] += h

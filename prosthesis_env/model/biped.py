@@ -162,15 +162,33 @@ class JointLimits:
 
 @dataclass(frozen=True)
 class ContactParams:
-    """Ground contact: Coulomb friction μ and Newton restitution ε of the foot vertices."""
+    """Ground contact of the foot vertices (heel, toe): Coulomb friction μ and the compliance of
+    the heel pad and shoe under each vertex, a Kelvin–Voigt element (docs/physics.md, "Compliant
+    contact"):
+
+    * stiffness k = body weight / ``deflection_m``: one body weight on one vertex compresses it by
+      ``deflection_m`` (1 cm: the ground contact of Geyer & Herr 2010, after Gerritsen et al. 1995;
+      the shod heel pad's in-vivo compression in walking, Wearing et al. 2009);
+    * damping c = 2 ``damping_ratio`` sqrt(k m_leg), with m_leg the mass of one leg (what the heel
+      pad stops at heel strike): ζ = 0.11 dissipates half the impact energy of that mass, the heel
+      pad's 47–62 % in impact tests (Aerts et al. 1995).
+
+    ``deflection_m = 0`` makes the vertices rigid; only then does Newton's ``restitution`` apply.
+    """
 
     mu: float = 0.8
     restitution: float = 0.0
+    deflection_m: float = 0.01
+    damping_ratio: float = 0.11
 
     def __post_init__(self):
         check_nonnegative("mu", self.mu)
         if not (0.0 <= self.restitution <= 1.0):
             raise ConfigError(f"restitution: must be in [0, 1], got {self.restitution!r}")
+        check_nonnegative("deflection_m", self.deflection_m)
+        check_nonnegative("damping_ratio", self.damping_ratio)
+        if self.deflection_m > 0.1:
+            raise ConfigError(f"deflection_m: a heel pad compresses by millimetres, got {self.deflection_m!r} m")
 
 
 @dataclass(frozen=True)
@@ -275,11 +293,12 @@ def build_biped(cfg: BipedConfig) -> MultibodyModel:
         Joint("knee_l", "revolute", 7, (0.0, -l_th), lower=L.knee_min, upper=L.knee_max),
         Joint("ankle_l", "revolute", 8, (0.0, -l_sh), lower=L.ankle_min, upper=L.ankle_max),
     )
-    vertices = (
-        ContactVertex("heel_r", 6, (heel_x, -h_ft)),
-        ContactVertex("toe_r", 6, (toe_x, -h_ft)),
-        ContactVertex("heel_l", 9, (heel_x, -h_ft)),
-        ContactVertex("toe_l", 9, (toe_x, -h_ft)),
+    C = cfg.contact
+    kc = M * cfg.gravity / C.deflection_m if C.deflection_m > 0 else 0.0
+    cc = 2.0 * C.damping_ratio * math.sqrt(kc * (m_th + m_sh + m_ft))
+    vertices = tuple(
+        ContactVertex(name, body, (x, -h_ft), kc, cc)
+        for name, body, x in (("heel_r", 6, heel_x), ("toe_r", 6, toe_x), ("heel_l", 9, heel_x), ("toe_l", 9, toe_x))
     )
     k, beta = cfg.spring_stiffness, cfg.spring_damping
     return MultibodyModel(
@@ -299,6 +318,8 @@ def build_biped(cfg: BipedConfig) -> MultibodyModel:
             "stump_length_m": l_stump,
             "spring_stiffness_n_m": k,
             "spring_damping_n_s_m": beta,
+            "contact_stiffness_n_m": kc,
+            "contact_damping_n_s_m": cc,
             "body_mass_kg": M,
             "height_m": H,
         },

@@ -78,11 +78,27 @@ class Joint:
 
 @dataclass(frozen=True)
 class ContactVertex:
-    """A point of a body that may touch the flat ground y = 0 (position in the body frame, m)."""
+    """A point of a body that may touch the flat ground y = 0 (position in the body frame, m).
+
+    ``stiffness`` (N/m) and ``damping`` (N·s/m): the normal compliance of what lies under the
+    point (heel pad and shoe sole), a Kelvin–Voigt element the stepper enforces as a soft
+    constraint (docs/physics.md, "Compliant contact"); ``stiffness = 0`` is a rigid contact, which
+    then takes the model's Newton restitution.
+    """
 
     name: str
     body: int
     position: tuple[float, float]
+    stiffness: float = 0.0
+    damping: float = 0.0
+
+    def __post_init__(self):
+        for label in ("stiffness", "damping"):
+            value = getattr(self, label)
+            if not math.isfinite(value) or value < 0:
+                raise ConfigError(f"vertex {self.name!r}: {label} must be finite and >= 0, got {value!r}")
+        if self.damping > 0 and self.stiffness == 0:
+            raise ConfigError(f"vertex {self.name!r}: damping needs a stiffness (a rigid contact has none)")
 
 
 @dataclass(frozen=True)
@@ -161,6 +177,8 @@ class ModelArrays:
     upper       (n,)         joint upper limit (+inf: none)
     vbody       (nv,) int64  body of each contact vertex
     vpos        (nv, 2)      vertex position in its body frame, m
+    vstiff      (nv,)        vertex normal stiffness, N/m (0: rigid)
+    vdamp       (nv,)        vertex normal damping, N·s/m
     ==========  ===========  ====================================================
     """
 
@@ -175,6 +193,8 @@ class ModelArrays:
     upper: np.ndarray
     vbody: np.ndarray
     vpos: np.ndarray
+    vstiff: np.ndarray
+    vdamp: np.ndarray
     gravity: float
     mu: float
     restitution: float
@@ -200,6 +220,8 @@ class ModelArrays:
             upper=np.array([np.inf if j.upper is None else j.upper for j in model.joints], dtype=float),
             vbody=vb,
             vpos=np.ascontiguousarray(vp),
+            vstiff=np.array([v.stiffness for v in model.vertices], dtype=float),
+            vdamp=np.array([v.damping for v in model.vertices], dtype=float),
             gravity=float(model.gravity),
             mu=float(model.mu),
             restitution=float(model.restitution),

@@ -280,10 +280,23 @@ class PyBulletBackend:
             if j.lower is not None or j.upper is not None:
                 p.changeDynamics(self.body, i, jointLowerLimit=-1e30 if j.lower is None else float(j.lower),
                                  jointUpperLimit=1e30 if j.upper is None else float(j.upper), **c)
+        # compliant vertices (heel pad and shoe): Bullet's per-link contact stiffness and damping,
+        # which it turns into the same soft row as the in-house stepper (ERP = h k / (h k + c),
+        # CFM = 1 / (h k + c)); every vertex of a link must then share them
+        soft = {}
+        for vtx in model.vertices:
+            kd = (float(vtx.stiffness), float(vtx.damping))
+            if soft.setdefault(vtx.body, kd) != kd:
+                raise ValueError(f"pybullet backend: the vertices of body {vtx.body} differ in compliance")
+        for b, (kc, cc) in soft.items():
+            if kc > 0.0:
+                p.changeDynamics(self.body, b, contactStiffness=kc, contactDamping=cc, **c)
         for i in range(self.n):  # pybullet reports no error from changeDynamics: check what took
             info = p.getDynamicsInfo(self.body, i, **c)
             if info[1] != 1.0 or info[5] != 1.0:
                 raise RuntimeError(f"pybullet did not take the contact settings of link {i}")
+            if i in soft and soft[i][0] > 0.0 and (info[9] != soft[i][0] or info[8] != soft[i][1]):
+                raise RuntimeError(f"pybullet did not take the contact stiffness of link {i}")
         p.setJointMotorControlArray(self.body, self.joints, p.VELOCITY_CONTROL,
                                     targetVelocities=[0.0] * self.n, forces=[0.0] * self.n, **c)
         self.link_mass = np.array([p.getDynamicsInfo(self.body, i, **c)[0] for i in range(self.n)])

@@ -17,7 +17,13 @@ in z = [pn; β⁺; β⁻; λ] is
 
     0 ≤ pn ⟂ Jn v⁺ + φ/h (+ ε Jn v) ≥ 0,   0 ≤ β± ⟂ ±Jt v⁺ + λ ≥ 0,   0 ≤ λ ⟂ μ pn − β⁺ − β⁻ ≥ 0
 
-(limit rows are normal rows without friction).  It is solved by Lemke (``physics.lemke``) with a
+(limit rows are normal rows without friction).  A *compliant* vertex (stiffness k > 0, damping c:
+the heel pad and shoe) has a soft normal row instead, the Kelvin–Voigt law pn = h (k (−φ − h vn⁺) −
+c vn⁺) as a regularised complementarity (ODE's CFM/ERP, MuJoCo's solref):
+
+    0 ≤ pn ⟂ Jn v⁺ + pn / (h (h k + c)) + (h k / (h k + c)) φ/h ≥ 0        (φ ≤ 0; φ/h while φ > 0)
+
+and no restitution (the element's damping is its dissipation; docs/physics.md).  It is solved by Lemke (``physics.lemke``) with a
 verified answer and a regularised retry; if that fails, a box-friction projected Gauss–Seidel on
 the same contact problem is the fallback and the step's status says so.  A non-finite state ends
 the step with status ``NONFINITE``; nothing is silently clipped.
@@ -113,7 +119,8 @@ def pack_model(a):
     n, nv = a.parent.shape[0], a.vbody.shape[0]
     mi = np.concatenate([[n, nv], a.parent, a.jtype, a.vbody]).astype(np.int64)
     mf = np.concatenate([[a.gravity, a.mu, a.restitution], a.origin.ravel(), a.axis.ravel(), a.mass,
-                         a.com.ravel(), a.inertia, a.lower, a.upper, a.vpos.ravel()]).astype(np.float64)
+                         a.com.ravel(), a.inertia, a.lower, a.upper, a.vpos.ravel(), a.vstiff,
+                         a.vdamp]).astype(np.float64)
     return mf, mi
 
 
@@ -132,8 +139,10 @@ def model_views(mf, mi):
     lower = mf[o:o + n]; o += n
     upper = mf[o:o + n]; o += n
     vpos = mf[o:o + 2 * nv].reshape((nv, 2)); o += 2 * nv
+    vstiff = mf[o:o + nv]; o += nv
+    vdamp = mf[o:o + nv]; o += nv
     return (parent, jtype, origin, axis, mass, com, inertia, lower, upper, vbody, vpos,
-            mf[0], mf[1], mf[2])
+            mf[0], mf[1], mf[2], vstiff, vdamp)
 
 
 @njit(cache=True)
@@ -184,7 +193,7 @@ def step_kernel(model, ws, q, v, tau, K, B, qref, vref, h, gap_tol, erp, explici
     pn_out, pt_out (nv,): normal and tangential impulse of each vertex (N·s); plim_out (n,): the
     net joint-limit impulse on each coordinate (N·s or N·m·s).
     """
-    parent, jtype, origin, axis, mass, com, inertia, lower, upper, vbody, vpos, gravity, mu, eps = model
+    parent, jtype, origin, axis, mass, com, inertia, lower, upper, vbody, vpos, gravity, mu, eps, vstiff, vdamp = model
     (pos, ang, A, H, Jx, Jy, om, vo, ao, vxy, Jn, Jt, L, rhs, vstar, tmp,
      J, X, b, W, M, ql, z, w, T, basis, cidx, lidx, p, murow, prev, pattern) = ws
     n = q.shape[0]
@@ -253,10 +262,16 @@ def step_kernel(model, ws, q, v, tau, K, B, qref, vref, h, gap_tol, erp, explici
             J[nn + r, k] = Jt[c, k]
             vn_pre += Jn[c, k] * v[k]
         gap = vxy[c, 1]
-        bias = gap / h if gap > 0.0 else erp * gap / h
-        # Newton restitution when the contact closes within this step: the normal velocity after
-        # it must be at least -eps * (velocity before): v+ >= max(-gap/h, -eps vn_pre)
-        if eps > 0.0 and vn_pre < 0.0 and gap + h * vn_pre < 0.0:
+        kc = vstiff[c]
+        if kc > 0.0:
+            # Kelvin–Voigt soft row (pn = h (k (-gap - h vn+) - c vn+) while loaded): the
+            # penetration is corrected at the spring's own rate; a gap still open is closed first
+            bias = gap / h if gap > 0.0 else (h * kc / (h * kc + vdamp[c])) * gap / h
+        else:
+            bias = gap / h if gap > 0.0 else erp * gap / h
+        # Newton restitution of a rigid contact that closes within this step: the normal velocity
+        # after it must be at least -eps * (velocity before): v+ >= max(-gap/h, -eps vn_pre)
+        if kc == 0.0 and eps > 0.0 and vn_pre < 0.0 and gap + h * vn_pre < 0.0:
             bias = min(bias, eps * vn_pre)
         b[r] = bias
         b[nn + r] = 0.0
@@ -291,6 +306,12 @@ def step_kernel(model, ws, q, v, tau, K, B, qref, vref, h, gap_tol, erp, explici
                 s += X[r, k] * X[t, k]
             W[r, t] = s
             W[t, r] = s
+    # soft contact rows: the compliance 1/(h (h k + c)) on the diagonal (ODE's CFM, MuJoCo's
+    # solref): the impulse is regularised, the complementarity stays
+    for r in range(nc):
+        kc = vstiff[cidx[r]]
+        if kc > 0.0:
+            W[r, r] += 1.0 / (h * (h * kc + vdamp[cidx[r]]))
     # ---- LCP in z = [pn (nn); beta+ (nc); beta- (nc); lambda (nc)]
     ls = nn + 3 * nc
     for a in range(ls):
