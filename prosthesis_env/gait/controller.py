@@ -1,28 +1,40 @@
-"""The patient's gait controller: a SIMBICON-style state machine with a planned swing foot (numba).
+"""The patient's gait controller: a state machine of the human gait cycle with a planned swing (numba).
 
-Per step one leg is the *stance* leg and the other the *swing* leg; the roles swap at the swing
-foot's contact after a minimum swing time.  With φ = time in the step / ``step_time`` (the
-cadence is set by ``step_time``):
+One leg *holds the trunk* (``S_STANCE``); a step runs through three phases (docs/walking.md):
 
-* **Trunk**: the pelvis (carrying the lumped upper body) is held at a world pitch target through the
-  stance hip, τ_stance_hip = −τ_trunk − τ_swing_hip (Yin, Loken & van de Panne 2007).
-* **Swing foot**: the ankle follows a planned path from its lift-off point to the placement target
-  x_T = x_com + ``place_gain``·v·T/2 + ``c_v``·(v − v_target) + ``place_offset`` (the inverted-pendulum
-  placement with SIMBICON-like velocity feedback, re-evaluated every step of the swing), rising to
-  ``swing_clearance`` above its lift-off height and descending to the ground after ``land_phase``.
-  Hip and knee targets come from the leg's inverse kinematics (the prosthetic thigh's length includes
-  the spring's current length), tracked by PD loops with the swing leg's gravity compensated; the
-  swing hip tracks a *world* thigh angle.  The swing ankle holds the foot's world angle.
-* **Stance knee**: a stiff PD near extension; **stance ankle**: a compliant PD (the ankle rocker)
-  plus a push-off torque after ``pushoff_phase`` and a speed term ``speed_gain``·(v_target − v).
-* **Speed**: besides the placement feedback, a slow per-step integral of the speed error shifts the
-  placement.
+* **single support** (``PH_SINGLE``): the other leg swings.  Its ankle follows a planned path from
+  its toe-off point to a placement target — a world angle of the leg at touchdown, ``place_angle`` +
+  ``c_d``·d + ``c_v``·(v − v_target) (SIMBICON's balance feedback) — rising by ``swing_clearance``
+  and reaching the ground height at ``land_phase`` of ``swing_time``, then reaching on down at the
+  same speed (continuous targets: no step in the plan).  Hip and knee targets come from the leg's
+  inverse kinematics (the prosthetic thigh's length includes the spring's current length), tracked by
+  PD loops with the swing leg's gravity compensated; the swing hip tracks a *world* thigh angle.  The
+  swing foot's world angle goes from its toe-off angle to ``swing_foot_angle`` and, for the heel
+  strike, to ``land_foot_angle``.
+* **loading response** (``PH_LOADING``): from the swing foot's heel strike (after
+  ``min_swing_fraction`` of ``swing_time``), both feet are on the ground.  The leading leg holds its
+  thigh where it landed; its knee and ankle get the stance loops (the knee yields under the load
+  toward ``stance_knee``, the ankle plantarflexes to foot flat against ``kp_stance_ankle``).  The
+  trailing leg still holds the trunk and pushes off.  The trunk is handed to the leading leg once its
+  foot carries ``handover_fraction`` of the load (the stance role follows the load transfer, not the
+  first contact), or after ``max_loading_time``.
+* **pre-swing** (``PH_PRESWING``): the trailing leg keeps pushing (ankle plantarflexion), its hip
+  pulls toward ``preswing_thigh`` and its knee flexes toward ``preswing_knee``; its toe-off (or
+  ``max_preswing_time``) starts its swing.
+
+Throughout: the **trunk** (the pelvis, carrying the lumped upper body) is held at a world pitch
+target through the hip of the leg holding it, τ = −τ_trunk − τ_other_hip (Yin, Loken & van de Panne
+2007).  **Stance ankle**: a compliant PD (the ankle rockers) plus a push-off torque once the centre
+of mass is ``pushoff_distance`` ahead of the ankle after ``pushoff_phase`` of ``step_time``, with a
+speed term ``speed_gain``·(v_target − v).  **Speed**: besides the placement feedback, a slow
+per-step integral of the speed error shifts the placement.
 
 Knee and ankle PD loops are handed to the stepper as implicit impedances (the light prosthetic
 joints would blow up explicitly at 1 ms) unless the predicted torque exceeds the limit, when the
 joint gets the saturated torque explicitly; hip torques are explicit and clipped.  Every torque
 stays within its configured limit.  The prosthesis spring–damper (coordinate 4) is not set here:
-its impedance belongs to the prosthesis controller or the agent.
+its impedance belongs to the prosthesis controller or the agent.  The phase changes happen in
+:func:`prosthesis_env.gait.walk_kernel.post_step`, from the feet's contact impulses.
 """
 
 from __future__ import annotations
@@ -32,7 +44,7 @@ from numba import njit
 
 # ---- parameter vector layout (GaitParams packs into this order) ----------------------------
 PARAM_NAMES = (
-    "v_target", "step_time", "min_swing_fraction",
+    "v_target", "step_time", "swing_time", "min_swing_fraction",
     "trunk_target", "kp_trunk", "kd_trunk",
     "place_angle", "c_d", "c_v", "swing_clearance", "land_phase", "pushoff_distance",
     "kp_swing_hip", "kd_swing_hip", "kp_swing_knee", "kd_swing_knee",
@@ -40,13 +52,15 @@ PARAM_NAMES = (
     "stance_knee", "kp_stance_knee", "kd_stance_knee",
     "stance_ankle", "kp_stance_ankle", "kd_stance_ankle",
     "pushoff_torque", "pushoff_phase", "speed_gain",
+    "handover_fraction", "max_loading_time", "max_preswing_time",
+    "preswing_thigh", "preswing_knee", "kp_preswing_knee",
     "speed_integral_gain", "speed_integral_limit",
     "hip_torque_limit", "knee_torque_limit", "ankle_torque_limit",
-    "prosthetic_knee_scale", "prosthetic_ankle_scale", "gravity",
+    "prosthetic_knee_scale", "prosthetic_ankle_scale", "gravity", "ankle_height",
 )
 P = {name: i for i, name in enumerate(PARAM_NAMES)}
 NPARAM = len(PARAM_NAMES)
-(I_V_TARGET, I_STEP_TIME, I_MIN_SWING_FRACTION,
+(I_V_TARGET, I_STEP_TIME, I_SWING_TIME, I_MIN_SWING_FRACTION,
  I_TRUNK_TARGET, I_KP_TRUNK, I_KD_TRUNK,
  I_PLACE_ANGLE, I_C_D, I_C_V, I_SWING_CLEARANCE, I_LAND_PHASE, I_PUSHOFF_DISTANCE,
  I_KP_SWING_HIP, I_KD_SWING_HIP, I_KP_SWING_KNEE, I_KD_SWING_KNEE,
@@ -54,14 +68,24 @@ NPARAM = len(PARAM_NAMES)
  I_STANCE_KNEE, I_KP_STANCE_KNEE, I_KD_STANCE_KNEE,
  I_STANCE_ANKLE, I_KP_STANCE_ANKLE, I_KD_STANCE_ANKLE,
  I_PUSHOFF_TORQUE, I_PUSHOFF_PHASE, I_SPEED_GAIN,
+ I_HANDOVER_FRACTION, I_MAX_LOADING_TIME, I_MAX_PRESWING_TIME,
+ I_PRESWING_THIGH, I_PRESWING_KNEE, I_KP_PRESWING_KNEE,
  I_SPEED_INTEGRAL_GAIN, I_SPEED_INTEGRAL_LIMIT,
  I_HIP_TORQUE_LIMIT, I_KNEE_TORQUE_LIMIT, I_ANKLE_TORQUE_LIMIT,
- I_PROSTHETIC_KNEE_SCALE, I_PROSTHETIC_ANKLE_SCALE, I_GRAVITY) = range(NPARAM)
+ I_PROSTHETIC_KNEE_SCALE, I_PROSTHETIC_ANKLE_SCALE, I_GRAVITY, I_ANKLE_HEIGHT) = range(NPARAM)
 
 # ---- controller state slots ----------------------------------------------------------------
+# S_STANCE: the leg that holds the trunk (0 right, 1 left); S_T: time since its heel strike (in
+# PH_LOADING: since the leading leg's); S_TSW: time since the swing leg's toe-off; S_TPH: time in
+# the phase; S_LIFT_*: the swing leg at its toe-off (world leg angle, ankle height, ankle angle);
+# S_HOLD: the leading leg's world thigh angle at its heel strike; S_LOAD_*: vertical foot loads (N)
 S_STANCE, S_T, S_LIFT_X, S_LIFT_Y, S_STEPS, S_VINT, S_VCOM, S_TIME, S_COMX, S_FELL = range(10)
 S_NEVENTS, S_STEP_X, S_CONTACT_R, S_CONTACT_L, S_TARGET_X = 10, 11, 12, 13, 14
-NSTATE = 20
+S_PHASE, S_TSW, S_TPH, S_LIFT_A, S_HOLD, S_LOAD_R, S_LOAD_L = 15, 16, 17, 18, 19, 20, 21
+NSTATE = 24
+# phases of a step (docs/walking.md): single support (the other leg swings), double support
+# before the trunk is handed to the leading leg (loading response), and after it (pre-swing)
+PH_SINGLE, PH_LOADING, PH_PRESWING = 0, 1, 2
 
 # coordinate (= body) indices of the biped (model.biped.COORDINATES)
 BX, BY, PEL, HIP_R, PYL, KNEE_R, ANK_R, HIP_L, KNEE_L, ANK_L = range(10)
@@ -140,82 +164,114 @@ def _leg_gravity(p, pos, ang, mass, com, hip_body, bodies_from, bodies_to, knee_
 
 
 @njit(cache=True)
+def _push(p, d, phi, v_err):
+    """Ankle push-off torque (plantarflexion +) once the centre of mass is ``pushoff_distance``
+    ahead of the stance ankle, late in the stance (phi: stance time / step_time)."""
+    push = (p[I_PUSHOFF_TORQUE] - p[I_SPEED_GAIN] * v_err) * _smooth((d - p[I_PUSHOFF_DISTANCE]) / 0.05)
+    push *= _smooth(phi / p[I_PUSHOFF_PHASE])
+    return push if push > 0.0 else 0.0
+
+
+@njit(cache=True)
+def _leg(side):
+    """(hip, knee, ankle) coordinates and (thigh, shank, foot) bodies of a side (0 right, 1 left)."""
+    if side == 0:
+        return HIP_R, KNEE_R, ANK_R, 3, 5, 6
+    return HIP_L, KNEE_L, ANK_L, 7, 8, 9
+
+
+@njit(cache=True)
 def gait_control(p, cs, q, v, pos, ang, mass, com, com_x, com_vx, h, tau, K, B, qref):
-    """Joint inputs for the current state.  Writes tau, K, B, qref for joints 3 and 5..9."""
-    stance = int(cs[S_STANCE])
-    t = cs[S_T]
-    T = p[I_STEP_TIME]
-    phi = t / T
-    if stance == 0:
-        sh, sk, sa, wh, wk, wa = HIP_R, KNEE_R, ANK_R, HIP_L, KNEE_L, ANK_L
-        st_foot, sw_hipb, sw_kneeb, sw_foot = 6, 7, 8, 9
-    else:
-        sh, sk, sa, wh, wk, wa = HIP_L, KNEE_L, ANK_L, HIP_R, KNEE_R, ANK_R
-        st_foot, sw_hipb, sw_kneeb, sw_foot = 9, 3, 5, 6
+    """Joint inputs for the current state.  Writes tau, K, B, qref for joints 3 and 5..9.
+
+    ``st`` is the leg holding the trunk, ``o`` the other; what each does depends on the phase
+    (module docstring, docs/walking.md)."""
+    st = int(cs[S_STANCE])
+    phase = int(cs[S_PHASE])
+    sh, sk, sa, _sth, _ssh, st_foot = _leg(st)
+    wh, wk, wa, o_thigh, o_shank, o_foot = _leg(1 - st)
     hip_lim = p[I_HIP_TORQUE_LIMIT]
     knee_lim = p[I_KNEE_TORQUE_LIMIT]
     ankle_lim = p[I_ANKLE_TORQUE_LIMIT]
     pel, wpel = q[PEL], v[PEL]
     v_err = com_vx - p[I_V_TARGET]
-    g = p[I_GRAVITY]
+    phi = cs[S_T] / p[I_STEP_TIME]
 
-    # ---- trunk (world pitch of the pelvis), through the stance hip
+    # ---- trunk (world pitch of the pelvis), through the hip of the leg that holds it
     tau_trunk = p[I_KP_TRUNK] * (p[I_TRUNK_TARGET] - pel) - p[I_KD_TRUNK] * wpel
+    th_o = pel + q[wh]  # the other thigh's world angle
+    w_o = wpel + v[wh]
+    oks = p[I_PROSTHETIC_KNEE_SCALE] if wk == KNEE_R else 1.0
+    oas = p[I_PROSTHETIC_ANKLE_SCALE] if wa == ANK_R else 1.0
+    sks = p[I_PROSTHETIC_KNEE_SCALE] if sk == KNEE_R else 1.0
+    sas = p[I_PROSTHETIC_ANKLE_SCALE] if sa == ANK_R else 1.0
 
-    # ---- swing foot plan and leg inverse kinematics
-    hx, hy = pos[sw_hipb, 0], pos[sw_hipb, 1]
-    l1 = np.hypot(pos[sw_kneeb, 0] - hx, pos[sw_kneeb, 1] - hy)
-    l2 = np.hypot(pos[sw_foot, 0] - pos[sw_kneeb, 0], pos[sw_foot, 1] - pos[sw_kneeb, 1])
-    d = com_x - pos[st_foot, 0]
-    # placement: a world angle of the swing leg at touchdown, with SIMBICON balance feedback
-    th_place = p[I_PLACE_ANGLE] + p[I_C_D] * d + p[I_C_V] * v_err + cs[S_VINT]
-    th_place = min(p[I_PLACE_ANGLE] + 0.2, max(p[I_PLACE_ANGLE] - 0.2, th_place))
-    cs[S_TARGET_X] = th_place
-    land = p[I_LAND_PHASE]
-    s_x = _smooth(phi / land)
-    th_lift = cs[S_LIFT_X]
-    th_leg = th_lift + (th_place - th_lift) * s_x
-    ground_y = cs[S_LIFT_Y]
-    if phi < land:
-        ay_d = ground_y + p[I_SWING_CLEARANCE] * np.sin(np.pi * min(1.0, phi / land)) ** 0.5
+    if phase == PH_SINGLE:
+        # ---- swing: a planned ankle path from the toe-off point to the placement target
+        hx, hy = pos[o_thigh, 0], pos[o_thigh, 1]
+        l1 = np.hypot(pos[o_shank, 0] - hx, pos[o_shank, 1] - hy)
+        l2 = np.hypot(pos[o_foot, 0] - pos[o_shank, 0], pos[o_foot, 1] - pos[o_shank, 1])
+        d = com_x - pos[st_foot, 0]
+        # placement: a world angle of the swing leg at touchdown, with SIMBICON balance feedback
+        th_place = p[I_PLACE_ANGLE] + p[I_C_D] * d + p[I_C_V] * v_err + cs[S_VINT]
+        th_place = min(p[I_PLACE_ANGLE] + 0.2, max(p[I_PLACE_ANGLE] - 0.2, th_place))
+        cs[S_TARGET_X] = th_place
+        Tsw = p[I_SWING_TIME]
+        land = p[I_LAND_PHASE]
+        s_sw = cs[S_TSW] / Tsw
+        th_leg = cs[S_LIFT_X] + (th_place - cs[S_LIFT_X]) * _smooth(s_sw / land)
+        ground = p[I_ANKLE_HEIGHT]
+        clear = p[I_SWING_CLEARANCE]
+        if s_sw < land:
+            # from the toe-off height, over the clearance bump, down to the ground at `land`
+            ay_d = (ground + (cs[S_LIFT_Y] - ground) * (1.0 - _smooth(s_sw / 0.3))
+                    + clear * np.sin(np.pi * s_sw / land))
+        else:
+            # then on down at the bump's final speed (continuous in position and speed): the leg
+            # reaches for the ground instead of stepping its target
+            ay_d = ground - np.pi * clear / (land * Tsw) * (cs[S_TSW] - land * Tsw)
+        ax_d = hx + (hy - ay_d) * np.tan(th_leg)
+        th_d, knee_d = leg_ik(hx, hy, ax_d, ay_d, l1, l2)
+        gh, gk = _leg_gravity(p, pos, ang, mass, com, o_thigh, o_thigh, o_foot, o_shank, p[I_GRAVITY])
+        tau_o = p[I_KP_SWING_HIP] * (th_d - th_o) - p[I_KD_SWING_HIP] * w_o + gh
+        _pd_joint(wk, knee_d, oks * p[I_KP_SWING_KNEE], oks * p[I_KD_SWING_KNEE], knee_lim, q, v, tau, K, B, qref,
+                  h, gk)
+        # the swing foot's world angle: from its toe-off angle to ``swing_foot_angle`` (clearance),
+        # then to ``land_foot_angle`` for the heel strike; continuous in time
+        fa = cs[S_LIFT_A] + (p[I_SWING_FOOT_ANGLE] - cs[S_LIFT_A]) * _smooth(s_sw / 0.3)
+        fa += (p[I_LAND_FOOT_ANGLE] - p[I_SWING_FOOT_ANGLE]) * _smooth((s_sw - 0.5 * land) / (0.5 * land))
+        a_d = fa - (pel + q[wh] + q[wk])
+        _pd_joint(wa, a_d, oas * p[I_KP_SWING_ANKLE], oas * p[I_KD_SWING_ANKLE], ankle_lim, q, v, tau, K, B, qref,
+                  h, 0.0)
+    elif phase == PH_LOADING:
+        # ---- the leading leg has landed: it holds its thigh, its knee and ankle take the load
+        tau_o = p[I_KP_SWING_HIP] * (cs[S_HOLD] - th_o) - p[I_KD_SWING_HIP] * w_o
+        _pd_joint(wk, p[I_STANCE_KNEE], oks * p[I_KP_STANCE_KNEE], oks * p[I_KD_STANCE_KNEE], knee_lim, q, v, tau,
+                  K, B, qref, h, 0.0)
+        _pd_joint(wa, p[I_STANCE_ANKLE], oas * p[I_KP_STANCE_ANKLE], oas * p[I_KD_STANCE_ANKLE], ankle_lim, q, v,
+                  tau, K, B, qref, h, 0.0)
     else:
-        ay_d = ground_y - 0.1  # reach down: the leg straightens at its placement angle
-    # the ankle on the ray from the hip at the leg angle, at the planned height (IK flexes the knee
-    # when that is closer than the leg is long: the lift)
-    ax_d = hx + (hy - ay_d) * np.tan(th_leg)
-    th_d, knee_d = leg_ik(hx, hy, ax_d, ay_d, l1, l2)
-    gh, gk = _leg_gravity(p, pos, ang, mass, com, sw_hipb, sw_hipb, sw_foot, sw_kneeb, g)
+        # ---- pre-swing: the trailing leg pushes off; its hip starts the swing, its knee flexes
+        tau_o = p[I_KP_SWING_HIP] * (p[I_PRESWING_THIGH] - th_o) - p[I_KD_SWING_HIP] * w_o
+        _pd_joint(wk, p[I_PRESWING_KNEE], oks * p[I_KP_PRESWING_KNEE], oks * p[I_KD_SWING_KNEE], knee_lim, q, v,
+                  tau, K, B, qref, h, 0.0)
+        push = _push(p, com_x - pos[o_foot, 0], 10.0, v_err)
+        _pd_joint(wa, p[I_STANCE_ANKLE], oas * p[I_KP_STANCE_ANKLE], oas * p[I_KD_STANCE_ANKLE], ankle_lim, q, v,
+                  tau, K, B, qref, h, -push)
 
-    th_sw = pel + q[wh]
-    w_sw = wpel + v[wh]
-    tau_sw = p[I_KP_SWING_HIP] * (th_d - th_sw) - p[I_KD_SWING_HIP] * w_sw + gh
-    tau_sw = _clip(tau_sw, hip_lim)
-    tau_st = _clip(-tau_trunk - tau_sw, hip_lim)
-    K[sh] = 0.0
-    B[sh] = 0.0
-    qref[sh] = 0.0
-    K[wh] = 0.0
-    B[wh] = 0.0
-    qref[wh] = 0.0
+    tau_o = _clip(tau_o, hip_lim)
+    tau_st = _clip(-tau_trunk - tau_o, hip_lim)
+    for j in (sh, wh):
+        K[j] = 0.0
+        B[j] = 0.0
+        qref[j] = 0.0
     tau[sh] = tau_st
-    tau[wh] = tau_sw
+    tau[wh] = tau_o
 
-    ks = p[I_PROSTHETIC_KNEE_SCALE] if wk == KNEE_R else 1.0
-    _pd_joint(wk, knee_d, ks * p[I_KP_SWING_KNEE], ks * p[I_KD_SWING_KNEE], knee_lim, q, v, tau, K, B, qref, h, gk)
-    # swing ankle: the foot's world angle (pelvis + hip + knee + ankle)
-    fa = p[I_SWING_FOOT_ANGLE] + (p[I_LAND_FOOT_ANGLE] - p[I_SWING_FOOT_ANGLE]) * _smooth((phi - 0.5 * land) / (0.5 * land))
-    foot_rel = fa - (pel + q[wh] + q[wk])
-    as_ = p[I_PROSTHETIC_ANKLE_SCALE] if wa == ANK_R else 1.0
-    _pd_joint(wa, foot_rel, as_ * p[I_KP_SWING_ANKLE], as_ * p[I_KD_SWING_ANKLE], ankle_lim, q, v, tau, K, B, qref, h, 0.0)
-
-    # ---- stance knee: stiff, near extension
-    ks = p[I_PROSTHETIC_KNEE_SCALE] if sk == KNEE_R else 1.0
-    _pd_joint(sk, p[I_STANCE_KNEE], ks * p[I_KP_STANCE_KNEE], ks * p[I_KD_STANCE_KNEE], knee_lim, q, v, tau, K, B, qref, h, 0.0)
-    # ---- stance ankle: compliant PD, push-off (plantarflexion is a negative torque), speed term
-    # push-off once the centre of mass is ahead of the stance ankle (late stance)
-    push = (p[I_PUSHOFF_TORQUE] - p[I_SPEED_GAIN] * v_err) * _smooth((d - p[I_PUSHOFF_DISTANCE]) / 0.05)
-    push *= _smooth(phi / p[I_PUSHOFF_PHASE])
-    if push < 0.0:
-        push = 0.0
-    as_ = p[I_PROSTHETIC_ANKLE_SCALE] if sa == ANK_R else 1.0
-    _pd_joint(sa, p[I_STANCE_ANKLE], as_ * p[I_KP_STANCE_ANKLE], as_ * p[I_KD_STANCE_ANKLE], ankle_lim, q, v, tau, K, B, qref, h, -push)
+    # ---- the leg holding the trunk: knee near extension (it yields under load), compliant ankle
+    # (the rockers) with the push-off late in its stance (plantarflexion is a negative torque)
+    _pd_joint(sk, p[I_STANCE_KNEE], sks * p[I_KP_STANCE_KNEE], sks * p[I_KD_STANCE_KNEE], knee_lim, q, v, tau, K, B,
+              qref, h, 0.0)
+    push = _push(p, com_x - pos[st_foot, 0], 10.0 if phase == PH_LOADING else phi, v_err)
+    _pd_joint(sa, p[I_STANCE_ANKLE], sas * p[I_KP_STANCE_ANKLE], sas * p[I_KD_STANCE_ANKLE], ankle_lim, q, v, tau, K,
+              B, qref, h, -push)

@@ -19,10 +19,12 @@ from numba import njit
 
 from ..physics.dynamics import com_position, forward_kinematics, point_jacobian, point_world
 from ..physics.stepper import FAILED, model_views, step_kernel, ws_views
-from .controller import (BY, I_ANKLE_TORQUE_LIMIT, I_HIP_TORQUE_LIMIT, I_KNEE_TORQUE_LIMIT,
-                         I_MIN_SWING_FRACTION, I_SPEED_INTEGRAL_GAIN, I_SPEED_INTEGRAL_LIMIT, I_STEP_TIME,
-                         I_V_TARGET, PEL, PYL, S_COMX, S_CONTACT_R, S_FELL, S_LIFT_X, S_LIFT_Y,
-                         S_NEVENTS, S_STANCE, S_STEP_X, S_STEPS, S_T, S_TIME, S_VCOM, S_VINT, gait_control)
+from .controller import (BY, I_ANKLE_TORQUE_LIMIT, I_HANDOVER_FRACTION, I_HIP_TORQUE_LIMIT, I_KNEE_TORQUE_LIMIT,
+                         I_MAX_LOADING_TIME, I_MAX_PRESWING_TIME, I_MIN_SWING_FRACTION, I_SPEED_INTEGRAL_GAIN,
+                         I_SPEED_INTEGRAL_LIMIT, I_SWING_TIME, I_V_TARGET, PEL, PH_LOADING, PH_PRESWING, PH_SINGLE,
+                         PYL, S_COMX, S_CONTACT_R, S_FELL, S_HOLD, S_LIFT_A, S_LIFT_X, S_LIFT_Y, S_LOAD_L, S_LOAD_R,
+                         S_NEVENTS, S_PHASE, S_STANCE, S_STEP_X, S_STEPS, S_T, S_TIME, S_TPH, S_TSW, S_VCOM,
+                         S_VINT, gait_control)
 
 # recorded signals per sub-step (columns of ``sig``)
 SIG = ("time", "acc_axial", "acc_vertical", "socket_force", "pylon", "com_x", "com_vx", "pelvis_y",
@@ -31,7 +33,8 @@ SIG = ("time", "acc_axial", "acc_vertical", "socket_force", "pylon", "com_x", "c
        # the ten coordinates (model.biped.COORDINATES), then each foot's ground reaction force (N:
        # the contact impulse of its vertices over the step / h; x forward, y up)
        "x", "y", "pelvis", "hip_r", "q_pylon", "knee_r", "ankle_r", "hip_l", "knee_l", "ankle_l",
-       "grf_x_r", "grf_y_r", "grf_x_l", "grf_y_l")
+       "grf_x_r", "grf_y_r", "grf_x_l", "grf_y_l",
+       "phase")  # the gait controller's phase (controller.PH_*)
 SIG_Q = 17  # column of the first coordinate
 SIG_GRF = 27  # column of grf_x_r
 NSIG = len(SIG)
@@ -138,30 +141,55 @@ def post_step(model, pos, ang, Jx, Jy, q, v, gp, cs, dev, h, pn_out, pt_out, fil
                 events[ne, 3] = ex  # heel x at a touch, toe x at a lift
                 cs[S_NEVENTS] = ne + 1
             cs[slot] = incontact
-    # ---- the stance swap at the swing foot's contact
-    stance = int(cs[S_STANCE])
-    sw0 = 2 * (1 - stance)
-    phi = cs[S_T] / gp[I_STEP_TIME]
-    if phi > gp[I_MIN_SWING_FRACTION] and (pn_out[sw0] > 0.0 or pn_out[sw0 + 1] > 0.0):
-        old_foot = 6 if stance == 0 else 9
-        old_hip = 3 if stance == 0 else 7
-        # the new swing leg's world angle (hip to ankle) and ankle height at lift-off
-        cs[S_LIFT_X] = np.arctan2(pos[old_foot, 0] - pos[old_hip, 0], pos[old_hip, 1] - pos[old_foot, 1])
-        cs[S_LIFT_Y] = pos[old_foot, 1]
-        cs[S_STANCE] = 1 - stance
-        stepdur = cs[S_T]
-        vstep = (cx - cs[S_STEP_X]) / stepdur if stepdur > 0 else 0.0
-        cs[S_STEP_X] = cx
-        if cs[S_STEPS] >= 1:
-            # too fast -> place the foot further ahead (brake); too slow -> closer
-            cs[S_VINT] += gp[I_SPEED_INTEGRAL_GAIN] * (vstep - gp[I_V_TARGET])
-            lim = gp[I_SPEED_INTEGRAL_LIMIT]
-            if cs[S_VINT] > lim:
-                cs[S_VINT] = lim
-            elif cs[S_VINT] < -lim:
-                cs[S_VINT] = -lim
-        cs[S_T] = 0.0
-        cs[S_STEPS] += 1
+    # ---- the phases of the step (gait.controller): heel strike -> loading response -> hand-over
+    # of the trunk -> pre-swing -> toe-off -> swing
+    for side in range(2):
+        c0 = 2 * side
+        cs[S_LOAD_R + side] = (pn_out[c0] + pn_out[c0 + 1]) / h
+    cs[S_TPH] += h
+    cs[S_TSW] += h
+    st = int(cs[S_STANCE])
+    o = 1 - st
+    o_on = pn_out[2 * o] > 0.0 or pn_out[2 * o + 1] > 0.0
+    phase = int(cs[S_PHASE])
+    if phase == PH_SINGLE:
+        if o_on and cs[S_TSW] > gp[I_MIN_SWING_FRACTION] * gp[I_SWING_TIME]:
+            # heel strike of the other leg: it leads; the trunk stays on the trailing leg for now
+            o_hip = 3 if o == 0 else 7
+            cs[S_HOLD] = q[PEL] + q[o_hip]
+            cs[S_PHASE] = PH_LOADING
+            cs[S_TPH] = 0.0
+            stepdur = cs[S_T]
+            vstep = (cx - cs[S_STEP_X]) / stepdur if stepdur > 0 else 0.0
+            cs[S_STEP_X] = cx
+            if cs[S_STEPS] >= 1:
+                # too fast -> place the foot further ahead (brake); too slow -> closer
+                cs[S_VINT] += gp[I_SPEED_INTEGRAL_GAIN] * (vstep - gp[I_V_TARGET])
+                lim = gp[I_SPEED_INTEGRAL_LIMIT]
+                if cs[S_VINT] > lim:
+                    cs[S_VINT] = lim
+                elif cs[S_VINT] < -lim:
+                    cs[S_VINT] = -lim
+            cs[S_T] = 0.0
+            cs[S_STEPS] += 1
+    elif phase == PH_LOADING:
+        # hand the trunk over once the leading foot carries its share of the load
+        total = cs[S_LOAD_R] + cs[S_LOAD_L]
+        if cs[S_LOAD_R + o] >= gp[I_HANDOVER_FRACTION] * total or cs[S_TPH] > gp[I_MAX_LOADING_TIME]:
+            cs[S_STANCE] = o
+            cs[S_PHASE] = PH_PRESWING
+            cs[S_TPH] = 0.0
+    else:
+        if not o_on or cs[S_TPH] > gp[I_MAX_PRESWING_TIME]:
+            # toe-off of the trailing leg: its swing starts from here
+            foot = 6 if o == 0 else 9
+            hip = 3 if o == 0 else 7
+            cs[S_LIFT_X] = np.arctan2(pos[foot, 0] - pos[hip, 0], pos[hip, 1] - pos[foot, 1])
+            cs[S_LIFT_Y] = pos[foot, 1]
+            cs[S_LIFT_A] = ang[foot]  # the foot's world angle
+            cs[S_PHASE] = PH_SINGLE
+            cs[S_TPH] = 0.0
+            cs[S_TSW] = 0.0
     # ---- record
     sig[s, 0] = cs[S_TIME]
     sig[s, 1] = f_ax
@@ -183,6 +211,7 @@ def post_step(model, pos, ang, Jx, Jy, q, v, gp, cs, dev, h, pn_out, pt_out, fil
         c0 = 2 * side
         sig[s, SIG_GRF + 2 * side] = (pt_out[c0] + pt_out[c0 + 1]) / h
         sig[s, SIG_GRF + 2 * side + 1] = (pn_out[c0] + pn_out[c0 + 1]) / h
+    sig[s, SIG_GRF + 4] = cs[S_PHASE]
     # ---- fall: pelvis too low or trunk too far from upright
     if q[BY] < fall_height or abs(q[PEL]) > 1.0:
         cs[S_FELL] = 1.0

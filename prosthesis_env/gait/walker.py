@@ -18,8 +18,8 @@ from ..physics.backend import PhysicsError
 from ..physics.lcp_backend import LcpBackend
 from ..physics.stepper import STATUS_NAMES
 from . import controller as gc
-from .controller import (NSTATE, S_COMX, S_CONTACT_L, S_CONTACT_R, S_FELL, S_LIFT_X, S_LIFT_Y, S_NEVENTS,
-                         S_STANCE, S_STEP_X, S_T, S_VCOM)
+from .controller import (NSTATE, PH_SINGLE, S_COMX, S_CONTACT_L, S_CONTACT_R, S_FELL, S_LIFT_A, S_LIFT_X,
+                         S_LIFT_Y, S_NEVENTS, S_PHASE, S_STANCE, S_STEP_X, S_T, S_TSW, S_VCOM)
 from .walk_kernel import NSIG, SIG, walk_kernel
 
 
@@ -29,27 +29,28 @@ class GaitParams:
     reference patient, scaled by mass × height² for others; torque limits in N·m per kg)."""
 
     v_target: float = 1.2
-    step_time: float = 0.55
-    min_swing_fraction: float = 0.6
+    step_time: float = 0.55  # nominal: normalises the stance phase (push-off timing, observation)
+    swing_time: float = 0.42  # nominal swing duration of the planned swing path
+    min_swing_fraction: float = 0.6  # of swing_time, before a contact counts as a heel strike
     trunk_target: float = -0.05
     kp_trunk: float = 1000.0
     kd_trunk: float = 100.0
     place_angle: float = 0.35
     c_d: float = 0.3
     c_v: float = 0.2
-    swing_clearance: float = 0.06
-    land_phase: float = 0.8
+    swing_clearance: float = 0.03
+    land_phase: float = 0.85
     pushoff_distance: float = 0.12
     kp_swing_hip: float = 600.0
     kd_swing_hip: float = 50.0
     kp_swing_knee: float = 300.0
     kd_swing_knee: float = 15.0
-    swing_foot_angle: float = 0.1
-    land_foot_angle: float = 0.15
+    swing_foot_angle: float = 0.1  # world pitch of the swing foot (toes up +) for clearance
+    land_foot_angle: float = 0.3  # ... and at the heel strike (ankle near neutral)
     kp_swing_ankle: float = 100.0
     kd_swing_ankle: float = 5.0
-    stance_knee: float = -0.05
-    kp_stance_knee: float = 1000.0
+    stance_knee: float = -0.15
+    kp_stance_knee: float = 400.0
     kd_stance_knee: float = 50.0
     stance_ankle: float = 0.0
     kp_stance_ankle: float = 200.0
@@ -57,6 +58,12 @@ class GaitParams:
     pushoff_torque: float = 100.0
     pushoff_phase: float = 0.3
     speed_gain: float = 100.0
+    handover_fraction: float = 0.5  # of the total foot load on the leading foot
+    max_loading_time: float = 0.15
+    max_preswing_time: float = 0.15
+    preswing_thigh: float = 0.0  # world thigh angle the trailing hip pulls toward (flexion +)
+    preswing_knee: float = -0.6
+    kp_preswing_knee: float = 100.0
     speed_integral_gain: float = 0.05
     speed_integral_limit: float = 0.2
     hip_torque_limit: float = 2.0  # N·m/kg
@@ -66,21 +73,27 @@ class GaitParams:
     prosthetic_ankle_scale: float = 1.0
 
     def __post_init__(self):
-        for name in ("step_time", "hip_torque_limit", "knee_torque_limit", "ankle_torque_limit",
-                     "land_phase", "pushoff_phase"):
+        for name in ("step_time", "swing_time", "hip_torque_limit", "knee_torque_limit", "ankle_torque_limit",
+                     "land_phase", "pushoff_phase", "max_loading_time", "max_preswing_time"):
             check_positive(name, getattr(self, name))
         for f in fields(self):
             if f.name.startswith(("kp_", "kd_")) and getattr(self, f.name) < 0:
                 raise ConfigError(f"{f.name}: gains must be >= 0, got {getattr(self, f.name)!r}")
         if not 0.0 < self.land_phase < 1.0:
             raise ConfigError(f"land_phase: must be in (0, 1), got {self.land_phase!r}")
+        if not 0.0 < self.handover_fraction <= 1.0:
+            raise ConfigError(f"handover_fraction: must be in (0, 1], got {self.handover_fraction!r}")
 
-    def vector(self, mass_kg: float, height_m: float, gravity: float = 9.81) -> np.ndarray:
+    def vector(self, mass_kg: float, height_m: float, gravity: float = 9.81,
+               ankle_height_m: float | None = None) -> np.ndarray:
+        """The packed parameters for this patient; ``ankle_height_m``: the ankle's height above the
+        ground with the foot flat (default: Winter's 0.039 × height)."""
         scale = (mass_kg / 75.0) * (height_m / 1.75) ** 2
         vec = np.zeros(gc.NPARAM)
         vec[gc.I_GRAVITY] = gravity
+        vec[gc.I_ANKLE_HEIGHT] = 0.039 * height_m if ankle_height_m is None else ankle_height_m
         for name, idx in gc.P.items():
-            if name == "gravity":
+            if name in ("gravity", "ankle_height"):
                 continue
             val = getattr(self, name)
             if name.startswith(("kp_", "kd_")) or name in ("pushoff_torque", "pushoff_speed_gain"):
@@ -131,7 +144,7 @@ class Walker:
         self.h = cfg.h
         self.substeps = int(round(cfg.control_dt / cfg.h))
         P = cfg.biped.patient
-        self.gp = cfg.gait.vector(P.mass_kg, P.height_m, cfg.biped.gravity)
+        self.gp = cfg.gait.vector(P.mass_kg, P.height_m, cfg.biped.gravity, self.model.meta["foot_height_m"])
         self.cs = np.zeros(NSTATE)
         self.record = record
         nrec = int(round(max_seconds / cfg.h)) + 1 if record else self.substeps
@@ -214,11 +227,14 @@ class Walker:
         cs[S_COMX] = np.nan
         cs[S_VCOM] = float(v[IDX["base_x"]])
         cs[S_STEP_X] = self.sim.center_of_mass(q)[0]
-        cs[S_T] = 0.5 * self.config.gait.step_time  # mid-step
-        # the swing path starts where a lift-off half a step ago would have put the ankle
-        poses = self.sim.body_poses(q)
-        cs[S_LIFT_X] = -0.1  # the swing leg's world angle at a lift-off half a step ago
-        cs[S_LIFT_Y] = poses[9, 1]
+        g = self.config.gait
+        cs[S_PHASE] = PH_SINGLE
+        cs[S_T] = 0.5 * g.step_time  # mid-stance
+        cs[S_TSW] = 0.3 * g.swing_time  # early swing
+        # the swing path starts where a toe-off half a swing ago would have put the ankle
+        cs[S_LIFT_X] = -0.1  # the swing leg's world angle then
+        cs[S_LIFT_Y] = self.gp[gc.I_ANKLE_HEIGHT] + 0.03
+        cs[S_LIFT_A] = g.swing_foot_angle
         self._fstate[:] = 0.0
         self._sock[:] = 0.0
         self._nrec = 0
