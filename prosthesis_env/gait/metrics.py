@@ -14,8 +14,16 @@ Definitions (per side X ∈ {R, L}; R is the prosthetic side):
   the analysed window divided by its duration.
 * **Stump acceleration**: what an accelerometer in the socket would read: the socket point's
   acceleration by finite difference at the physics rate, low-pass filtered (2nd-order Butterworth,
-  30 Hz), along the pylon and vertical; its peak per stride, in g.  (The raw one-step difference of
-  a velocity–impulse scheme is an impulse divided by h and grows as h shrinks.)
+  30 Hz), along the pylon and vertical, in g.  (The raw one-step difference of a velocity–impulse
+  scheme is an impulse divided by h and grows as h shrinks.)
+* **Stump deceleration at the prosthetic heel strike** (``peak_stump_decel_g_mean``, ``_sd``): per
+  prosthetic stride, the peak axial deceleration in the loading window [HS, HS + ``STUMP_WINDOW_S``)
+  after the prosthetic heel strike (0–200 ms: the loading response, when the prosthesis takes the
+  weight; the env's deceleration reward uses the same window).  The whole stride's peak is
+  ``peak_stump_decel_stride_g_mean`` / ``_sd``, and ``stump_peak_in_window_fraction`` the share of
+  prosthetic strides whose stride peak lies in the window (a peak outside it is the other foot's
+  landing passing through the pelvis, or swing).  Strides run from one prosthetic heel strike to
+  the next.
 * **Peak joint torque** (N·m/kg): the largest |torque| after a centred 20 ms moving average (as
   inverse-dynamics torques from motion capture are smoothed; a 1-ms impulse at an impact is not a
   peak, and the average never exceeds a saturated torque's limit).
@@ -30,6 +38,8 @@ from dataclasses import dataclass
 import numpy as np
 
 G = 9.81
+#: s: the loading window after a prosthetic heel strike in which the stump deceleration is measured
+STUMP_WINDOW_S = 0.2
 
 
 def _lowpass(x, dt, fc=30.0):
@@ -169,21 +179,29 @@ def gait_metrics(signals: dict, events: np.ndarray, mass_kg: float, t_start: flo
     out["scuffs"] = int(ev.scuffs)
     # per-stride peaks, strides delimited by prosthetic heel strikes
     hr = ev_w.heel_strikes[ev_w.heel_strikes[:, 1] == 0][:, 0]
-    peaks_ax, peaks_vy, peaks_f, rates = [], [], [], []
+    peaks_ax, peaks_win, in_win, peaks_vy, peaks_f, rates = [], [], [], [], [], []
     dt = float(t[1] - t[0]) if len(t) > 1 else 1e-3
     for a, b in zip(hr[:-1], hr[1:]):
         k = (t >= a) & (t < b)
         if k.sum() < 3:
             continue
-        peaks_ax.append(signals["acc_axial"][k].max() / G)
+        acc = signals["acc_axial"][k]
+        i = int(np.argmax(acc))
+        peaks_ax.append(acc[i] / G)
+        w = t[k] < a + STUMP_WINDOW_S
+        peaks_win.append(acc[w].max() / G)
+        in_win.append(bool(w[i]))
         peaks_vy.append(signals["acc_vertical"][k].max() / G)
         f = signals["socket_force"][k]
         peaks_f.append(f.max())
         rates.append(np.max(np.diff(_lowpass(f, dt))) / dt)
     out["strides"] = len(peaks_ax)
     if peaks_ax:
-        out["peak_stump_decel_g_mean"] = float(np.mean(peaks_ax))
-        out["peak_stump_decel_g_sd"] = float(np.std(peaks_ax))
+        out["peak_stump_decel_g_mean"] = float(np.mean(peaks_win))
+        out["peak_stump_decel_g_sd"] = float(np.std(peaks_win))
+        out["peak_stump_decel_stride_g_mean"] = float(np.mean(peaks_ax))
+        out["peak_stump_decel_stride_g_sd"] = float(np.std(peaks_ax))
+        out["stump_peak_in_window_fraction"] = float(np.mean(in_win))
         out["peak_stump_vertical_accel_g_mean"] = float(np.mean(peaks_vy))
         out["peak_socket_force_n_mean"] = float(np.mean(peaks_f))
         out["peak_socket_loading_rate_n_s_mean"] = float(np.mean(rates))
