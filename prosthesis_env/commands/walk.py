@@ -4,6 +4,7 @@ from a classical controller (constant, as the paper's passive device, or finite-
 from __future__ import annotations
 
 import json
+import math
 import os
 import time
 
@@ -25,6 +26,7 @@ def run_walk(seconds=20.0, controller="constant", overrides=None, config=None, c
     Bullet, :mod:`prosthesis_env.gait.walker_pybullet`; many times slower)."""
     from ..controllers.impedance import make_controller
     from ..devices.mr_damper import MRDamperParams
+    from ..gait.cycle import gait_cycle
     from ..gait.metrics import gait_metrics
     from ..gait.walker import WalkConfig
     from ..gait.walker_pybullet import make_walker
@@ -55,7 +57,10 @@ def run_walk(seconds=20.0, controller="constant", overrides=None, config=None, c
             break
     wall = time.perf_counter() - t0
     mass = cfg.biped.patient.mass_kg
-    m = gait_metrics(w.signals(), w.events(), mass, t_start=min(3.0, 0.25 * seconds))
+    t_start = min(3.0, 0.25 * seconds)
+    sig = w.signals()
+    m = gait_metrics(sig, w.events(), mass, t_start=t_start)
+    cycle = gait_cycle(sig, w.model.total_mass * cfg.biped.gravity, h=cfg.h, t_start=t_start)
     out = {
         "seconds": w.time,
         "fell": w.fell,
@@ -68,15 +73,58 @@ def run_walk(seconds=20.0, controller="constant", overrides=None, config=None, c
         "sim_s_per_wall_s": w.time / wall if wall > 0 else float("inf"),
         "lcp_fallbacks": int(w.counts[1]),
         "lcp_regularized": int(w.counts[2]),
+        **cycle.figures,
     }
     return out, w, ctrl, frames
 
 
+def strict_json(obj):
+    """``obj`` with every non-finite float (NaN, ±inf) as None and numpy scalars as Python ones,
+    recursively: what ``json.dumps(..., allow_nan=False)`` accepts."""
+    if isinstance(obj, dict):
+        return {k: strict_json(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [strict_json(v) for v in obj]
+    if isinstance(obj, (bool, np.bool_)):
+        return bool(obj)
+    if isinstance(obj, (int, np.integer)):
+        return int(obj)
+    if isinstance(obj, (float, np.floating)):
+        return float(obj) if math.isfinite(obj) else None
+    return obj
+
+
+SERIES_HELP = """\
+--series FILE.csv: one row per physics step (h, default 1 ms), written atomically; these columns
+first, in this order (any others after them):
+  t_s                        time (s)
+  x, y                       floating base (pelvis) position (m; x forward, y up)
+  pelvis                     pelvis pitch (rad, CCW +)
+  hip_r, knee_r, ankle_r     prosthetic side joint angles (rad)
+  pylon                      prosthesis spring length, stump to prosthesis (m)
+  hip_l, knee_l, ankle_l     sound side joint angles (rad)
+                             (hip flexion +, knee flexion -, ankle dorsiflexion +)
+  grf_x_r, grf_y_r,          each foot's ground reaction force (N): its contact impulse
+  grf_x_l, grf_y_l           over the step / h; x forward, y up (vertical)
+  stump_accel_axial_g        socket accelerometer along the pylon, 30 Hz low-pass (g,
+                             deceleration +): the signal of the stump metrics
+  tau_hip_r, tau_knee_r,     actuator / device torque applied at each joint (N m,
+  tau_ankle_r, tau_hip_l,    joint stops excluded)
+  tau_knee_l, tau_ankle_l
+then stump_accel_vertical_g, socket_force_n, com_x, stance_leg (0 prosthetic, 1 sound).
+prosthesis_env.gait.series.cycle_from_csv(FILE, body_weight_n) runs the gait-cycle analysis on it.
+"""
+
+
 def add_cli(sub):
+    import argparse
+
     p = sub.add_parser("walk", help="the patient walks; gait metrics and the paper's Figures 7-8",
-                       description="Walk the patient under its gait controller with a classical prosthesis "
-                                   "impedance controller; print per-stride gait metrics (JSON keys carry units). "
-                                   "Exit status 1 if the patient falls or the physics fails.")
+                       description="Walk the patient under its gait controller with a classical prosthesis\n"
+                                   "impedance controller; print per-stride gait metrics and the gait-cycle\n"
+                                   "figures (JSON keys carry units; _r = prosthetic, _l = sound side).\n"
+                                   "Exit status 1 if the patient falls or the physics fails.",
+                       epilog=SERIES_HELP, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--seconds", type=float, default=20.0, help="simulated time (s), default 20")
     p.add_argument("--controller", choices=("constant", "fsm"), default="constant",
                    help="prosthesis impedance: constant (the paper's) or fsm (finite-state)")
@@ -89,7 +137,9 @@ def add_cli(sub):
                    help="dotted override, e.g. biped.patient.mass_kg=95 or gait.v_target=1.0 (repeatable)")
     p.add_argument("--seed", type=int, default=None, help="perturb the start (±0.05 rad, ±5 %% speed) with this seed")
     p.add_argument("--plot", default=None, metavar="FILE.png", help="write the Figure 7-8 analogues")
-    p.add_argument("--json", action="store_true", help="print JSON")
+    p.add_argument("--series", default=None, metavar="FILE.csv",
+                   help="write the time series, one row per physics step (columns below)")
+    p.add_argument("--json", action="store_true", help="print strict JSON (undefined values are null)")
     p.set_defaults(func=_run)
 
 
@@ -112,8 +162,13 @@ def _run(args) -> int:
 
         plot_walk(w, frames, args.plot)
         out["plot"] = args.plot
+    if args.series:
+        from ..gait.series import write_series_csv
+
+        out["series_rows"] = write_series_csv(w.signals(), args.series)
+        out["series"] = args.series
     if args.json:
-        print(json.dumps(out, indent=2))
+        print(json.dumps(strict_json(out), indent=2, allow_nan=False))
     else:
         for k, v in out.items():
             if isinstance(v, dict):
