@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 
 import prosthesis_env  # noqa: F401  (registers the ids)
-from prosthesis_env.envs.walk_env import GAIT_METRIC_KEYS, OBSERVATION_NAMES, ProsthesisWalkEnv
+from prosthesis_env.envs.walk_env import GAIT_METRIC_KEYS, OBSERVATION_NAMES, ProsthesisWalkEnv, stump_window_mask
 from prosthesis_env.gait.controller import S_FELL
 from prosthesis_env.physics.backend import PhysicsError
 
@@ -135,6 +135,42 @@ def test_reward_is_sum_of_terms_and_obs_valid(env):
             break
     assert {"reward_alive", "reward_speed", "reward_impedance_rate"} <= terms_seen
     assert heel_strikes >= 1
+
+
+def test_stump_window_mask_synthetic():
+    t = np.arange(1000) * 0.001
+    m = stump_window_mask(t, np.array([0.1005, 0.6005]))  # heel strikes between samples
+    assert not m[t < 0.1005].any()  # before the first heel strike
+    assert m[(t > 0.1005) & (t < 0.3005)].all() and not m[(t > 0.3005) & (t < 0.6005)].any()
+    assert m[(t > 0.6005) & (t < 0.8005)].all() and not m[t > 0.8005].any()
+    assert m.sum() == 400
+    assert not stump_window_mask(t, np.zeros(0)).any()
+
+
+def test_deceleration_reward_only_inside_the_prosthetic_loading_window():
+    # comfort far below any deceleration: every sub-step has an excess, so a zero term can only
+    # come from the window
+    e = ProsthesisWalkEnv(comfort_decel_g=-100.0, deceleration_weight=1.0)
+    e.reset(seed=1)
+    inside_steps = outside_steps = 0
+    for _ in range(150):
+        _, _, term, _, info = e.step(DESIGN)
+        w = e.walker
+        sig = w.last_sig
+        ev = w.events()
+        touches = ev[(ev[:, 1] == 0) & (ev[:, 2] == 0), 0]
+        mask = stump_window_mask(sig[:, 0], touches)
+        excess = sig[:, 1] / 9.81 + 100.0
+        expected = -float(np.sum((excess * mask) ** 2)) / len(sig)
+        assert info["reward_deceleration"] == pytest.approx(expected, rel=1e-12, abs=0.0)
+        if mask.any():
+            inside_steps += 1
+            assert info["reward_deceleration"] < -500.0
+        else:
+            outside_steps += 1
+            assert info["reward_deceleration"] == 0.0
+        assert not term
+    assert inside_steps >= 20 and outside_steps >= 20
 
 
 def test_same_seed_same_trajectory_side_by_side(env):

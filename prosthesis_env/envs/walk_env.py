@@ -14,7 +14,8 @@ from gymnasium import spaces
 
 from prosthesis_env.devices.mr_damper import MRDamperParams
 from prosthesis_env.gait.controller import S_CONTACT_L, S_CONTACT_R, S_NEVENTS, S_STANCE, S_T, S_VCOM
-from prosthesis_env.gait.metrics import GaitEvents, clean_events, gait_metrics, step_table, symmetry_index
+from prosthesis_env.gait.metrics import (STUMP_WINDOW_S, GaitEvents, clean_events, gait_metrics, step_table,
+                                        symmetry_index)
 from prosthesis_env.gait.walk_kernel import SIG
 from prosthesis_env.gait.walker import Walker, WalkConfig
 from prosthesis_env.model.biped import IDX
@@ -29,6 +30,7 @@ __all__ = [
     "OBSERVATION_NAMES",
     "RANDOMIZE_KEYS",
     "GAIT_METRIC_KEYS",
+    "stump_window_mask",
     "bench_walk_env",
     "bench_mujoco_walker2d",
 ]
@@ -141,15 +143,22 @@ class ProsthesisWalkEnv(gym.Env):
     ## Rewards
 
     Per control step, with N the physics sub-steps taken, ``a_f`` the filtered axial stump
-    acceleration (g, deceleration +, the walker's ``acc_axial`` of each sub-step), v̄ the mean
-    forward speed of the centre of mass over the period and ``x⁺ = max(x, 0)``:
+    acceleration (g, deceleration +, the walker's ``acc_axial`` of each sub-step), ``w`` = 1 on a
+    sub-step inside the prosthetic loading window — [HS, HS + 0.2 s) after the most recent
+    prosthetic heel strike (``STUMP_WINDOW_S`` of :mod:`prosthesis_env.gait.metrics`, the window of
+    ``peak_stump_decel_g_mean``; heel strikes are the walker's prosthetic touchdowns, as in
+    ``since_prosthetic_hs_s`` of :meth:`~prosthesis_env.gait.walker.Walker.observation`) — and 0
+    elsewhere, v̄ the mean forward speed of the centre of mass over the period and
+    ``x⁺ = max(x, 0)``:
 
         reward = reward_alive + reward_speed + reward_deceleration + reward_asymmetry
                  + reward_impedance_rate + reward_failure
 
     - ``reward_alive = alive_weight`` (0 on the step that falls or fails);
     - ``reward_speed = -speed_weight · (v̄ - target_speed)²``;
-    - ``reward_deceleration = -deceleration_weight · (1/N) Σ (a_f - comfort_decel_g)⁺²``;
+    - ``reward_deceleration = -deceleration_weight · (1/N) Σ w · (a_f - comfort_decel_g)⁺²``: the
+      stump is penalised while the prosthesis takes the weight, not for the sound foot's landing
+      passing through the pelvis half a stride later;
     - ``reward_asymmetry = -asymmetry_weight · (|SI_length| + |SI_time|)`` on a step in which a
       heel strike of either foot is detected (debounced like the gait metrics,
       :func:`~prosthesis_env.gait.metrics.clean_events`), else 0; the symmetry indices
@@ -260,6 +269,8 @@ class ProsthesisWalkEnv(gym.Env):
 
     * v0: initial version (walking biped on the LCP stepper with its gait controller; MR damper
       β and/or k with lag and rate limit; rewards for speed, stump deceleration, asymmetry).
+      The deceleration term counts only the 0–200 ms prosthetic loading window (it counted every
+      sub-step before); ``gait_metrics``' ``peak_stump_decel_g_mean`` is that window's peak.
     """
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 100}
@@ -463,7 +474,11 @@ class ProsthesisWalkEnv(gym.Env):
         n = 0 if sig is None else len(sig)
         if n:
             acc_g = sig[:, _COL["acc_axial"]] * (1.0 / _G)
-            excess = np.maximum(acc_g - self.comfort_decel_g, 0.0)
+            # only the loading window after the latest prosthetic heel strike counts
+            ev = w.events()
+            touches = ev[(ev[:, 1] == 0) & (ev[:, 2] == 0), 0]
+            inside = stump_window_mask(sig[:, _COL["time"]], touches)
+            excess = np.where(inside, np.maximum(acc_g - self.comfort_decel_g, 0.0), 0.0)
             decel = float(np.dot(excess, excess)) / n
             speed = float(np.add.reduce(sig[:, _COL["com_vx"]])) / n
             peak = float(acc_g.max())
@@ -770,6 +785,17 @@ _QV_IDX = np.concatenate((
     [IDX["pelvis"], _NQ + IDX["pelvis"], _NQ + IDX["base_y"], _NQ + IDX["base_x"]],
     _JOINT_IDX, _NQ + _JOINT_IDX,
 ))
+
+
+def stump_window_mask(times: np.ndarray, touch_times: np.ndarray, window_s: float = STUMP_WINDOW_S) -> np.ndarray:
+    """True for the sub-steps at ``times`` that lie in [HS, HS + window_s) of the most recent
+    prosthetic touchdown at or before them (``touch_times`` ascending, as the walker logs them)."""
+    times = np.asarray(times, float)
+    if not len(touch_times):
+        return np.zeros(len(times), bool)
+    i = np.searchsorted(touch_times, times, side="right") - 1
+    since = times - np.asarray(touch_times, float)[np.maximum(i, 0)]
+    return (i >= 0) & (since < window_s)
 
 
 def _empty_metrics() -> dict:
