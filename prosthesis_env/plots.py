@@ -27,21 +27,25 @@ def draw_patient(ax, model, poses, vertices=None, alpha=1.0, lw=2.0):
         ax.plot(vertices[:, 0], vertices[:, 1], "k.", ms=3, alpha=alpha)
 
 
-def plot_walk(walker, frames, path):
-    """The paper's Figure 7–8 analogues, joint angles over a stride beside normative curves, and a
-    stick-figure strip of one stride."""
+def plot_walk(walker, frames, path, t_start=0.0):
+    """The paper's Figure 7–8 analogues; both sides' hip, knee and ankle over the normalised cycle
+    (mean ± SD over strides) against the normative ±1 SD bands; each side's vGRF over stance
+    against the normative shape; the stump's deceleration after the prosthetic heel strike; a
+    stick-figure strip of one stride.  Strides from ``t_start`` (s) on."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from .gait.metrics import clean_events
-    from .gait.normative import curve
+    from .gait.cycle import gait_cycle
+    from .gait.metrics import STUMP_WINDOW_S, clean_events
+    from .gait.normative import band, grf_shape
 
     s = walker.signals()
     t = s["time"]
-    fig = plt.figure(figsize=(13, 11))
-    gs = fig.add_gridspec(4, 3, height_ratios=[1, 1, 1, 1.2])
+    cycle = gait_cycle(s, walker.model.total_mass * 9.81, h=walker.h, t_start=t_start)
+    fig = plt.figure(figsize=(14, 15))
+    gs = fig.add_gridspec(5, 3, height_ratios=[1, 1, 1, 1, 1.1])
     q = np.array([f[1] for f in frames]) if frames else np.zeros((0, 10))
     tf = np.array([f[0] for f in frames]) if frames else np.zeros(0)
     ev = clean_events(walker.events())
@@ -79,29 +83,56 @@ def plot_walk(walker, frames, path):
     ax.legend(fontsize=8)
     ax.grid(alpha=0.3)
 
-    # joint angles over the last complete prosthetic stride, beside normative curves
-    axes = [fig.add_subplot(gs[i, 2]) for i in range(3)]
-    if len(hs_r) >= 2 and len(q):
-        a, b = hs_r[-2], hs_r[-1]
-        k = (tf >= a) & (tf <= b)
-        pct = 100 * (tf[k] - a) / (b - a)
-        joints = {"hip": (3, 7, 1.0), "knee": (5, 8, -1.0), "ankle": (6, 9, 1.0)}
-        for ax, (name, (jr, jl, sign)) in zip(axes, joints.items()):
-            ax.plot(pct, sign * np.degrees(q[k, jr]), color="tab:red", label="prosthetic")
-            # the sound side's stride starts half a cycle later: shift by its own heel strike
-            hs_l = ev.heel_strikes[ev.heel_strikes[:, 1] == 1][:, 0]
-            if len(hs_l) >= 2:
-                a2, b2 = hs_l[-2], hs_l[-1]
-                k2 = (tf >= a2) & (tf <= b2)
-                ax.plot(100 * (tf[k2] - a2) / (b2 - a2), sign * np.degrees(q[k2, jl]), color="tab:blue", label="sound")
-            x = np.linspace(0, 100, 101)
-            ax.plot(x, curve(name, x), "k--", lw=1, label="normative (approx.)")
-            ax.set_title(f"{name} angle over a stride (deg)", fontsize=9)
-            ax.grid(alpha=0.3)
-        axes[0].legend(fontsize=7)
-        axes[-1].set_xlabel("% gait cycle")
+    # joint angles over the normalised cycle, both sides, against the normative band
+    pct = cycle.percent
+    colors = {"r": "tab:red", "l": "tab:blue"}
+    names = {"r": "prosthetic", "l": "sound"}
+    for i, j in enumerate(("hip", "knee", "ankle")):
+        ax = fig.add_subplot(gs[i, 2])
+        m, sd = band(j, pct)
+        ax.fill_between(pct, m - sd, m + sd, color="0.85", label="normative ±1 SD")
+        ax.plot(pct, m, "k--", lw=1, label="normative mean")
+        for side in ("r", "l"):
+            if f"{j}_{side}" in cycle.curves:
+                cm, cs = cycle.curves[f"{j}_{side}"]
+                ax.fill_between(pct, cm - cs, cm + cs, color=colors[side], alpha=0.2, lw=0)
+                r = cycle.figures.get(f"corr_{j}_{side}")
+                ax.plot(pct, cm, color=colors[side], label=f"{names[side]} (r = {r:.2f})")
+        unit = {"hip": "flexion +", "knee": "flexion +", "ankle": "dorsiflexion +"}[j]
+        ax.set_title(f"{j} angle over the gait cycle (deg, {unit})", fontsize=9)
+        ax.set_xlim(0, 100)
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7)
+    ax.set_xlabel("% gait cycle (from that side's heel strike)")
 
-    ax = fig.add_subplot(gs[3, :])
+    # vGRF over stance against the normative shape
+    for col, side in enumerate(("r", "l")):
+        ax = fig.add_subplot(gs[3, col])
+        ax.plot(pct, grf_shape(pct), "k--", lw=1, label="normative")
+        if side in cycle.grf:
+            gm, gsd = cycle.grf[side]
+            ax.fill_between(pct, gm - gsd, gm + gsd, color=colors[side], alpha=0.2, lw=0)
+            raw = cycle.figures.get(f"raw_grf_peak_bw_{side}")
+            ax.plot(pct, gm, color=colors[side], label=f"{names[side]} (50 Hz; raw peak {raw:.1f} BW)")
+        ax.set_title(f"{names[side]} vertical GRF over stance (BW)", fontsize=9)
+        ax.set_xlabel("% stance")
+        ax.set_xlim(0, 100)
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7)
+
+    # the stump's axial deceleration over the prosthetic stride, the loading window shaded
+    ax = fig.add_subplot(gs[3, 2])
+    hr = hs_r[hs_r >= t_start]
+    for a, b in zip(hr[:-1], hr[1:]):
+        k = (t >= a) & (t < b)
+        ax.plot(1e3 * (t[k] - a), s["acc_axial"][k] / 9.81, color="tab:red", lw=0.6, alpha=0.5)
+    ax.axvspan(0, 1e3 * STUMP_WINDOW_S, color="tab:orange", alpha=0.15, label="loading window")
+    ax.set_title("stump deceleration along the pylon (g) per prosthetic stride", fontsize=9)
+    ax.set_xlabel("ms after prosthetic heel strike")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7)
+
+    ax = fig.add_subplot(gs[4, :])
     if len(hs_r) >= 2 and len(q):
         a, b = hs_r[-2], hs_r[-1]
         idx = np.where((tf >= a) & (tf <= b))[0]

@@ -160,7 +160,7 @@ def _run(args) -> int:
     if args.plot:
         from ..plots import plot_walk
 
-        plot_walk(w, frames, args.plot)
+        plot_walk(w, frames, args.plot, t_start=min(3.0, 0.25 * args.seconds))
         out["plot"] = args.plot
     if args.series:
         from ..gait.series import write_series_csv
