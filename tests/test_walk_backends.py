@@ -89,6 +89,19 @@ def test_cli_walk_pybullet_json():
     assert res["seconds"] == pytest.approx(1.0)
 
 
+def test_cli_walk_pybullet_series(tmp_path):
+    from prosthesis_env.gait.series import SERIES_COLUMNS
+
+    csv = tmp_path / "pb.csv"
+    cmd = [sys.executable, "-c", "import sys; from prosthesis_env.cli import main; sys.exit(main())",
+           "walk", "--backend", "pybullet", "--seconds", "0.5", "--series", str(csv)]
+    out = subprocess.run(cmd, capture_output=True, text=True, timeout=120, cwd=REPO)
+    assert out.returncode == 0, out.stdout + out.stderr
+    with open(csv) as fh:
+        assert fh.readline().strip().split(",")[: len(SERIES_COLUMNS)] == list(SERIES_COLUMNS)
+        assert sum(1 for _ in fh) == 500
+
+
 def test_missing_pybullet_names_the_extra():
     code = (
         "import sys\n"
