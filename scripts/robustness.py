@@ -4,7 +4,8 @@
 Scenarios (MODEL.md / issue 4): body mass 55–100 kg and height 1.55–1.90 m (through the model's
 overrides), constant damping β over the MR damper's whole range, friction μ 0.5–1.0, and random
 perturbations of the initial state (±0.05 rad on every angle, ±5 % speed; 10 seeds).  Each row:
-whether it walked the whole time, speed, cadence, step length and its SI.
+whether it walked the whole time, speed, cadence, step length and its SI, and the gait cycle's
+double support, stance shares and raw 1-kHz vGRF peaks (gait.cycle).
 
     python scripts/robustness.py [--seconds 60] [--workers 2] [--markdown]
 """
@@ -55,18 +56,26 @@ def main(argv=None):
         results = list(pool.map(run_one, jobs))
     ok = 0
     if a.markdown:
-        print(f"| scenario ({a.seconds:.0f} s walks) | walked | speed m/s | cadence steps/min | step length m | step-length SI % |")
-        print("|---|---|---|---|---|---|")
+        print(f"| scenario ({a.seconds:.0f} s walks) | walked | speed m/s | cadence steps/min | step length m "
+              "| step-length SI % | double support % | stance % r / l | raw vGRF peak BW r / l |")
+        print("|---|---|---|---|---|---|---|---|---|")
     for name, out in results:
-        walked = not out["fell"] and not out["physics_error"] and out["seconds"] >= a.seconds - 1e-6
+        walked = not out["fell"] and not out["physics_error"] and out["seconds"] >= a.seconds - 1e-3
         ok += walked
-        cells = (name, "yes" if walked else f"NO (t={out['seconds']:.1f} s)", out.get("speed_m_s", float("nan")),
-                 out.get("cadence_steps_min", float("nan")), out.get("step_length_m", float("nan")),
-                 100 * out.get("step_length_si", float("nan")))
+        def num(key, scale=1.0):
+            v = out.get(key)
+            return float("nan") if v is None else scale * v
+
+        cells = (name, "yes" if walked else f"NO (t={out['seconds']:.1f} s)", num("speed_m_s"),
+                 num("cadence_steps_min"), num("step_length_m"), num("step_length_si", 100.0),
+                 num("double_support_pct"), num("stance_pct_r"), num("stance_pct_l"),
+                 num("raw_grf_peak_bw_r"), num("raw_grf_peak_bw_l"))
         if a.markdown:
-            print("| {} | {} | {:.2f} | {:.0f} | {:.2f} | {:+.1f} |".format(*cells))
+            print("| {} | {} | {:.2f} | {:.0f} | {:.2f} | {:+.1f} | {:.1f} | {:.0f} / {:.0f} | {:.2f} / {:.2f} |"
+                  .format(*cells))
         else:
-            print("{:<34} {:<14} v={:.2f} cad={:.0f} L={:.2f} SI={:+.1f}%".format(*cells))
+            print("{:<34} {:<14} v={:.2f} cad={:.0f} L={:.2f} SI={:+.1f}% DS={:.1f}% stance={:.0f}/{:.0f}% "
+                  "raw vGRF={:.2f}/{:.2f} BW".format(*cells))
     print(f"\n{ok}/{len(results)} scenarios walked {a.seconds:.0f} s")
     return 0 if ok == len(results) else 1
 

@@ -3,10 +3,15 @@
 
 Each candidate (a GaitParams) is scored on a set of scenarios (patients, friction, damping, start
 perturbations) by walking each for ``--seconds`` and penalising: a fall (by how early), the speed
-error from the target, cadence outside 90–130 steps/min, step length outside 0.6–0.75 m (scaled by
+error from the target, cadence outside 90–125 steps/min, step length outside 0.6–0.75 m (scaled by
 height), peak joint torques near their bounds (hip 2.0, knee 1.5, ankle 2.5 N·m/kg), step-length and
-step-time asymmetry and scuffs.  The search is a (1+λ) local search with an adaptive step size;
-the best parameters are written (atomically) as YAML, ready for ``configs/gait/default.yaml``.
+step-time asymmetry and scuffs; and, on the ``--cycle`` scenarios, the gait-cycle figures of a gait
+lab (:mod:`prosthesis_env.gait.cycle`) outside the human ranges of docs/walking.md: double support,
+flight, stance shares, vGRF peaks, valley, loading rate and raw peak, touchdowns per stride, the
+sound side's joint curves against the normative ones, its loading-response knee flexion and toe-off
+plantarflexion, and the stump's stride peak falling in the prosthetic loading window.  The search is
+a (1+λ) local search with an adaptive step size; the best parameters are written (atomically) as
+YAML, ready for the package's gait defaults.
 
     python scripts/tune_gait.py --budget 600 --workers 2 --out configs/gait/tuned.yaml
 """
@@ -23,39 +28,29 @@ from concurrent.futures import ProcessPoolExecutor
 import numpy as np
 import yaml
 
+from prosthesis_env.gait.cycle import gait_cycle
 from prosthesis_env.gait.metrics import gait_metrics
 from prosthesis_env.gait.walker import GaitParams, WalkConfig, Walker
 from prosthesis_env.model.config import apply_mapping, load_yaml
 
 # name: (low, high) search range
 SPACE = {
-    "step_time": (0.42, 0.65),
-    "min_swing_fraction": (0.35, 0.85),
-    "trunk_target": (-0.3, 0.0),
-    "kp_trunk": (400.0, 2500.0),
-    "kd_trunk": (40.0, 250.0),
-    "place_angle": (0.18, 0.48),
-    "c_d": (0.0, 1.2),
-    "c_v": (0.0, 0.5),
-    "swing_clearance": (0.02, 0.12),
-    "land_phase": (0.45, 0.95),
-    "pushoff_distance": (-0.05, 0.3),
-    "kp_swing_hip": (200.0, 1500.0),
-    "kd_swing_hip": (10.0, 120.0),
-    "kp_swing_knee": (80.0, 800.0),
-    "kd_swing_knee": (3.0, 50.0),
-    "swing_foot_angle": (-0.1, 0.35),
-    "land_foot_angle": (-0.1, 0.35),
-    "stance_knee": (-0.25, 0.0),
-    "kp_stance_knee": (200.0, 2500.0),
-    "kd_stance_knee": (10.0, 150.0),
-    "stance_ankle": (-0.15, 0.25),
-    "kp_stance_ankle": (30.0, 800.0),
-    "kd_stance_ankle": (2.0, 60.0),
-    "pushoff_torque": (0.0, 170.0),
-    "pushoff_phase": (0.05, 0.8),
-    "speed_gain": (0.0, 250.0),
+    "step_time": (0.42, 0.65), "swing_time": (0.3, 0.55), "min_swing_fraction": (0.4, 0.9),
+    "trunk_target": (-0.25, 0.05), "kp_trunk": (400.0, 2500.0), "kd_trunk": (40.0, 300.0),
+    "place_angle": (0.15, 0.5), "c_d": (0.0, 1.2), "c_v": (0.0, 0.5),
+    "swing_clearance": (0.03, 0.2), "swing_peak": (0.15, 0.7), "land_phase": (0.45, 0.95),
+    "pushoff_distance": (-0.1, 0.3),
+    "kp_swing_hip": (200.0, 1500.0), "kd_swing_hip": (10.0, 120.0),
+    "kp_swing_knee": (80.0, 800.0), "kd_swing_knee": (3.0, 50.0),
+    "swing_ankle": (-0.15, 0.2), "pushoff_ankle": (-0.6, 0.0),
+    "kp_swing_ankle": (30.0, 300.0), "kd_swing_ankle": (1.0, 20.0),
+    "stance_knee": (-0.4, 0.0), "kp_stance_knee": (150.0, 2500.0), "kd_stance_knee": (5.0, 150.0),
+    "stance_ankle": (-0.2, 0.25), "kp_stance_ankle": (30.0, 800.0), "kd_stance_ankle": (2.0, 60.0),
+    "pushoff_torque": (0.0, 170.0), "pushoff_phase": (0.05, 0.9), "speed_gain": (0.0, 250.0),
+    "handover_fraction": (0.2, 0.9), "max_loading_time": (0.03, 0.3), "max_preswing_time": (0.03, 0.3),
+    "preswing_thigh": (-0.4, 0.4), "preswing_knee": (-1.2, -0.1), "kp_preswing_knee": (10.0, 500.0),
     "speed_integral_gain": (0.0, 0.1),
+    "prosthetic_hip_scale": (0.4, 1.5), "prosthetic_knee_scale": (0.3, 2.0), "prosthetic_ankle_scale": (0.3, 2.0),
 }
 BOUNDS = {"hip": 2.0, "knee": 1.5, "ankle": 2.5}
 
@@ -69,7 +64,31 @@ SCENARIOS = {
 }
 
 
-def score_walk(gait: dict, overrides: dict, seconds: float, seed: int | None = None):
+def _band(x, lo, hi, scale):
+    """Squared distance of x outside [lo, hi] in units of scale (an undefined figure costs 25)."""
+    if x is None or not math.isfinite(x):
+        return 25.0
+    return (max(0.0, lo - x, x - hi) / scale) ** 2
+
+
+def cycle_penalty(c: dict) -> float:
+    """The gait-cycle figures (gait.cycle) against the human ranges, a little inside the targets."""
+    pen = _band(c["double_support_pct"], 16, 24, 2) + _band(c["flight_pct"], 0, 0.2, 0.2)
+    for sd in ("r", "l"):
+        pen += _band(c[f"stance_pct_{sd}"], 57, 64, 1.5)
+        pen += _band(c[f"grf_first_peak_bw_{sd}"], 1.0, 1.3, 0.05)
+        pen += _band(c[f"grf_valley_bw_{sd}"], 0.55, 0.9, 0.05)
+        pen += _band(c[f"raw_grf_peak_bw_{sd}"], 0, 2.2, 0.1)
+        pen += _band(c[f"loading_rate_bw_s_{sd}"], 0, 25, 2)
+        pen += _band(c[f"grf_time_to_first_peak_ms_{sd}"], 60, 220, 20)
+        pen += 3 * _band(c[f"touchdowns_per_stride_{sd}"], 1, 1, 0.1)
+    pen += _band(c["corr_hip_l"], 0.9, 1, 0.03) + _band(c["corr_knee_l"], 0.88, 1, 0.03)
+    pen += _band(c["corr_ankle_l"], 0.7, 1, 0.05)
+    pen += _band(c["knee_stance_flexion_deg_l"], 10, 25, 2) + _band(c["ankle_toe_off_deg_l"], -30, -8, 2)
+    return pen
+
+
+def score_walk(gait: dict, overrides: dict, seconds: float, seed: int | None = None, cycle: bool = False):
     """(penalty, metrics) of one walk; lower is better."""
     from prosthesis_env.model.config import apply_overrides
 
@@ -83,28 +102,30 @@ def score_walk(gait: dict, overrides: dict, seconds: float, seed: int | None = N
         w.run(seconds)
     except Exception:  # a physics failure scores as a fall at that time
         pass
-    if w.fell or w.time < seconds - 1e-6:
+    if w.fell or w.time < seconds - 0.5 * cfg.control_dt:
         return 1000.0 + 100.0 * (seconds - w.time), {"fell_at": w.time}
     mass = cfg.biped.patient.mass_kg
-    m = gait_metrics(w.signals(), w.events(), mass, t_start=min(4.0, seconds / 2))
+    t0 = min(4.0, seconds / 2)
+    m = gait_metrics(w.signals(), w.events(), mass, t_start=t0)
     H = cfg.biped.patient.height_m
     v_t = cfg.gait.v_target
     pen = 0.0
     v = m.get("speed_m_s", 0.0)
-    pen += ((v - v_t) / 0.1) ** 2
+    pen += ((v - v_t) / 0.05) ** 2
     cad = m["cadence_steps_min"]
     if not math.isfinite(cad):
         return 500.0, m
-    pen += (max(0.0, 90 - cad, cad - 130) / 5.0) ** 2 + 0.3 * ((cad - 110) / 20.0) ** 2
-    L = m["step_length_m"] * 1.75 / H
-    pen += (max(0.0, 0.6 - L, L - 0.75) / 0.03) ** 2
+    pen += _band(cad, 90, 125, 5) + 0.3 * ((cad - 105) / 20.0) ** 2
+    pen += _band(m["step_length_m"] * 1.75 / H, 0.6, 0.75, 0.03)
     for j, peak in m["peak_torque_n_m_kg"].items():
         b = BOUNDS[j.split("_")[0]]
         pen += (max(0.0, peak / b - 0.85) / 0.1) ** 2
-    si_l, si_t = m["step_length_si"], m["step_time_si"]
-    pen += (si_l / 0.05) ** 2 if math.isfinite(si_l) else 50.0
-    pen += 0.3 * (si_t / 0.1) ** 2 if math.isfinite(si_t) else 50.0
+    pen += _band(abs(m["step_length_si"]), 0, 0.03, 0.02) + _band(abs(m["step_time_si"]), 0, 0.03, 0.02)
     pen += 3.0 * m["scuffs"]
+    if cycle:
+        c = gait_cycle(w.signals(), w.model.total_mass * cfg.biped.gravity, w.h, t_start=t0).figures
+        pen += cycle_penalty(c) + 3 * _band(m.get("stump_peak_in_window_fraction"), 0.9, 1.0, 0.1)
+        m.update(c)
     return pen, m
 
 
@@ -112,8 +133,8 @@ def evaluate(args):
     gait, seconds, scen = args
     total = 0.0
     details = {}
-    for name, (ov, seed) in scen.items():
-        p, m = score_walk(gait, ov, seconds, seed)
+    for name, (ov, seed, cycle) in scen.items():
+        p, m = score_walk(gait, ov, seconds, seed, cycle)
         total += p
         details[name] = round(p, 2)
     return total / len(scen), details
@@ -135,14 +156,16 @@ def main(argv=None):
     ap.add_argument("--start", default=None, help="YAML of gait params to start from (default: built-in)")
     ap.add_argument("--out", default="configs/gait/tuned.yaml")
     ap.add_argument("--scenarios", default="default,small,large,slippery,soft_damper,stiff_damper")
+    ap.add_argument("--cycle", default="default", help="scenarios also scored on the gait-cycle figures")
     ap.add_argument("--perturbed", type=int, default=1, help="extra perturbed-start scenarios (seeds)")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--sigma", type=float, default=0.08, help="initial step, fraction of each range")
     a = ap.parse_args(argv)
     rng = np.random.default_rng(a.seed)
-    scen = {n: (SCENARIOS[n], None) for n in a.scenarios.split(",")}
+    cyc = set(a.cycle.split(",")) if a.cycle else set()
+    scen = {n: (SCENARIOS[n], None, n in cyc) for n in a.scenarios.split(",")}
     for k in range(a.perturbed):
-        scen[f"perturbed{k}"] = ({}, 1000 + k)
+        scen[f"perturbed{k}"] = ({}, 1000 + k, False)
     base = dataclasses.asdict(GaitParams())
     if a.start:
         start = load_yaml(a.start)

@@ -114,17 +114,57 @@ def test_metrics_agree_with_hand_computation(walk20):
     assert m["speed_m_s"] == pytest.approx((s["com_x"][k][-1] - s["com_x"][k][0]) / (s["time"][k][-1] - s["time"][k][0]))
 
 
-def peak_decel(h):
-    cfg = WalkConfig.load(default_walk_config_path(), {"h": h})
-    w = Walker(cfg, max_seconds=13)
-    w.reset()
-    assert w.run(12.0)
-    return gait_metrics(w.signals(), w.events(), 75.0, t_start=4.0)["peak_stump_decel_g_mean"]
+@pytest.fixture(scope="module")
+def walks_h():
+    """12-s walks of the default patient at h = 1 ms and 0.5 ms: (gait_metrics, cycle figures)."""
+    from prosthesis_env.gait.cycle import gait_cycle
+
+    out = {}
+    for h in (1e-3, 5e-4):
+        cfg = WalkConfig.load(default_walk_config_path(), {"h": h})
+        w = Walker(cfg, max_seconds=13)
+        w.reset()
+        assert w.run(12.0)
+        s = w.signals()
+        out[h] = (gait_metrics(s, w.events(), 75.0, t_start=4.0),
+                  gait_cycle(s, w.model.total_mass * 9.81, h, t_start=4.0).figures)
+    return out
 
 
-def test_stump_deceleration_converges_in_h():
-    a, b = peak_decel(1e-3), peak_decel(5e-4)
+def test_stump_deceleration_converges_in_h(walks_h):
+    a, b = (walks_h[h][0]["peak_stump_decel_g_mean"] for h in (1e-3, 5e-4))
     assert abs(a - b) / b < 0.05
+
+
+def test_grf_peaks_converge_in_h(walks_h):
+    """A compliant heel pad makes the landing a loading: the raw vGRF at the physics rate converges
+    as h halves (a rigid collision's peak doubles)."""
+    for sd in ("r", "l"):
+        a, b = (walks_h[h][1][f"raw_grf_peak_bw_{sd}"] for h in (1e-3, 5e-4))
+        assert abs(a - b) / b < 0.15, (sd, a, b)
+        a, b = (walks_h[h][1][f"grf_first_peak_bw_{sd}"] for h in (1e-3, 5e-4))
+        assert abs(a - b) / b < 0.05, (sd, a, b)
+
+
+def test_default_walk_has_a_human_gait_cycle(walk20):
+    """The gait-cycle targets of docs/walking.md (Winter; Perry & Burnfield), as a gait lab measures
+    them (gait.cycle, the figures `prosthesis walk --json` prints)."""
+    out, _ = walk20
+    assert 14 <= out["double_support_pct"] <= 26
+    assert out["flight_pct"] < 0.5
+    for sd in ("r", "l"):
+        assert 55 <= out[f"stance_pct_{sd}"] <= 66, sd
+        assert out[f"touchdowns_per_stride_{sd}"] == pytest.approx(1.0), sd
+        assert 0.95 <= out[f"grf_first_peak_bw_{sd}"] <= 1.4, sd
+        assert 50 <= out[f"grf_time_to_first_peak_ms_{sd}"] <= 250, sd
+        assert 0.5 <= out[f"grf_valley_bw_{sd}"] <= 0.95, sd
+        assert out[f"loading_rate_bw_s_{sd}"] <= 30, sd
+        assert out[f"raw_grf_peak_bw_{sd}"] <= 2.5, sd
+    assert out["corr_hip_l"] >= 0.85 and out["corr_knee_l"] >= 0.85 and out["corr_ankle_l"] >= 0.6
+    assert 8 <= out["knee_stance_flexion_deg_l"] <= 30
+    assert out["ankle_toe_off_deg_l"] <= -6
+    # the stump's largest deceleration of a stride is the prosthetic loading, not an artefact
+    assert out["stump_peak_in_window_fraction"] >= 0.9
 
 
 def test_walking_is_deterministic():

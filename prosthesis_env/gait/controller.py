@@ -9,8 +9,7 @@ One leg *holds the trunk* (``S_STANCE``); a step runs through three phases (docs
   same speed (continuous targets: no step in the plan).  Hip and knee targets come from the leg's
   inverse kinematics (the prosthetic thigh's length includes the spring's current length), tracked by
   PD loops with the swing leg's gravity compensated; the swing hip tracks a *world* thigh angle.  The
-  swing foot's world angle goes from its toe-off angle to ``swing_foot_angle`` and, for the heel
-  strike, to ``land_foot_angle``.
+  swing ankle returns from its toe-off angle to near neutral (``swing_ankle``).
 * **loading response** (``PH_LOADING``): from the swing foot's heel strike (after
   ``min_swing_fraction`` of ``swing_time``), both feet are on the ground.  The leading leg holds its
   thigh where it landed; its knee and ankle get the stance loops (the knee yields under the load
@@ -18,7 +17,8 @@ One leg *holds the trunk* (``S_STANCE``); a step runs through three phases (docs
   trailing leg still holds the trunk and pushes off.  The trunk is handed to the leading leg once its
   foot carries ``handover_fraction`` of the load (the stance role follows the load transfer, not the
   first contact), or after ``max_loading_time``.
-* **pre-swing** (``PH_PRESWING``): the trailing leg keeps pushing (ankle plantarflexion), its hip
+* **pre-swing** (``PH_PRESWING``): the trailing leg keeps pushing (its ankle plantarflexing toward
+  ``pushoff_ankle``), its hip
   pulls toward ``preswing_thigh`` and its knee flexes toward ``preswing_knee``; its toe-off (or
   ``max_preswing_time``) starts its swing.
 
@@ -46,9 +46,9 @@ from numba import njit
 PARAM_NAMES = (
     "v_target", "step_time", "swing_time", "min_swing_fraction",
     "trunk_target", "kp_trunk", "kd_trunk",
-    "place_angle", "c_d", "c_v", "swing_clearance", "land_phase", "pushoff_distance",
+    "place_angle", "c_d", "c_v", "swing_clearance", "swing_peak", "land_phase", "pushoff_distance",
     "kp_swing_hip", "kd_swing_hip", "kp_swing_knee", "kd_swing_knee",
-    "swing_foot_angle", "land_foot_angle", "kp_swing_ankle", "kd_swing_ankle",
+    "swing_ankle", "pushoff_ankle", "kp_swing_ankle", "kd_swing_ankle",
     "stance_knee", "kp_stance_knee", "kd_stance_knee",
     "stance_ankle", "kp_stance_ankle", "kd_stance_ankle",
     "pushoff_torque", "pushoff_phase", "speed_gain",
@@ -56,15 +56,15 @@ PARAM_NAMES = (
     "preswing_thigh", "preswing_knee", "kp_preswing_knee",
     "speed_integral_gain", "speed_integral_limit",
     "hip_torque_limit", "knee_torque_limit", "ankle_torque_limit",
-    "prosthetic_knee_scale", "prosthetic_ankle_scale", "gravity", "ankle_height",
+    "prosthetic_hip_scale", "prosthetic_knee_scale", "prosthetic_ankle_scale", "gravity", "ankle_height",
 )
 P = {name: i for i, name in enumerate(PARAM_NAMES)}
 NPARAM = len(PARAM_NAMES)
 (I_V_TARGET, I_STEP_TIME, I_SWING_TIME, I_MIN_SWING_FRACTION,
  I_TRUNK_TARGET, I_KP_TRUNK, I_KD_TRUNK,
- I_PLACE_ANGLE, I_C_D, I_C_V, I_SWING_CLEARANCE, I_LAND_PHASE, I_PUSHOFF_DISTANCE,
+ I_PLACE_ANGLE, I_C_D, I_C_V, I_SWING_CLEARANCE, I_SWING_PEAK, I_LAND_PHASE, I_PUSHOFF_DISTANCE,
  I_KP_SWING_HIP, I_KD_SWING_HIP, I_KP_SWING_KNEE, I_KD_SWING_KNEE,
- I_SWING_FOOT_ANGLE, I_LAND_FOOT_ANGLE, I_KP_SWING_ANKLE, I_KD_SWING_ANKLE,
+ I_SWING_ANKLE, I_PUSHOFF_ANKLE, I_KP_SWING_ANKLE, I_KD_SWING_ANKLE,
  I_STANCE_KNEE, I_KP_STANCE_KNEE, I_KD_STANCE_KNEE,
  I_STANCE_ANKLE, I_KP_STANCE_ANKLE, I_KD_STANCE_ANKLE,
  I_PUSHOFF_TORQUE, I_PUSHOFF_PHASE, I_SPEED_GAIN,
@@ -72,7 +72,8 @@ NPARAM = len(PARAM_NAMES)
  I_PRESWING_THIGH, I_PRESWING_KNEE, I_KP_PRESWING_KNEE,
  I_SPEED_INTEGRAL_GAIN, I_SPEED_INTEGRAL_LIMIT,
  I_HIP_TORQUE_LIMIT, I_KNEE_TORQUE_LIMIT, I_ANKLE_TORQUE_LIMIT,
- I_PROSTHETIC_KNEE_SCALE, I_PROSTHETIC_ANKLE_SCALE, I_GRAVITY, I_ANKLE_HEIGHT) = range(NPARAM)
+ I_PROSTHETIC_HIP_SCALE, I_PROSTHETIC_KNEE_SCALE, I_PROSTHETIC_ANKLE_SCALE, I_GRAVITY,
+ I_ANKLE_HEIGHT) = range(NPARAM)
 
 # ---- controller state slots ----------------------------------------------------------------
 # S_STANCE: the leg that holds the trunk (0 right, 1 left); S_T: time since its heel strike (in
@@ -82,6 +83,7 @@ NPARAM = len(PARAM_NAMES)
 S_STANCE, S_T, S_LIFT_X, S_LIFT_Y, S_STEPS, S_VINT, S_VCOM, S_TIME, S_COMX, S_FELL = range(10)
 S_NEVENTS, S_STEP_X, S_CONTACT_R, S_CONTACT_L, S_TARGET_X = 10, 11, 12, 13, 14
 S_PHASE, S_TSW, S_TPH, S_LIFT_A, S_HOLD, S_LOAD_R, S_LOAD_L = 15, 16, 17, 18, 19, 20, 21
+S_PRE_KNEE, S_PRE_THIGH = 22, 23  # the trailing leg's knee and world thigh angle at the hand-over
 NSTATE = 24
 # phases of a step (docs/walking.md): single support (the other leg swings), double support
 # before the trunk is handed to the leading leg (loading response), and after it (pre-swing)
@@ -201,6 +203,8 @@ def gait_control(p, cs, q, v, pos, ang, mass, com, com_x, com_vx, h, tau, K, B, 
     tau_trunk = p[I_KP_TRUNK] * (p[I_TRUNK_TARGET] - pel) - p[I_KD_TRUNK] * wpel
     th_o = pel + q[wh]  # the other thigh's world angle
     w_o = wpel + v[wh]
+    # the prosthetic leg is lighter than the sound one: its loops may be scaled
+    ohs = p[I_PROSTHETIC_HIP_SCALE] if wh == HIP_R else 1.0
     oks = p[I_PROSTHETIC_KNEE_SCALE] if wk == KNEE_R else 1.0
     oas = p[I_PROSTHETIC_ANKLE_SCALE] if wa == ANK_R else 1.0
     sks = p[I_PROSTHETIC_KNEE_SCALE] if sk == KNEE_R else 1.0
@@ -222,25 +226,28 @@ def gait_control(p, cs, q, v, pos, ang, mass, com, com_x, com_vx, h, tau, K, B, 
         th_leg = cs[S_LIFT_X] + (th_place - cs[S_LIFT_X]) * _smooth(s_sw / land)
         ground = p[I_ANKLE_HEIGHT]
         clear = p[I_SWING_CLEARANCE]
+        s_pk = p[I_SWING_PEAK] * land
         if s_sw < land:
-            # from the toe-off height, over the clearance bump, down to the ground at `land`
-            ay_d = (ground + (cs[S_LIFT_Y] - ground) * (1.0 - _smooth(s_sw / 0.3))
-                    + clear * np.sin(np.pi * s_sw / land))
+            # from the toe-off height up by the clearance (highest at ``swing_peak`` of the way: the
+            # knee flexes early in the swing, as in people), down to the ground height at `land`
+            if s_sw < s_pk:
+                bump = np.sin(0.5 * np.pi * s_sw / s_pk)
+            else:
+                bump = np.cos(0.5 * np.pi * (s_sw - s_pk) / (land - s_pk))
+            ay_d = ground + (cs[S_LIFT_Y] - ground) * (1.0 - _smooth(s_sw / s_pk)) + clear * bump
         else:
             # then on down at the bump's final speed (continuous in position and speed): the leg
             # reaches for the ground instead of stepping its target
-            ay_d = ground - np.pi * clear / (land * Tsw) * (cs[S_TSW] - land * Tsw)
+            ay_d = ground - 0.5 * np.pi * clear / ((land - s_pk) * Tsw) * (cs[S_TSW] - land * Tsw)
         ax_d = hx + (hy - ay_d) * np.tan(th_leg)
         th_d, knee_d = leg_ik(hx, hy, ax_d, ay_d, l1, l2)
         gh, gk = _leg_gravity(p, pos, ang, mass, com, o_thigh, o_thigh, o_foot, o_shank, p[I_GRAVITY])
-        tau_o = p[I_KP_SWING_HIP] * (th_d - th_o) - p[I_KD_SWING_HIP] * w_o + gh
+        tau_o = ohs * (p[I_KP_SWING_HIP] * (th_d - th_o) - p[I_KD_SWING_HIP] * w_o) + gh
         _pd_joint(wk, knee_d, oks * p[I_KP_SWING_KNEE], oks * p[I_KD_SWING_KNEE], knee_lim, q, v, tau, K, B, qref,
                   h, gk)
-        # the swing foot's world angle: from its toe-off angle to ``swing_foot_angle`` (clearance),
-        # then to ``land_foot_angle`` for the heel strike; continuous in time
-        fa = cs[S_LIFT_A] + (p[I_SWING_FOOT_ANGLE] - cs[S_LIFT_A]) * _smooth(s_sw / 0.3)
-        fa += (p[I_LAND_FOOT_ANGLE] - p[I_SWING_FOOT_ANGLE]) * _smooth((s_sw - 0.5 * land) / (0.5 * land))
-        a_d = fa - (pel + q[wh] + q[wk])
+        # the swing ankle: from its toe-off angle back to near neutral (``swing_ankle``) in the
+        # first 30 % of the swing, then held (clearance comes from the hip and knee, as in people)
+        a_d = cs[S_LIFT_A] + (p[I_SWING_ANKLE] - cs[S_LIFT_A]) * _smooth(s_sw / 0.3)
         _pd_joint(wa, a_d, oas * p[I_KP_SWING_ANKLE], oas * p[I_KD_SWING_ANKLE], ankle_lim, q, v, tau, K, B, qref,
                   h, 0.0)
     elif phase == PH_LOADING:
@@ -252,11 +259,16 @@ def gait_control(p, cs, q, v, pos, ang, mass, com, com_x, com_vx, h, tau, K, B, 
                   tau, K, B, qref, h, 0.0)
     else:
         # ---- pre-swing: the trailing leg pushes off; its hip starts the swing, its knee flexes
-        tau_o = p[I_KP_SWING_HIP] * (p[I_PRESWING_THIGH] - th_o) - p[I_KD_SWING_HIP] * w_o
-        _pd_joint(wk, p[I_PRESWING_KNEE], oks * p[I_KP_PRESWING_KNEE], oks * p[I_KD_SWING_KNEE], knee_lim, q, v,
+        # (targets move there from where the leg was at the hand-over: no snap of the knee)
+        ramp = _smooth(cs[S_TPH] / p[I_MAX_PRESWING_TIME])
+        th_pre = cs[S_PRE_THIGH] + (p[I_PRESWING_THIGH] - cs[S_PRE_THIGH]) * ramp
+        tau_o = p[I_KP_SWING_HIP] * (th_pre - th_o) - p[I_KD_SWING_HIP] * w_o
+        k_pre = cs[S_PRE_KNEE] + (p[I_PRESWING_KNEE] - cs[S_PRE_KNEE]) * ramp
+        _pd_joint(wk, k_pre, oks * p[I_KP_PRESWING_KNEE], oks * p[I_KD_SWING_KNEE], knee_lim, q, v,
                   tau, K, B, qref, h, 0.0)
+        # the unloading foot plantarflexes toward ``pushoff_ankle`` (heel rise to toe-off)
         push = _push(p, com_x - pos[o_foot, 0], 10.0, v_err)
-        _pd_joint(wa, p[I_STANCE_ANKLE], oas * p[I_KP_STANCE_ANKLE], oas * p[I_KD_STANCE_ANKLE], ankle_lim, q, v,
+        _pd_joint(wa, p[I_PUSHOFF_ANKLE], oas * p[I_KP_STANCE_ANKLE], oas * p[I_KD_STANCE_ANKLE], ankle_lim, q, v,
                   tau, K, B, qref, h, -push)
 
     tau_o = _clip(tau_o, hip_lim)

@@ -23,7 +23,7 @@ from .controller import (BY, I_ANKLE_TORQUE_LIMIT, I_HANDOVER_FRACTION, I_HIP_TO
                          I_MAX_LOADING_TIME, I_MAX_PRESWING_TIME, I_MIN_SWING_FRACTION, I_SPEED_INTEGRAL_GAIN,
                          I_SPEED_INTEGRAL_LIMIT, I_SWING_TIME, I_V_TARGET, PEL, PH_LOADING, PH_PRESWING, PH_SINGLE,
                          PYL, S_COMX, S_CONTACT_R, S_FELL, S_HOLD, S_LIFT_A, S_LIFT_X, S_LIFT_Y, S_LOAD_L, S_LOAD_R,
-                         S_NEVENTS, S_PHASE, S_STANCE, S_STEP_X, S_STEPS, S_T, S_TIME, S_TPH, S_TSW, S_VCOM,
+                         S_NEVENTS, S_PHASE, S_PRE_KNEE, S_PRE_THIGH, S_STANCE, S_STEP_X, S_STEPS, S_T, S_TIME, S_TPH, S_TSW, S_VCOM,
                          S_VINT, gait_control)
 
 # recorded signals per sub-step (columns of ``sig``)
@@ -178,6 +178,8 @@ def post_step(model, pos, ang, Jx, Jy, q, v, gp, cs, dev, h, pn_out, pt_out, fil
         if cs[S_LOAD_R + o] >= gp[I_HANDOVER_FRACTION] * total or cs[S_TPH] > gp[I_MAX_LOADING_TIME]:
             cs[S_STANCE] = o
             cs[S_PHASE] = PH_PRESWING
+            cs[S_PRE_KNEE] = q[5 if st == 0 else 8]  # the trailing (old st) leg's knee and thigh
+            cs[S_PRE_THIGH] = q[PEL] + q[3 if st == 0 else 7]
             cs[S_TPH] = 0.0
     else:
         if not o_on or cs[S_TPH] > gp[I_MAX_PRESWING_TIME]:
@@ -186,7 +188,7 @@ def post_step(model, pos, ang, Jx, Jy, q, v, gp, cs, dev, h, pn_out, pt_out, fil
             hip = 3 if o == 0 else 7
             cs[S_LIFT_X] = np.arctan2(pos[foot, 0] - pos[hip, 0], pos[hip, 1] - pos[foot, 1])
             cs[S_LIFT_Y] = pos[foot, 1]
-            cs[S_LIFT_A] = ang[foot]  # the foot's world angle
+            cs[S_LIFT_A] = q[foot]  # its ankle angle (coordinate = foot body)
             cs[S_PHASE] = PH_SINGLE
             cs[S_TPH] = 0.0
             cs[S_TSW] = 0.0

@@ -38,15 +38,16 @@ class GaitParams:
     place_angle: float = 0.35
     c_d: float = 0.3
     c_v: float = 0.2
-    swing_clearance: float = 0.03
+    swing_clearance: float = 0.1  # how high the swing ankle rises above its flat-foot height (m)
+    swing_peak: float = 0.35  # where in the swing (fraction of land_phase) it is highest
     land_phase: float = 0.85
     pushoff_distance: float = 0.12
     kp_swing_hip: float = 600.0
     kd_swing_hip: float = 50.0
     kp_swing_knee: float = 300.0
     kd_swing_knee: float = 15.0
-    swing_foot_angle: float = 0.1  # world pitch of the swing foot (toes up +) for clearance
-    land_foot_angle: float = 0.3  # ... and at the heel strike (ankle near neutral)
+    swing_ankle: float = 0.0  # swing ankle target (dorsiflexion +): near neutral
+    pushoff_ankle: float = -0.3  # the trailing ankle's target in pre-swing (plantarflexion -)
     kp_swing_ankle: float = 100.0
     kd_swing_ankle: float = 5.0
     stance_knee: float = -0.15
@@ -69,6 +70,7 @@ class GaitParams:
     hip_torque_limit: float = 2.0  # N·m/kg
     knee_torque_limit: float = 1.5
     ankle_torque_limit: float = 2.5
+    prosthetic_hip_scale: float = 1.0  # the prosthetic leg's swing hip gains, × (it is lighter)
     prosthetic_knee_scale: float = 1.0
     prosthetic_ankle_scale: float = 1.0
 
@@ -79,6 +81,8 @@ class GaitParams:
         for f in fields(self):
             if f.name.startswith(("kp_", "kd_")) and getattr(self, f.name) < 0:
                 raise ConfigError(f"{f.name}: gains must be >= 0, got {getattr(self, f.name)!r}")
+        if not 0.05 <= self.swing_peak <= 0.95:
+            raise ConfigError(f"swing_peak: must be in [0.05, 0.95], got {self.swing_peak!r}")
         if not 0.0 < self.land_phase < 1.0:
             raise ConfigError(f"land_phase: must be in (0, 1), got {self.land_phase!r}")
         if not 0.0 < self.handover_fraction <= 1.0:
@@ -192,7 +196,7 @@ class Walker:
         q[IDX["ankle_l"]] = -(q[IDX["pelvis"]] + q[IDX["hip_l"]] + q[IDX["knee_l"]])
         q[IDX["hip_r"]] = 0.25 - g.trunk_target
         q[IDX["knee_r"]] = -1.0
-        q[IDX["ankle_r"]] = g.swing_foot_angle - (q[IDX["pelvis"]] + q[IDX["hip_r"]] + q[IDX["knee_r"]])
+        q[IDX["ankle_r"]] = 0.1 - (q[IDX["pelvis"]] + q[IDX["hip_r"]] + q[IDX["knee_r"]])  # toes up, clear
         q[IDX["pylon"]] = self.rest
         speed = cfg.start_speed
         if rng is not None:
@@ -230,11 +234,11 @@ class Walker:
         g = self.config.gait
         cs[S_PHASE] = PH_SINGLE
         cs[S_T] = 0.5 * g.step_time  # mid-stance
-        cs[S_TSW] = 0.3 * g.swing_time  # early swing
+        cs[S_TSW] = 0.15 * g.swing_time  # early swing
         # the swing path starts where a toe-off half a swing ago would have put the ankle
         cs[S_LIFT_X] = -0.1  # the swing leg's world angle then
         cs[S_LIFT_Y] = self.gp[gc.I_ANKLE_HEIGHT] + 0.03
-        cs[S_LIFT_A] = g.swing_foot_angle
+        cs[S_LIFT_A] = q[IDX["ankle_r"]]
         self._fstate[:] = 0.0
         self._sock[:] = 0.0
         self._nrec = 0
