@@ -93,8 +93,8 @@ def _params_for(name: str, config) -> Optional[Mapping[str, Any]]:
 def make_baseline(name: str, env, config=None):
     """The classical controller ``name`` for ``env`` as a policy (see the module docstring).
 
-    ``config``: a YAML path or a mapping of the controller's parameters (``configs/controllers/
-    default.yaml`` has one entry per controller).  Unknown names raise ConfigError.
+    ``config``: a YAML path or a mapping of the controller's parameters (the package's
+    ``prosthesis_env/configs/controllers/default.yaml`` has one entry per controller).  Unknown names raise ConfigError.
     """
     env_id = _env_id(env)
     params = _params_for(name, config)

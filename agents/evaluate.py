@@ -544,7 +544,7 @@ def add_cli(subparsers) -> None:
     p.add_argument("--controller", action="append", default=[], metavar="NAME",
                    help=f"a classical controller to evaluate too (repeatable): {', '.join(CONTROLLER_NAMES)}")
     p.add_argument("--controller-config", default=None, metavar="FILE.yaml",
-                   help="controller parameters (e.g. configs/controllers/default.yaml); default: built-in")
+                   help="controller parameters (e.g. prosthesis_env/configs/controllers/default.yaml); default: built-in")
     p.add_argument("--env", default=None, metavar="ENV_ID",
                    help="environment id (default: the run's env, else ProsthesisDrop-v0)")
     p.add_argument("--set", dest="env_overrides", action="append", default=[], metavar="NAME=VALUE",

@@ -6,7 +6,7 @@ perturbations) by walking each for ``--seconds`` and penalising: a fall (by how 
 error from the target, cadence outside 90–130 steps/min, step length outside 0.6–0.75 m (scaled by
 height), peak joint torques near their bounds (hip 2.0, knee 1.5, ankle 2.5 N·m/kg), step-length and
 step-time asymmetry and scuffs.  The search is a (1+λ) local search with an adaptive step size;
-the best parameters are written (atomically) as YAML, ready for ``configs/gait/default.yaml``.
+the best parameters are written (atomically) as YAML, ready for ``prosthesis_env/configs/gait/default.yaml``.
 
     python scripts/tune_gait.py --budget 600 --workers 2 --out configs/gait/tuned.yaml
 """

@@ -1,7 +1,6 @@
 """The one model description: YAML, dotted overrides, validation that names the field."""
 
 import math
-import pathlib
 import subprocess
 import sys
 
@@ -10,9 +9,9 @@ import pytest
 
 from prosthesis_env.model.biped import BipedConfig
 from prosthesis_env.model.config import ConfigError, parse_assignments
+from prosthesis_env.resources import config_path
 
-ROOT = pathlib.Path(__file__).resolve().parents[1]
-DEFAULT_YAML = ROOT / "configs" / "patient" / "default.yaml"
+DEFAULT_YAML = config_path("patient")
 
 
 def test_default_yaml_equals_builtin_defaults():

@@ -11,7 +11,7 @@ import pytest
 
 pytest.importorskip("pybullet")
 
-from prosthesis_env.commands.walk import default_walk_config_path  # noqa: E402
+from prosthesis_env.resources import default_walk_config_path  # noqa: E402
 from prosthesis_env.gait.metrics import gait_metrics  # noqa: E402
 from prosthesis_env.gait.walker import WalkConfig, Walker  # noqa: E402
 from prosthesis_env.gait.walker_pybullet import PyBulletWalker, make_walker  # noqa: E402

@@ -9,12 +9,9 @@ import time
 
 import numpy as np
 
-GAIT_CONFIG = os.path.join(os.path.dirname(__file__), "..", "..", "configs", "gait", "default.yaml")
+from ..resources import default_walk_config_path  # noqa: F401  (the package's tuned gait; importable here too)
 
-
-def default_walk_config_path():
-    p = os.path.abspath(GAIT_CONFIG)
-    return p if os.path.isfile(p) else None
+GAIT_CONFIG = default_walk_config_path()
 
 
 def run_walk(seconds=20.0, controller="constant", overrides=None, config=None, controller_config=None,

@@ -20,6 +20,7 @@ from prosthesis_env.gait.walker import Walker, WalkConfig
 from prosthesis_env.model.biped import IDX
 from prosthesis_env.model.config import ConfigError, apply_overrides, load_yaml
 from prosthesis_env.physics.backend import PhysicsError, available_backends
+from prosthesis_env.resources import default_walk_config_path
 from .checks import check_action, finite, nonnegative, positive, to_unit, value_range
 
 __all__ = [
@@ -77,7 +78,7 @@ class ProsthesisWalkEnv(gym.Env):
     prosthesis spring–damper q2 along the thigh, prosthetic knee and ankle) on the in-house
     velocity–impulse LCP stepper at 1 ms, under its own SIMBICON-style gait controller
     (:class:`~prosthesis_env.gait.walker.Walker`, all in one compiled loop; the patient's
-    parameters come from ``configs/gait/default.yaml`` when it exists).  The agent is the
+    parameters come from the package's ``configs/gait/default.yaml``).  The agent is the
     prosthesis: every control period (10 ms) it commands the semi-active magnetorheological (MR)
     damper in the pylon, its damping β (and/or a variable stiffness k), to cushion each heel strike
     (the stump should not be decelerated hard: stump oedema, discomfort) while keeping the gait
@@ -247,8 +248,8 @@ class ProsthesisWalkEnv(gym.Env):
     ``config``: a YAML path (built-in defaults, then the file: ``WalkConfig.load(path)``), a
     mapping of :class:`~prosthesis_env.gait.walker.WalkConfig` fields (nested or dotted, e.g.
     ``{"gait": {"v_target": 1.0}}`` or ``{"biped.patient.mass_kg": 90}``, applied on top of the
-    default), or a ``WalkConfig``; None: ``configs/gait/default.yaml`` when it exists (the tuned
-    gait), else the built-in defaults.  A top-level ``randomize:`` mapping in it is taken as the
+    default), or a ``WalkConfig``; None: the package's ``configs/gait/default.yaml`` (the tuned
+    gait, :func:`prosthesis_env.resources.default_walk_config_path`).  A top-level ``randomize:`` mapping in it is taken as the
     ``randomize`` argument (the argument wins).
 
     ``randomize``: ``{key: [low, high]}`` drawn uniformly at each reset; patient keys
@@ -820,8 +821,6 @@ def _start_device(w: Walker, k0: float, beta0: float) -> None:
 
 def _load_config(config) -> tuple[WalkConfig, Mapping[str, Any]]:
     """(WalkConfig, randomize mapping from the config or {}) from None, a path, a mapping or a WalkConfig."""
-    from prosthesis_env.commands.walk import default_walk_config_path
-
     if isinstance(config, WalkConfig):
         return config, {}
     if config is None or isinstance(config, Mapping):

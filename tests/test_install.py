@@ -1,0 +1,100 @@
+"""Installed = editable: the wheel ships what the code reads at run time.
+
+A wheel built from a copy of the checkout is installed into a fresh virtual environment that borrows
+the dependencies already installed (a ``.pth`` line pointing at this interpreter's site-packages, so
+nothing is downloaded) and, from a folder outside the checkout, the patient walks 15 s without a
+fall and every registered env id is made, reset and stepped.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import pathlib
+import shutil
+import site
+import subprocess
+import sys
+import sysconfig
+
+import pytest
+
+from prosthesis_env.resources import CONFIG_KINDS, config_path
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+_NOT_SOURCES = (".git", ".venv", "runs", "build", "dist", "*.egg-info", "__pycache__", ".pytest_cache",
+                ".hypothesis", "*.nbi", "*.nbc", "out", "docs")
+
+
+def test_default_configs_are_package_resources():
+    pkg = ROOT / "prosthesis_env"
+    for kind in CONFIG_KINDS:
+        p = config_path(kind)
+        assert p.is_file() and p.resolve() == (pkg / "configs" / kind / "default.yaml").resolve()
+    with pytest.raises(ValueError, match="config kind"):
+        config_path("envs")
+
+
+def test_package_code_does_not_look_for_the_repository_configs():
+    """Nothing in the package finds a file through ``__file__/../../configs`` any more."""
+    offenders = [str(p.relative_to(ROOT)) for p in (ROOT / "prosthesis_env").rglob("*.py")
+                 if '"..", "..", "configs"' in p.read_text(encoding="utf-8")]
+    assert not offenders, offenders
+
+
+def _run(cmd, **kw):
+    out = subprocess.run(cmd, capture_output=True, text=True, timeout=600, **kw)
+    assert out.returncode == 0, f"{cmd}\nstdout:\n{out.stdout[-3000:]}\nstderr:\n{out.stderr[-3000:]}"
+    return out
+
+
+@pytest.mark.slow
+def test_wheel_installed_outside_the_checkout_walks_and_makes_every_env(tmp_path):
+    # build from a copy, so that no stale build/ of the checkout leaks into the wheel
+    src = tmp_path / "src"
+    shutil.copytree(ROOT, src, ignore=shutil.ignore_patterns(*_NOT_SOURCES))
+    dist = tmp_path / "dist"
+    _run([sys.executable, "-m", "pip", "wheel", str(src), "--no-deps", "--no-build-isolation",
+          "--no-index", "-q", "-w", str(dist)])
+    (wheel,) = dist.glob("prosthesis_env-*.whl")
+    names = subprocess.run([sys.executable, "-m", "zipfile", "-l", str(wheel)], capture_output=True,
+                           text=True, check=True).stdout
+    for kind in CONFIG_KINDS:
+        assert f"prosthesis_env/configs/{kind}/default.yaml" in names
+
+    # a fresh venv; its .pth borrows this interpreter's installed packages (pip, numpy, gymnasium, ...)
+    venv = tmp_path / "venv"
+    _run([sys.executable, "-m", "venv", "--without-pip", str(venv)])
+    py = venv / "bin" / "python"
+    purelib = pathlib.Path(_run([str(py), "-c", "import sysconfig; print(sysconfig.get_paths()['purelib'])"])
+                           .stdout.strip())
+    borrowed = [sysconfig.get_paths()["purelib"], *site.getsitepackages()]
+    (purelib / "_borrowed_deps.pth").write_text("\n".join(dict.fromkeys(borrowed)) + "\n")
+    # --ignore-installed: never touch the checkout's editable install seen through the .pth
+    _run([str(py), "-m", "pip", "install", "--no-deps", "--no-index", "--ignore-installed", "-q", str(wheel)])
+
+    env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "PYTHONHOME")}
+    work = tmp_path / "elsewhere"
+    work.mkdir()
+    where = _run([str(py), "-c", "import prosthesis_env, prosthesis_env.resources as r; "
+                  "print(prosthesis_env.__file__); print(r.default_walk_config_path())"], cwd=work, env=env)
+    for line in where.stdout.split():
+        assert pathlib.Path(line).resolve().is_relative_to(venv.resolve()), where.stdout
+
+    walk = _run([str(venv / "bin" / "prosthesis"), "walk", "--seconds", "15", "--json"], cwd=work, env=env)
+    metrics = json.loads(walk.stdout[walk.stdout.index("{"):])
+    assert metrics["fell"] is False and metrics["seconds"] == pytest.approx(15.0)
+
+    code = (
+        "import gymnasium as gym, prosthesis_env\n"
+        "ids = sorted(i for i, s in gym.registry.items() if str(s.entry_point).startswith('prosthesis_env.'))\n"
+        "assert ids, 'no env registered'\n"
+        "for i in ids:\n"
+        "    env = gym.make(i)\n"
+        "    env.reset(seed=0)\n"
+        "    env.step(env.action_space.sample())\n"
+        "    env.close()\n"
+        "print(' '.join(ids))\n"
+    )
+    made = _run([str(py), "-c", code], cwd=work, env=env)
+    assert {"ProsthesisDrop-v0", "ProsthesisWalk-v0"} <= set(made.stdout.split())
