@@ -61,6 +61,7 @@ def test_wheel_installed_outside_the_checkout_walks_and_makes_every_env(tmp_path
                            text=True, check=True).stdout
     for kind in CONFIG_KINDS:
         assert f"prosthesis_env/configs/{kind}/default.yaml" in names
+    assert "dist-info/licenses/LICENSE" in names  # PEP 639: license-files
 
     # a fresh venv; its .pth borrows this interpreter's installed packages (pip, numpy, gymnasium, ...)
     venv = tmp_path / "venv"
