@@ -1,19 +1,19 @@
 """Training and evaluation of prosthesis impedance policies (PPO with stable-baselines3).
 
-The only part of the project that imports torch and stable-baselines3; ``import agents`` itself
-stays light (the heavy imports happen inside :mod:`agents.train` and when a saved model is loaded).
+The only part of the project that imports torch and stable-baselines3; ``import prosthesis_agents`` itself
+stays light (the heavy imports happen inside :mod:`prosthesis_agents.train` and when a saved model is loaded).
 
-* :mod:`agents.config`: the run configuration (typed, documented dataclasses, YAML keyed like
+* :mod:`prosthesis_agents.config`: the run configuration (typed, documented dataclasses, YAML keyed like
   rl-baselines3-zoo), the run folder's layout and atomic file writes.
-* :mod:`agents.train`: ``prosthesis train``: PPO over vectorised envs, VecNormalize, checkpoints,
+* :mod:`prosthesis_agents.train`: ``prosthesis train``: PPO over vectorised envs, VecNormalize, checkpoints,
   periodic evaluation, ``--resume``.
-* :mod:`agents.callbacks`: the training callback (evaluation, best model, rolling checkpoints,
+* :mod:`prosthesis_agents.callbacks`: the training callback (evaluation, best model, rolling checkpoints,
   progress line).
-* :mod:`agents.baselines`: the classical controllers as policies (``predict(obs)``), keyed by
+* :mod:`prosthesis_agents.baselines`: the classical controllers as policies (``predict(obs)``), keyed by
   (env id, controller name).
-* :mod:`agents.evaluate`: ``prosthesis evaluate``: saved policies and classical controllers through
+* :mod:`prosthesis_agents.evaluate`: ``prosthesis evaluate``: saved policies and classical controllers through
   one episode loop, a table / JSON / plot / video.
-* :mod:`agents.cli`: registers the ``train`` and ``evaluate`` sub-commands.
+* :mod:`prosthesis_agents.cli`: registers the ``train`` and ``evaluate`` sub-commands.
 """
 
 __all__ = ["config", "train", "evaluate", "baselines", "callbacks", "cli"]

@@ -115,7 +115,7 @@ def make_baseline(name: str, env, config=None):
     raise ConfigError(
         f"--controller: no classical controllers for {env_id} (it offers neither "
         "classical_policy(name, config) nor controller_observation() + impedance_to_action(k, beta) "
-        "+ k_design/beta_design, and agents.baselines registers none)"
+        "+ k_design/beta_design, and prosthesis_agents.baselines registers none)"
     )
 
 

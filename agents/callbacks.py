@@ -11,7 +11,7 @@ A checkpoint is three files written in this order, each atomically:
 previous complete checkpoint; older checkpoints beyond ``keep_checkpoints`` are deleted only after
 the manifest moved on.
 
-The evaluation runs :func:`agents.evaluate.run_episodes` (the code path of ``prosthesis evaluate``)
+The evaluation runs :func:`prosthesis_agents.evaluate.run_episodes` (the code path of ``prosthesis evaluate``)
 on a separate, un-normalised env with the training VecNormalize's observation statistics copied
 and frozen (``training=False``; rewards are the env's own, ``norm_reward=False``), with the same
 episode seeds every time, deterministic actions; a new best mean return saves ``best_model.zip``

@@ -8,7 +8,7 @@ Examples::
     prosthesis evaluate runs/a runs/b --controller constant --json --plot cmp.png
 
 Every policy — a trained model (its VecNormalize statistics applied to the observation) or a
-classical controller from :mod:`agents.baselines` — is an object with
+classical controller from :mod:`prosthesis_agents.baselines` — is an object with
 ``predict(obs, deterministic=True) -> (action, None)`` and runs through the same episode loop
 (:func:`run_episodes`) on the same env with the same episode seeds (episode ``i`` resets with
 ``seed + i``), so the numbers compare like for like.  Actions are deterministic unless

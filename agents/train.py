@@ -6,10 +6,10 @@ Examples::
     prosthesis train --config configs/envs/drop.yaml --set ppo.learning_rate=1e-4 --seed 3
     prosthesis train --out runs/quickstart --resume --total-timesteps 200000   # continue a run
 
-The run config (:class:`agents.config.RunConfig`; PPO hyperparameters from ``configs/ppo.yaml``
+The run config (:class:`prosthesis_agents.config.RunConfig`; PPO hyperparameters from ``configs/ppo.yaml``
 keyed by env id, zoo style) drives PPO over ``n_envs`` envs (``SubprocVecEnv``, ``DummyVecEnv``
 when 1) wrapped in ``VecNormalize``; evaluation, the best model and rolling checkpoints come from
-:class:`agents.callbacks.RunCallback`.  The run folder (``--out``) ends up holding:
+:class:`prosthesis_agents.callbacks.RunCallback`.  The run folder (``--out``) ends up holding:
 
 ==========================  =================================================================
 ``config.yaml``             the resolved config (a valid ``--config``: reproduces the run)

@@ -17,7 +17,7 @@ _COMMAND_MODULES = (
     "prosthesis_env.bench",
     "prosthesis_env.drop_cli",
     "prosthesis_env.commands.walk",
-    "agents.cli",
+    "prosthesis_agents.cli",
 )
 
 

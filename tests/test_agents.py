@@ -29,9 +29,9 @@ pytest.importorskip("stable_baselines3")
 import gymnasium as gym  # noqa: E402
 
 import prosthesis_env  # noqa: E402,F401
-from agents.baselines import make_baseline, paper_action  # noqa: E402
-from agents.config import ConfigError, RunPaths, load_run_config, validate_env  # noqa: E402
-from agents.evaluate import format_table, record_video, run_episodes, summarize  # noqa: E402
+from prosthesis_agents.baselines import make_baseline, paper_action  # noqa: E402
+from prosthesis_agents.config import ConfigError, RunPaths, load_run_config, validate_env  # noqa: E402
+from prosthesis_agents.evaluate import format_table, record_video, run_episodes, summarize  # noqa: E402
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 DROP = "ProsthesisDrop-v0"
@@ -231,7 +231,7 @@ class _FakeRender(gym.Env):
 
 
 def test_video_streams_the_rendered_frames(tmp_path, monkeypatch):
-    import agents.evaluate as ev
+    import prosthesis_agents.evaluate as ev
 
     if "AgentsTestRender-v0" not in gym.registry:
         gym.register("AgentsTestRender-v0", entry_point=_FakeRender)

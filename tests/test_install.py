@@ -42,6 +42,24 @@ def test_package_code_does_not_look_for_the_repository_configs():
     assert not offenders, offenders
 
 
+def test_every_package_folder_is_listed_in_pyproject():
+    """pyproject lists the packages (agents/ is mapped to prosthesis_agents): a new sub-package
+    folder must be added there, or the wheel silently lacks it."""
+    import tomllib
+
+    listed = set(tomllib.loads((ROOT / "pyproject.toml").read_text(encoding="utf-8"))["tool"]["setuptools"]["packages"])
+    found = {".".join(p.parent.relative_to(ROOT).parts) for p in (ROOT / "prosthesis_env").rglob("__init__.py")}
+    found.add("prosthesis_agents")  # agents/, mapped by [tool.setuptools.package-dir]
+    assert found == listed, f"missing from pyproject: {sorted(found - listed)}; stale: {sorted(listed - found)}"
+
+
+def test_training_code_imports_as_prosthesis_agents():
+    import prosthesis_agents
+    import prosthesis_agents.cli
+
+    assert pathlib.Path(prosthesis_agents.__file__).resolve() == (ROOT / "agents" / "__init__.py").resolve()
+
+
 def _run(cmd, **kw):
     out = subprocess.run(cmd, capture_output=True, text=True, timeout=600, **kw)
     assert out.returncode == 0, f"{cmd}\nstdout:\n{out.stdout[-3000:]}\nstderr:\n{out.stderr[-3000:]}"
@@ -62,6 +80,8 @@ def test_wheel_installed_outside_the_checkout_walks_and_makes_every_env(tmp_path
     for kind in CONFIG_KINDS:
         assert f"prosthesis_env/configs/{kind}/default.yaml" in names
     assert "dist-info/licenses/LICENSE" in names  # PEP 639: license-files
+    assert "prosthesis_agents/train.py" in names
+    assert not [n for n in names.split() if n.startswith("agents/")]  # no generic top-level name
 
     # a fresh venv; its .pth borrows this interpreter's installed packages (pip, numpy, gymnasium, ...)
     venv = tmp_path / "venv"
