@@ -1,6 +1,7 @@
 """The ``prosthesis`` command line: one sub-command per job, each documented by ``--help``.
 
-Each sub-command lives in the module that owns the idea and contributes itself through an
+Each sub-command lives in :mod:`prosthesis_env.commands` (``train`` and ``evaluate`` in
+:mod:`prosthesis_agents.cli`, the top floor of the training code) and contributes itself through an
 ``add_cli(subparsers)`` function; this file only gathers them, so importing it stays light.
 """
 
@@ -14,8 +15,8 @@ import sys
 # ``func`` default is the callable run(args) -> int.
 _COMMAND_MODULES = (
     "prosthesis_env.commands.stand",
-    "prosthesis_env.bench",
-    "prosthesis_env.drop_cli",
+    "prosthesis_env.commands.bench",
+    "prosthesis_env.commands.drop",
     "prosthesis_env.commands.walk",
     "prosthesis_agents.cli",
 )

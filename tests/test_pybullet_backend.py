@@ -12,6 +12,7 @@ import pytest
 
 p = pytest.importorskip("pybullet")
 
+from prosthesis_env.commands.bench import bench_pybullet_stand  # noqa: E402
 from prosthesis_env.gait.stand import StandingController  # noqa: E402
 from prosthesis_env.model.biped import IDX, BipedConfig  # noqa: E402
 from prosthesis_env.model.multibody import Body, ContactVertex, Joint, MultibodyModel  # noqa: E402
@@ -20,7 +21,6 @@ from prosthesis_env.physics.lcp_backend import LcpBackend  # noqa: E402
 from prosthesis_env.physics.pybullet_backend import (  # noqa: E402
     SLIDER_MASS,
     PyBulletBackend,
-    bench_pybullet_stand,
     bullet_model,
     model_to_urdf,
 )

@@ -5,7 +5,6 @@ from __future__ import annotations
 import dataclasses
 import math
 import os
-import time
 from typing import Any, Mapping, Optional
 
 import gymnasium as gym
@@ -30,8 +29,6 @@ __all__ = [
     "OBSERVATION_NAMES",
     "RANDOMIZE_KEYS",
     "GAIT_METRIC_KEYS",
-    "bench_walk_env",
-    "bench_mujoco_walker2d",
 ]
 
 ACTION_MODES = ("damping", "stiffness", "both")
@@ -888,88 +885,3 @@ def _walker_restore(snap: dict) -> Walker:
     put(w, snap["walker"])
     put(w.sim, snap["sim"])
     return w
-
-
-# ---- argument checks -----------------------------------------------------------------------------
-
-
-# ---- speed ---------------------------------------------------------------------------------------
-
-
-def _best(fn, repeats: int) -> float:
-    best = math.inf
-    for _ in range(max(int(repeats), 1)):
-        t0 = time.perf_counter()
-        fn()
-        best = min(best, time.perf_counter() - t0)
-    return best
-
-
-def _bench_env(env, action, seconds: float, dt: float, repeats: int) -> dict:
-    n = max(int(round(seconds / dt)), 1)
-    env.reset(seed=0)
-    env.step(action)  # warm-up (compiles the walking loop on a cold numba cache)
-    resets = []
-
-    def run():
-        env.reset(seed=0)
-        r = 0
-        for _ in range(n):
-            _, _, term, trunc, _ = env.step(action)
-            if term or trunc:
-                env.reset()
-                r += 1
-        resets.append(r)
-
-    wall = _best(run, repeats)
-    return {"sim_s_per_wall_s": n * dt / wall, "steps_per_s": n / wall, "us_per_step": 1e6 * wall / n,
-            "resets": int(min(resets))}
-
-
-def bench_walk_env(seconds: float = 10.0, repeats: int = 3, compare: bool = True) -> dict:
-    """Simulated seconds per wall second of ``ProsthesisWalk-v0`` (through ``gymnasium.make``, its
-    wrappers included) under a constant action (the design damping), resetting on episode end.
-
-    With ``compare`` (and mujoco installed) Gymnasium's ``Walker2d-v5`` is measured in the same
-    call and ``ratio`` = this env's sim s per wall s / Walker2d-v5's.
-    """
-    import prosthesis_env  # noqa: F401  (registers the ids)
-
-    env = gym.make("prosthesis_env:ProsthesisWalk-v0")
-    try:
-        dt = env.unwrapped.control_period_s
-        env.reset(seed=0)
-        action = env.unwrapped._action_of_commands().astype(np.float32)
-        out = _bench_env(env, action, seconds, dt, repeats)
-    finally:
-        env.close()
-    if compare:
-        try:
-            peer = bench_mujoco_walker2d(seconds, repeats)
-        except ImportError as exc:
-            out["ratio_skipped"] = str(exc)
-        else:
-            out["mujoco_walker2d_v5_sim_s_per_wall_s"] = peer["sim_s_per_wall_s"]
-            out["ratio"] = out["sim_s_per_wall_s"] / peer["sim_s_per_wall_s"]
-    return out
-
-
-def bench_mujoco_walker2d(seconds: float = 10.0, repeats: int = 3) -> dict:
-    """The same measurement on Gymnasium's MuJoCo ``Walker2d-v5`` (zero action, reset on episode
-    end; simulated time = steps × ``env.unwrapped.dt``).  ImportError without mujoco."""
-    try:
-        import mujoco  # noqa: F401
-    except ImportError as exc:
-        raise ImportError("mujoco is not installed: pip install 'prosthesis_env[bench]'") from exc
-    try:
-        env = gym.make("Walker2d-v5")
-    except gym.error.DependencyNotInstalled as exc:
-        raise ImportError(str(exc)) from exc
-    try:
-        dt = float(env.unwrapped.dt)
-        action = np.zeros(env.action_space.shape, dtype=env.action_space.dtype)
-        out = _bench_env(env, action, seconds, dt, repeats)
-    finally:
-        env.close()
-    out["dt_s"] = dt
-    return out

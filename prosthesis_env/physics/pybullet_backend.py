@@ -99,7 +99,7 @@ non-finite or a joint speed reaches Bullet's cap ``max_joint_velocity`` (both "n
 :class:`PhysicsError`, or only the status with ``raise_on_failure=False``).
 
 This backend is far slower than the in-house one (several Python calls into Bullet per sub-step;
-see :func:`bench_pybullet_stand`): it is for cross-checking, not for training.
+see :func:`prosthesis_env.commands.bench.bench_pybullet_stand`): it is for cross-checking, not for training.
 """
 
 from __future__ import annotations
@@ -108,7 +108,6 @@ import dataclasses
 import math
 import os
 import tempfile
-import time
 from xml.sax.saxutils import quoteattr
 
 import numpy as np
@@ -606,32 +605,3 @@ class PyBulletBackend:
     def last_impulses(self):
         """Normal and tangential impulse (N·s) of each vertex in the last sub-step."""
         return self._pn.copy(), self._pt.copy()
-
-
-def bench_pybullet_stand(steps: int = 20000, repeats: int = 3, impedance: str = "implicit") -> dict:
-    """The ``lcp_stand_4contacts`` scenario on PyBullet: the default patient standing on heel and
-    toe of both feet at h = 1 ms under the standing controller's inputs (held, as in the in-house
-    scenario), stepped by the Python loop of ``stepSimulation`` calls that Bullet needs (the
-    implicit impedance and the contact read-back included); best of ``repeats`` timed runs after
-    0.5 s of settling.  Returns steps_per_s, us_per_step, sim_s_per_wall_s, active_contacts."""
-    from ..gait.stand import StandingController
-    from ..model.biped import BipedConfig
-
-    sim = PyBulletBackend(BipedConfig().build(), h=1e-3, impedance=impedance)
-    try:
-        ctrl = StandingController(sim)
-        sim.reset(*ctrl.initial_state(0.0))
-        args = ctrl.inputs()
-        sim.step(*args, nsteps=500)  # settle
-        state = sim.get_state()
-        best = np.inf
-        for _ in range(repeats):
-            sim.reset(*state)
-            t0 = time.perf_counter()
-            sim.step(*args, nsteps=steps)  # a Python loop of stepSimulation calls inside
-            best = min(best, time.perf_counter() - t0)
-        pn, _ = sim.last_impulses
-        return {"steps_per_s": steps / best, "us_per_step": 1e6 * best / steps,
-                "active_contacts": int((pn > 0).sum()), "sim_s_per_wall_s": steps * sim.h / best}
-    finally:
-        sim.close()

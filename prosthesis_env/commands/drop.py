@@ -177,7 +177,7 @@ def plot_figure5(result, path: str) -> None:
         fontsize=10,
     )
 
-    from .atomic import atomic_path
+    from ..atomic import atomic_path
 
     ext = os.path.splitext(os.fspath(path))[1].lstrip(".").lower() or "png"
     with atomic_path(path) as tmp:

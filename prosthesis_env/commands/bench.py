@@ -1,0 +1,285 @@
+"""``prosthesis bench``: how fast the physics runs, measured, printed, never asserted in a test.
+
+Scenarios (each: best of ``repeats`` timed runs after a warm-up, on one core):
+
+* ``lcp_stand_4contacts``: the biped standing on heel and toe of both feet (4 active contacts) at
+  h = 1 ms under the standing controller (PD posture + gravity compensation + PD on q2), stepped
+  in the compiled loop: physics steps per second.
+* ``lcp_flight``: the same biped in the air (no contact rows): the dynamics alone.
+* ``lcp_stand_python_10ms``: the standing biped driven from Python at a 10 ms control period
+  (10 sub-steps a call), the way an environment drives it: simulated seconds per wall second.
+
+* ``walk_env_constant``: ``ProsthesisWalk-v0`` stepped through ``gymnasium.make`` (its wrappers
+  included) under the design damping: simulated seconds per wall second, and ``ratio`` to MuJoCo's
+  ``Walker2d-v5`` measured in the same call.
+
+Peers, measured in the same run when their packages are installed (``pip install -e .[bench]``,
+``.[pybullet]``; see ``PEERS``): PyBullet standing the same biped, Gymnasium's ``Walker2d-v5``.
+
+Every benchmark of the project lives in this module (the one room for them).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import platform
+import time
+
+import numpy as np
+
+__all__ = [
+    "SCENARIOS",
+    "PEERS",
+    "run_bench",
+    "format_bench",
+    "add_cli",
+    "bench_lcp_stand",
+    "bench_lcp_flight",
+    "bench_lcp_stand_python",
+    "bench_walk_env",
+    "bench_mujoco_walker2d",
+    "bench_pybullet_stand",
+]
+
+
+def _best(fn, repeats: int) -> float:
+    """The shortest wall time of ``repeats`` (at least one) calls of ``fn``."""
+    best = math.inf
+    for _ in range(max(int(repeats), 1)):
+        t0 = time.perf_counter()
+        fn()
+        best = min(best, time.perf_counter() - t0)
+    return best
+
+
+def _standing(h=1e-3, clearance=0.0):
+    from ..gait.stand import StandingController
+    from ..model.biped import BipedConfig
+    from ..physics.lcp_backend import LcpBackend
+
+    sim = LcpBackend(BipedConfig().build(), h=h)
+    ctrl = StandingController(sim)
+    q, v = ctrl.initial_state(clearance)
+    sim.reset(q, v)
+    return sim, ctrl
+
+
+def bench_lcp_stand(steps=20000, repeats=3):
+    sim, ctrl = _standing()
+    args = ctrl.inputs()
+    sim.step(*args, nsteps=500)  # settle + compile
+    state = sim.get_state()
+    pivots = []
+
+    def run():
+        sim.reset(*state)
+        info = sim.step(*args, nsteps=steps)
+        pivots.append(info.pivots / steps)
+        assert info.ok
+
+    dt = _best(run, repeats)
+    pn, _ = sim.last_impulses
+    return {"steps_per_s": steps / dt, "us_per_step": 1e6 * dt / steps, "active_contacts": int((pn > 0).sum()),
+            "pivots_per_step": float(np.mean(pivots)), "sim_s_per_wall_s": steps * sim.h / dt}
+
+
+def bench_lcp_flight(steps=4000, repeats=5):
+    sim, ctrl = _standing(clearance=100.0)  # 100 m up: 4 s of free fall touch nothing
+    state = sim.get_state()
+    args = ctrl.inputs()
+    sim.step(*args, nsteps=10)
+
+    def run():
+        sim.reset(*state)
+        sim.step(*args, nsteps=steps)
+
+    dt = _best(run, repeats)
+    return {"steps_per_s": steps / dt, "us_per_step": 1e6 * dt / steps}
+
+
+def bench_lcp_stand_python(seconds=5.0, repeats=3, control_dt=0.01):
+    sim, ctrl = _standing()
+    args = ctrl.inputs()
+    sub = int(round(control_dt / sim.h))
+    sim.step(*args, nsteps=500)
+    state = sim.get_state()
+    n = int(round(seconds / control_dt))
+
+    def run():
+        sim.reset(*state)
+        for _ in range(n):
+            sim.step(*args, nsteps=sub)
+
+    dt = _best(run, repeats)
+    return {"sim_s_per_wall_s": seconds / dt, "calls_per_s": n / dt}
+
+
+def _bench_env(env, action, seconds: float, dt: float, repeats: int) -> dict:
+    n = max(int(round(seconds / dt)), 1)
+    env.reset(seed=0)
+    env.step(action)  # warm-up (compiles the walking loop on a cold numba cache)
+    resets = []
+
+    def run():
+        env.reset(seed=0)
+        r = 0
+        for _ in range(n):
+            _, _, term, trunc, _ = env.step(action)
+            if term or trunc:
+                env.reset()
+                r += 1
+        resets.append(r)
+
+    wall = _best(run, repeats)
+    return {"sim_s_per_wall_s": n * dt / wall, "steps_per_s": n / wall, "us_per_step": 1e6 * wall / n,
+            "resets": int(min(resets))}
+
+
+def bench_walk_env(seconds: float = 10.0, repeats: int = 3, compare: bool = True) -> dict:
+    """Simulated seconds per wall second of ``ProsthesisWalk-v0`` (through ``gymnasium.make``, its
+    wrappers included) under a constant action (the design damping), resetting on episode end.
+
+    With ``compare`` (and mujoco installed) Gymnasium's ``Walker2d-v5`` is measured in the same
+    call and ``ratio`` = this env's sim s per wall s / Walker2d-v5's.
+    """
+    import gymnasium as gym
+
+    import prosthesis_env  # noqa: F401  (registers the ids)
+
+    env = gym.make("prosthesis_env:ProsthesisWalk-v0")
+    try:
+        dt = env.unwrapped.control_period_s
+        env.reset(seed=0)
+        action = env.unwrapped._action_of_commands().astype(np.float32)
+        out = _bench_env(env, action, seconds, dt, repeats)
+    finally:
+        env.close()
+    if compare:
+        try:
+            peer = bench_mujoco_walker2d(seconds, repeats)
+        except ImportError as exc:
+            out["ratio_skipped"] = str(exc)
+        else:
+            out["mujoco_walker2d_v5_sim_s_per_wall_s"] = peer["sim_s_per_wall_s"]
+            out["ratio"] = out["sim_s_per_wall_s"] / peer["sim_s_per_wall_s"]
+    return out
+
+
+def bench_mujoco_walker2d(seconds: float = 10.0, repeats: int = 3) -> dict:
+    """The same measurement on Gymnasium's MuJoCo ``Walker2d-v5`` (zero action, reset on episode
+    end; simulated time = steps × ``env.unwrapped.dt``).  ImportError without mujoco."""
+    try:
+        import mujoco  # noqa: F401
+    except ImportError as exc:
+        raise ImportError("mujoco is not installed: pip install 'prosthesis_env[bench]'") from exc
+    import gymnasium as gym
+
+    try:
+        env = gym.make("Walker2d-v5")
+    except gym.error.DependencyNotInstalled as exc:
+        raise ImportError(str(exc)) from exc
+    try:
+        dt = float(env.unwrapped.dt)
+        action = np.zeros(env.action_space.shape, dtype=env.action_space.dtype)
+        out = _bench_env(env, action, seconds, dt, repeats)
+    finally:
+        env.close()
+    out["dt_s"] = dt
+    return out
+
+
+def bench_pybullet_stand(steps: int = 20000, repeats: int = 3, impedance: str = "implicit") -> dict:
+    """The ``lcp_stand_4contacts`` scenario on PyBullet: the default patient standing on heel and
+    toe of both feet at h = 1 ms under the standing controller's inputs (held, as in the in-house
+    scenario), stepped by the Python loop of ``stepSimulation`` calls that Bullet needs (the
+    implicit impedance and the contact read-back included); best of ``repeats`` timed runs after
+    0.5 s of settling.  Returns steps_per_s, us_per_step, sim_s_per_wall_s, active_contacts.
+    ImportError without pybullet."""
+    from ..gait.stand import StandingController
+    from ..model.biped import BipedConfig
+    from ..physics.pybullet_backend import PyBulletBackend
+
+    sim = PyBulletBackend(BipedConfig().build(), h=1e-3, impedance=impedance)
+    try:
+        ctrl = StandingController(sim)
+        sim.reset(*ctrl.initial_state(0.0))
+        args = ctrl.inputs()
+        sim.step(*args, nsteps=500)  # settle
+        state = sim.get_state()
+        best = np.inf
+        for _ in range(repeats):
+            sim.reset(*state)
+            t0 = time.perf_counter()
+            sim.step(*args, nsteps=steps)  # a Python loop of stepSimulation calls inside
+            best = min(best, time.perf_counter() - t0)
+        pn, _ = sim.last_impulses
+        return {"steps_per_s": steps / best, "us_per_step": 1e6 * best / steps,
+                "active_contacts": int((pn > 0).sum()), "sim_s_per_wall_s": steps * sim.h / best}
+    finally:
+        sim.close()
+
+
+SCENARIOS = {
+    "lcp_stand_4contacts": bench_lcp_stand,
+    "lcp_flight": bench_lcp_flight,
+    "lcp_stand_python_10ms": bench_lcp_stand_python,
+    # ProsthesisWalk-v0 stepped through gymnasium.make with a constant action; it also measures
+    # Walker2d-v5 in the same call when mujoco is installed and reports "ratio" = walk / Walker2d
+    "walk_env_constant": bench_walk_env,
+}
+# name -> peer measurement; each returns a dict or raises ImportError (its package not installed)
+PEERS = {
+    "pybullet_stand_4contacts": bench_pybullet_stand,
+    "mujoco_walker2d_v5": bench_mujoco_walker2d,
+}
+
+
+def run_bench(quick: bool = False) -> dict:
+    out = {
+        "machine": {"python": platform.python_version(), "cpu_count": os.cpu_count(), "processor": platform.processor()},
+        "scenarios": {},
+        "peers": {},
+    }
+    kw = {"repeats": 1} if quick else {}
+    for name, fn in SCENARIOS.items():
+        out["scenarios"][name] = fn(**kw)
+    for name, fn in PEERS.items():
+        try:
+            out["peers"][name] = fn(**kw)
+        except ImportError as exc:
+            out["peers"][name] = {"skipped": str(exc)}
+    return out
+
+
+def format_bench(res: dict) -> str:
+    lines = [f"prosthesis bench  (python {res['machine']['python']}, {res['machine']['cpu_count']} cpus; one core used)"]
+    for name, r in {**res["scenarios"], **res["peers"]}.items():
+        if "skipped" in r:
+            lines.append(f"  {name:<28} skipped: {r['skipped']}")
+            continue
+        parts = []
+        if "steps_per_s" in r:
+            parts.append(f"{r['steps_per_s']:>10,.0f} steps/s ({r['us_per_step']:.2f} us/step)")
+        if "sim_s_per_wall_s" in r:
+            parts.append(f"{r['sim_s_per_wall_s']:,.1f} sim s / wall s")
+        for k in ("active_contacts", "pivots_per_step", "ratio"):
+            if k in r:
+                parts.append(f"{k}={r[k]:.3g}" if isinstance(r[k], float) else f"{k}={r[k]}")
+        lines.append(f"  {name:<28} " + ", ".join(parts))
+    return "\n".join(lines)
+
+
+def add_cli(sub):
+    p = sub.add_parser("bench", help="measure physics speed (steps/s) and peers in the same run",
+                       description=__doc__.split("\n\n")[0] + " Scenarios: " + ", ".join(SCENARIOS) + ".")
+    p.add_argument("--json", action="store_true", help="print JSON")
+    p.add_argument("--quick", action="store_true", help="one repeat per scenario (smoke run)")
+    p.set_defaults(func=_run)
+
+
+def _run(args) -> int:
+    res = run_bench(quick=args.quick)
+    print(json.dumps(res, indent=2) if args.json else format_bench(res))
+    return 0

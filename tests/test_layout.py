@@ -1,0 +1,80 @@
+"""The house's layout, read from the source: the CLI in one place, benchmarks in one room, and
+nothing below the commands importing them."""
+
+from __future__ import annotations
+
+import ast
+import pathlib
+import subprocess
+import sys
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+PKG = ROOT / "prosthesis_env"
+COMMANDS = ("stand", "bench", "drop", "walk", "train", "evaluate")
+
+
+def _module_name(path: pathlib.Path) -> str:
+    parts = list(path.relative_to(ROOT).with_suffix("").parts)
+    if parts[0] == "agents":
+        parts[0] = "prosthesis_agents"
+    if parts[-1] == "__init__":
+        parts.pop()
+    return ".".join(parts)
+
+
+def _imports(path: pathlib.Path) -> set[str]:
+    """Absolute names of every module ``path`` imports (relative imports resolved)."""
+    tree = ast.parse(path.read_text(encoding="utf-8"))
+    package = _module_name(path).split(".")
+    if path.name != "__init__.py":
+        package = package[:-1]
+    out = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            out.update(a.name for a in node.names)
+        elif isinstance(node, ast.ImportFrom):
+            base = package[: len(package) - node.level + 1] if node.level else []
+            mod = ".".join([*base, node.module] if node.module else base)
+            out.add(mod)
+            out.update(f"{mod}.{a.name}" for a in node.names)
+    return out
+
+
+def test_nothing_below_the_commands_imports_them():
+    """commands/ (and cli.py, which gathers them) is the top floor: envs, gait, physics, ... never
+    import it, nor the scripts."""
+    offenders = []
+    for path in sorted(PKG.rglob("*.py")):
+        rel = path.relative_to(PKG)
+        if rel.parts[0] == "commands" or rel.name == "cli.py":
+            continue
+        for name in _imports(path):
+            if name.startswith(("prosthesis_env.commands", "prosthesis_env.cli", "scripts", "prosthesis_agents")):
+                offenders.append(f"{rel}: {name}")
+    assert not offenders, offenders
+
+
+def test_every_cli_command_lives_in_commands():
+    """Every module of the package that registers a sub-command (``add_cli``) is in commands/."""
+    outside = [str(p.relative_to(PKG)) for p in PKG.rglob("*.py")
+               if p.relative_to(PKG).parts[0] != "commands" and "def add_cli(" in p.read_text(encoding="utf-8")]
+    assert not outside, outside
+
+
+def test_benchmarks_live_in_one_room():
+    from prosthesis_env.commands import bench
+
+    for name in ("bench_walk_env", "bench_mujoco_walker2d", "bench_pybullet_stand", "bench_lcp_stand"):
+        assert callable(getattr(bench, name))
+    elsewhere = [str(p.relative_to(PKG)) for p in PKG.rglob("*.py")
+                 if p.name != "bench.py" and "def bench_" in p.read_text(encoding="utf-8")]
+    assert not elsewhere, elsewhere
+
+
+def test_prosthesis_help_lists_every_command():
+    code = ("import argparse; from prosthesis_env.cli import build_parser; "
+            "sub = [a for a in build_parser()._actions if isinstance(a, argparse._SubParsersAction)][0]; "
+            "print(' '.join(sub.choices))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.split() == list(COMMANDS)
