@@ -37,6 +37,7 @@ from typing import Any, Mapping, Optional, Sequence
 
 import numpy as np
 
+from prosthesis_env import strict_json
 from prosthesis_env.atomic import atomic_path
 from prosthesis_env.model.config import ConfigError, load_yaml, parse_assignments
 
@@ -639,7 +640,7 @@ def run(args: argparse.Namespace) -> int:
                                    "vecnormalize": str(lp.vecnormalize_path) if lp.vecnormalize_path else None}
                         for lp in loaded},
         }
-        print(json.dumps(out, indent=2, default=cfgmod.json_default))
+        print(strict_json.dumps(out, indent=2, default=cfgmod.json_default))
     else:
         title = (f"{env_id}: {args.episodes} episodes per policy, seeds {args.seed}..{args.seed + args.episodes - 1}, "
                  f"{'deterministic' if deterministic else 'stochastic'} actions; mean ± sd")

@@ -120,7 +120,7 @@ def test_reward_is_the_sum_of_its_terms(mode):
             "reward_alive", "reward_deceleration", "reward_compression", "reward_action_rate",
             "reward_settling", "reward_failure",
         }
-        assert all(type(v) is float for v in terms.values())
+        assert all(type(v) is np.float64 for v in terms.values())  # numpy scalars, as MuJoCo envs give
         assert reward == pytest.approx(sum(terms.values()), abs=1e-12)
         seen |= {k for k, v in terms.items() if v != 0.0}
         assert np.all(np.isfinite(obs)) and env.observation_space.contains(obs)
@@ -185,7 +185,7 @@ def test_over_compression_terminates_as_a_failure():
         if terminated or truncated:
             break
     assert terminated and not truncated and n < 100
-    assert info["over_compressed"] is True and info["physics_error"] is None
+    assert info["over_compressed"] is np.True_ and info["physics_error"] is None
     assert info["max_compression_fraction"] > 0.4
     assert info["reward_failure"] == -env.unwrapped.failure_penalty
     assert info["reward_alive"] == 0.0
@@ -203,7 +203,7 @@ def test_physics_error_terminates_without_raising(monkeypatch):
     monkeypatch.setattr(env.unwrapped._backend, "step", broken)
     obs, reward, terminated, truncated, info = env.step(np.array([0.0], np.float32))
     assert terminated and not truncated
-    assert "failed" in info["physics_error"] and info["over_compressed"] is False
+    assert "failed" in info["physics_error"] and info["over_compressed"] is np.False_
     assert info["reward_failure"] == -env.unwrapped.failure_penalty
     assert np.all(np.isfinite(obs)) and env.observation_space.contains(obs)
     assert reward == pytest.approx(sum(v for k, v in info.items() if k.startswith("reward_")))

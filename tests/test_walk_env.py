@@ -224,7 +224,7 @@ def test_fall_and_physics_error_terminate(env, monkeypatch):
     env.reset(seed=0)
     env.walker.cs[S_FELL] = 1.0
     _, r, term, trunc, info = env.step(DESIGN)
-    assert term and not trunc and info["fell"] is True and info["physics_error"] is None
+    assert term and not trunc and info["fell"] is np.True_ and info["physics_error"] is None
     assert info["reward_failure"] == -env.failure_penalty and info["reward_alive"] == 0.0
     assert info["gait_metrics"]["fell"] is True
     obs0, _ = env.reset(seed=0)

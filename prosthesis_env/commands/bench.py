@@ -21,13 +21,14 @@ Every benchmark of the project lives in this module (the one room for them).
 
 from __future__ import annotations
 
-import json
 import math
 import os
 import platform
 import time
 
 import numpy as np
+
+from .. import strict_json
 
 __all__ = [
     "SCENARIOS",
@@ -281,5 +282,5 @@ def add_cli(sub):
 
 def _run(args) -> int:
     res = run_bench(quick=args.quick)
-    print(json.dumps(res, indent=2) if args.json else format_bench(res))
+    print(strict_json.dumps(res, indent=2) if args.json else format_bench(res))
     return 0

@@ -11,11 +11,11 @@ Examples::
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import os
 import sys
 
+from prosthesis_env import strict_json
 from prosthesis_env.model.config import parse_assignments
 from prosthesis_env.model.drop_model import DropParams
 
@@ -113,7 +113,7 @@ def run(args: argparse.Namespace) -> int:
             print(f"prosthesis drop: --plot {args.plot}: {exc}", file=sys.stderr)
             return 1
     if args.json:
-        print(json.dumps(metrics, indent=2))
+        print(strict_json.dumps(metrics, indent=2))
     else:
         print(_table(metrics))
         if args.plot:

@@ -2,10 +2,11 @@
 
 from __future__ import annotations
 
-import json
 import time
 
 import numpy as np
+
+from .. import strict_json
 
 
 def run_stand(seconds: float = 2.0, backend: str = "lcp", overrides=None, config=None,
@@ -81,7 +82,7 @@ def _run(args) -> int:
     out = run_stand(args.seconds, args.backend, parse_assignments(args.overrides), args.config,
                     args.clearance, args.h)
     if args.json:
-        print(json.dumps(out, indent=2))
+        print(strict_json.dumps(out, indent=2))
     else:
         for k, v in out.items():
             print(f"{k:>22}: {v:.6g}" if isinstance(v, float) else f"{k:>22}: {v}")

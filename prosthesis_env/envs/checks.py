@@ -65,3 +65,26 @@ def check_action(action, shape: tuple, env_name: str, action_mode: str) -> np.nd
 def to_unit(x: float, lo: float, hi: float) -> float:
     """A physical value in [lo, hi] as an action/observation coordinate in [-1, 1]."""
     return 2.0 * (x - lo) / (hi - lo) - 1.0
+
+
+def numpy_info(info: dict) -> dict:
+    """``info`` with its numbers as numpy scalars, as Gymnasium's MuJoCo envs give them.
+
+    bool -> ``np.bool_``, int -> ``np.int64``, float -> ``np.float64``, a tuple or list of numbers
+    -> a float64 array; strings, None (an undefined value or "no error") and nested dicts are kept
+    as they are.  Readers that ask every value for its ``dtype`` (torchrl's default info reader)
+    then work; ``np.float64`` is still a ``float``.
+    """
+    out = {}
+    for key, val in info.items():
+        if isinstance(val, (bool, np.bool_)):
+            val = np.bool_(val)
+        elif isinstance(val, (int, np.integer)):
+            val = np.int64(val)
+        elif isinstance(val, (float, np.floating)):
+            val = np.float64(val)
+        elif isinstance(val, (tuple, list)) and val and all(
+                isinstance(v, (int, float, np.integer, np.floating)) and not isinstance(v, bool) for v in val):
+            val = np.asarray(val, dtype=np.float64)
+        out[key] = val
+    return out

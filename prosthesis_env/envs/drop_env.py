@@ -17,7 +17,7 @@ from prosthesis_env.model.drop_model import DropParams
 from prosthesis_env.model.drop_multibody import PYLON, drop_multibody
 from prosthesis_env.physics.backend import PhysicsError
 from prosthesis_env.physics.lcp_backend import LcpBackend
-from .checks import check_action, finite, nonnegative, positive, to_unit, value_range
+from .checks import check_action, finite, nonnegative, numpy_info, positive, to_unit, value_range
 
 __all__ = ["ProsthesisDropEnv", "ACTION_MODES", "OBSERVATION_NAMES"]
 
@@ -179,14 +179,14 @@ class ProsthesisDropEnv(gym.Env):
     | `action_rate_weight`     | float                  | `0.1`          | per unit² of action change |
     | `settling_weight`        | float                  | `0.5`          | per (m/s)² |
     | `failure_penalty`        | float                  | `10.0`         | once, on over-compression or physics failure |
-    | `render_mode`            | None                   | `None`         | no rendering |
+    | `render_mode`            | str \| None            | `None`         | `"rgb_array"`: ``render()`` returns a 320×240 RGB frame (``RecordVideo`` films it) |
 
     ## Version History
 
     * v0: initial version (two-body drop on the LCP stepper, MR damper with lag).
     """
 
-    metadata = {"render_modes": [], "render_fps": 100}
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 100}
 
     def __init__(
         self,
@@ -213,9 +213,10 @@ class ProsthesisDropEnv(gym.Env):
     ):
         if action_mode not in ACTION_MODES:
             raise ValueError(f"action_mode: choose one of {ACTION_MODES}, got {action_mode!r}")
-        if render_mode is not None:
-            raise ValueError(f"render_mode: this environment does not render, got {render_mode!r}")
-        self.render_mode = None
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"render_mode: choose one of {self.metadata['render_modes']} or None, got {render_mode!r}")
+        self.render_mode = render_mode
+        self._canvas = None
         self.action_mode = action_mode
         self.physics_dt_s = positive("physics_dt_s", physics_dt_s)
         self.control_period_s = positive("control_period_s", control_period_s)
@@ -336,7 +337,7 @@ class ProsthesisDropEnv(gym.Env):
             "spring_stiffness_n_per_m": float(k_spring),
             "beta_n_s_per_m": self._damper.beta,
         }
-        return obs, info
+        return obs, numpy_info(info)
 
     def step(self, action):
         if self._backend is None:
@@ -425,7 +426,24 @@ class ProsthesisDropEnv(gym.Env):
             load_mass_kg=float(p.m1),
             drop_height_m=float(p.q0 - p.d1),
         )
-        return obs, reward, failed, False, info
+        return obs, reward, failed, False, numpy_info(info)
+
+    def render(self):
+        """The current frame (``render_mode="rgb_array"``): a (240, 320, 3) uint8 array."""
+        if self.render_mode is None:
+            gym.logger.warn("ProsthesisDrop.render() called with render_mode=None; pass render_mode='rgb_array'")
+            return None
+        if self._backend is None:
+            raise RuntimeError("ProsthesisDrop: call reset() before render()")
+        from .render import Canvas, draw_drop_frame
+
+        if self._canvas is None:
+            self._canvas = Canvas(320, 240)
+        p, b, d = self._episode, self._backend, self._damper
+        q = b.q
+        draw_drop_frame(self._canvas, p, float(q[0]), float(q[0] + q[1]), bool(self._contact), float(b.time),
+                        float(d.beta), float(d.k), float(self._compression), float(self._filter.y / p.g))
+        return self._canvas.image.copy()
 
     def close(self):
         self._backend = None

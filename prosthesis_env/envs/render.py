@@ -24,7 +24,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numba import njit
 
-__all__ = ["Canvas", "HudState", "draw_walker_frame", "HumanViewer"]
+__all__ = ["Canvas", "HudState", "draw_walker_frame", "draw_drop_frame", "HumanViewer"]
 
 # ---- colours (RGB) ---------------------------------------------------------------------------
 SKY = (244, 246, 250)
@@ -329,6 +329,45 @@ def draw_walker_frame(canvas: Canvas, model, poses, vertices, contact_forces, hu
     if hud.message:
         canvas.text(6, H - 14, hud.message[:W // 8], ALERT, 2)
     return canvas.image
+
+
+def draw_drop_frame(canvas: Canvas, params, q0: float, q1: float, contact: bool, time_s: float,
+                    beta_n_s_m: float, k_n_m: float, compression: float, stump_decel_g: float) -> None:
+    """One frame of the paper's drop (§3): the base (foot and pylon, centre ``q0``, bottom ``d1``
+    below it) and the stump (centre ``q1``) on one vertical line joined by the spring–damper (an
+    orange zig-zag from ``q0 + d2`` to ``q1 - d4``), the ground, and a head-up display.
+
+    ``params``: the episode's :class:`~prosthesis_env.model.drop_model.DropParams` (m; the view
+    spans 0 … ``q1_start + d3`` + 10 %).
+    """
+    W, H = canvas.width, canvas.height
+    ground_row = H - 24
+    top = max(float(params.q1) + float(params.d3), float(params.d1) + float(params.d_m) + float(params.d3)) * 1.1
+    s = (ground_row - 40) / top  # pixels per metre
+    cx = 0.5 * W
+
+    def row(y):
+        return ground_row - y * s
+
+    canvas.fill(SKY)
+    canvas.rect(0, ground_row, W, H, GROUND)
+    canvas.line(0, ground_row, W, ground_row, GROUND_LINE, 2.0)
+    half = max(0.06 * s, 6.0)
+    # the base: foot and pylon
+    canvas.rect(cx - half, row(q0 + params.d2), cx + half, row(q0 - params.d1), TRUNK)
+    canvas.rect(cx - 1.6 * half, row(q0 - params.d1 + 0.02), cx + 1.6 * half, row(q0 - params.d1), TRUNK)
+    # the spring-damper and the stump (socket)
+    a, b = (cx, row(q0 + params.d2)), (cx, row(q1 - params.d4))
+    canvas.polyline(_spring_points(np.array(a), np.array(b), coils=4, amplitude=max(4.0, 0.04 * s)), SPRING, 2.0)
+    canvas.rect(cx - 1.4 * half, row(q1 + params.d3), cx + 1.4 * half, row(q1 - params.d4), PROSTHETIC)
+    if contact:
+        canvas.disk(cx, ground_row, 4.0, FORCE)
+    # head-up display
+    canvas.text(6, 6, f"T {time_s:5.3f} S", TEXT, 2)
+    canvas.text(6, 20, f"B {beta_n_s_m:5.0f} NS/M", BAR_BETA, 2)
+    canvas.text(6, 34, f"K {k_n_m / 1000.0:5.1f} KN/M", TEXT, 2)
+    canvas.text(6, 48, f"C {100.0 * compression:4.1f} %", ALERT if compression > 0.4 else TEXT, 2)
+    canvas.text(6, 62, f"A {stump_decel_g:+.2f} G", TEXT, 2)
 
 
 def _display_available() -> bool:

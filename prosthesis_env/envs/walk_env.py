@@ -20,7 +20,7 @@ from prosthesis_env.model.biped import IDX
 from prosthesis_env.model.config import ConfigError, apply_overrides, load_yaml
 from prosthesis_env.physics.backend import PhysicsError, available_backends
 from prosthesis_env.resources import default_walk_config_path
-from .checks import check_action, finite, nonnegative, positive, to_unit, value_range
+from .checks import check_action, finite, nonnegative, numpy_info, positive, to_unit, value_range
 
 __all__ = [
     "ProsthesisWalkEnv",
@@ -208,7 +208,10 @@ class ProsthesisWalkEnv(gym.Env):
     ``heel_strike`` ("prosthetic", "sound" or None) and the last ``step_length_si``,
     ``step_time_si`` (None before both sides have stepped); ``gait_metrics`` and
     ``gait_metrics_time_s``.  ``reset`` returns the patient (mass, height, design load), the
-    device ranges and lag, the speed target and the randomised draws.
+    device ranges and lag, the speed target and the randomised draws (``randomized_<key>``, one
+    per ``randomize`` key).  Numbers are numpy scalars (``np.float64``, ``np.bool_``; the ranges
+    float64 arrays), as in Gymnasium's MuJoCo envs, so torchrl's default info reader reads them
+    (name the numeric keys: undefined values are None, messages str, metrics a dict).
 
     ## Arguments
 
@@ -426,11 +429,11 @@ class ProsthesisWalkEnv(gym.Env):
             "k_range_n_m": (float(dp.k_min), float(dp.k_max)),
             "damper_tau_s": float(dp.tau_s),
             "target_speed_m_s": self._v_target,
-            "randomized": dict(draw),
+            **{f"randomized_{key}": value for key, value in draw.items()},
         }
         if self.render_mode == "human":
             self.render()
-        return obs, info
+        return obs, numpy_info(info)
 
     def step(self, action):
         w = self._walker
@@ -510,7 +513,7 @@ class ProsthesisWalkEnv(gym.Env):
         )
         if self.render_mode == "human":
             self.render()
-        return obs, reward, terminated, False, info
+        return obs, reward, terminated, False, numpy_info(info)
 
     def render(self):
         if self.render_mode is None:
@@ -771,7 +774,10 @@ _QV_IDX = np.concatenate((
 
 
 def _empty_metrics() -> dict:
-    return {key: None for key in GAIT_METRIC_KEYS}
+    """The metrics before any is computed: every documented key (``GAIT_METRIC_KEYS``, ``seconds``,
+    ``fell``) is there from the reset on, so an episode that a time limit of the user's own cuts
+    before the first refresh still has them."""
+    return {**{key: None for key in GAIT_METRIC_KEYS}, "seconds": 0.0, "fell": False}
 
 
 def _none_for_nan(m: dict) -> dict:
