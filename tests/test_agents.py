@@ -203,10 +203,37 @@ def test_aggregation_is_generic_over_reward_terms_and_gait_metrics():
     assert "distance_m" in table and "2/4" in table and "reward_effort" in table
 
 
+class _NoRender(gym.Env):
+    metadata = {"render_modes": [], "render_fps": 25}
+    observation_space = gym.spaces.Box(-1, 1, (1,), np.float32)
+    action_space = gym.spaces.Box(-1, 1, (1,), np.float32)
+
+    def __init__(self, render_mode=None):
+        if render_mode is not None:
+            raise ValueError(f"render_mode: this environment does not render, got {render_mode!r}")
+
+    def reset(self, *, seed=None, options=None):
+        super().reset(seed=seed)
+        return np.zeros(1, np.float32), {}
+
+    def step(self, action):
+        return np.zeros(1, np.float32), 0.0, True, False, {}
+
+
 def test_video_is_skipped_with_a_clear_message(tmp_path):
-    env = gym.make(DROP)
-    why = record_video(DROP, {}, make_baseline("constant", env), 0, tmp_path / "v.mp4")
+    """An env that does not render (the drop renders since rgb_array came to it: a stand-in)."""
+    if "AgentsTestNoRender-v0" not in gym.registry:
+        gym.register("AgentsTestNoRender-v0", entry_point=_NoRender)
+    const = type("C", (), {"predict": lambda self, o, deterministic=True: (np.zeros(1, np.float32), None)})()
+    why = record_video("AgentsTestNoRender-v0", {}, const, 0, tmp_path / "v.mp4")
     assert why is not None and "does not render" in why and not (tmp_path / "v.mp4").exists()
+
+
+def test_the_drop_is_filmed(tmp_path):
+    pytest.importorskip("moviepy")
+    env = gym.make(DROP)
+    assert record_video(DROP, {}, make_baseline("constant", env), 0, tmp_path / "v.mp4") is None
+    assert (tmp_path / "v.mp4").stat().st_size > 0
 
 
 class _FakeRender(gym.Env):
