@@ -25,7 +25,7 @@ balance ``E(0) - E(t_end) = dissipated + impact losses`` is a check of the whole
 (:meth:`DropResult.energy_balance_error`).
 
 The second method, :func:`simulate_lcp`, runs the same drop on the in-house velocity–impulse LCP
-time-stepper (:class:`~prosthesis_env.physics.lcp_backend.LcpBackend`, MODEL.md §3) built from the
+time-stepper (:class:`~prosthesis_env.physics.lcp_backend.LcpBackend`, docs/model.md §3) built from the
 drop's :class:`~prosthesis_env.model.multibody.MultibodyModel`
 (:func:`~prosthesis_env.model.drop_multibody.drop_multibody`) at a fixed step ``h``; it returns
 the same :class:`DropResult` structure (an :class:`LcpDropResult`) and the same metric keys, with
@@ -642,7 +642,7 @@ def simulate_lcp(
     rest_speed: float = BOUNCE_REST_SPEED,
     **backend_options,
 ) -> LcpDropResult:
-    """Simulate the drop by velocity–impulse time stepping with an LCP (paper §4.1, MODEL.md §3).
+    """Simulate the drop by velocity–impulse time stepping with an LCP (paper §4.1, docs/model.md §3).
 
     The drop's :class:`~prosthesis_env.model.multibody.MultibodyModel`
     (:func:`~prosthesis_env.model.drop_multibody.drop_multibody`: base on a prismatic joint along

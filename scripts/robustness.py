@@ -1,7 +1,7 @@
 #!/usr/bin/env python
 """Robustness of the walking patient: walk 60 s in each scenario and print the success table.
 
-Scenarios (MODEL.md / issue 4): body mass 55–100 kg and height 1.55–1.90 m (through the model's
+Scenarios (docs/model.md / issue 4): body mass 55–100 kg and height 1.55–1.90 m (through the model's
 overrides), constant damping β over the MR damper's whole range, friction μ 0.5–1.0, and random
 perturbations of the initial state (±0.05 rad on every angle, ±5 % speed; 10 seeds).  Each row:
 whether it walked the whole time, speed, cadence, step length and its SI.

@@ -2,7 +2,7 @@
 
 A semi-active device: the controller (an RL agent, a finite-state impedance law) does not push,
 it only sets how much the damper resists.  The model is the simple default of the literature
-(see MODEL.md §5–6): a viscous damper whose coefficient β is bounded between its field-off and
+(see docs/model.md §5–6): a viscous damper whose coefficient β is bounded between its field-off and
 saturated values and follows its command through a first-order lag, plus an optional
 variable-stiffness spring whose stiffness k is rate-limited.
 

@@ -47,7 +47,7 @@ class ProsthesisDropEnv(gym.Env):
     r"""
     ## Description
 
-    The passive prosthesis drop of Bravo & Rengifo (2014, §3; ``MODEL.md`` §1) made semi-active:
+    The passive prosthesis drop of Bravo & Rengifo (2014, §3; ``docs/model.md`` §1) made semi-active:
     two bodies on one vertical line, the prosthesis base (foot, mass ``m0``, centre of mass at
     height ``q0``) and the socket + stump carrying half the patient (mass ``m1``, at ``q1``),
     joined by a spring (stiffness ``k``, rest length ``l0``) in parallel with a

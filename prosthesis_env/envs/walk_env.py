@@ -33,7 +33,7 @@ __all__ = [
 
 ACTION_MODES = ("damping", "stiffness", "both")
 
-#: The seven joints in the observation, in order (MODEL.md §2: q1 … q7).
+#: The seven joints in the observation, in order (docs/model.md §2: q1 … q7).
 JOINTS = ("hip_r", "pylon", "knee_r", "ankle_r", "hip_l", "knee_l", "ankle_l")
 
 #: Names of the observation entries, in order (see the class docstring for units and bounds).
@@ -70,7 +70,7 @@ class ProsthesisWalkEnv(gym.Env):
     r"""
     ## Description
 
-    The patient of Bravo & Rengifo (2014, §4; ``MODEL.md`` §2, §5) walks: a planar biped of 10
+    The patient of Bravo & Rengifo (2014, §4; ``docs/model.md`` §2, §5) walks: a planar biped of 10
     coordinates (floating base, pelvis pitch, sound hip/knee/ankle, a residual-limb hip, the
     prosthesis spring–damper q2 along the thigh, prosthetic knee and ankle) on the in-house
     velocity–impulse LCP stepper at 1 ms, under its own SIMBICON-style gait controller

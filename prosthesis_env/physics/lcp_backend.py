@@ -17,7 +17,7 @@ class LcpBackend:
     Arguments: ``h`` step (s, default 1 ms); ``position_update`` "semi-implicit" (q⁺ = q + h v⁺,
     default) or "explicit" (the paper's q⁺ = q + h v); ``gap_tol`` (m) how close a vertex or joint
     limit must be (or come within the step) to enter the LCP; ``erp`` fraction of a penetration
-    corrected per step (1 = the full φ/h of MODEL.md §3); ``raise_on_failure``: raise
+    corrected per step (1 = the full φ/h of docs/model.md §3); ``raise_on_failure``: raise
     :class:`PhysicsError` on a failed step (else only report it in :class:`StepInfo`).
     """
 
