@@ -25,7 +25,8 @@ import io
 import pickle
 import sys
 import time
-from typing import Any, Callable, Optional
+from collections.abc import Callable
+from typing import Any, Optional
 
 from stable_baselines3.common.callbacks import BaseCallback
 

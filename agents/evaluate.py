@@ -33,7 +33,8 @@ import os
 import pathlib
 import sys
 import textwrap
-from typing import Any, Mapping, Optional, Sequence
+from collections.abc import Mapping, Sequence
+from typing import Any, Optional
 
 import numpy as np
 
@@ -160,7 +161,7 @@ def run_episode(env, policy, seed: int, deterministic: bool = True, record: bool
                     traj["signals"].setdefault(k, [math.nan] * (length - 1)).append(float(v))
                 elif k in traj["signals"]:
                     traj["signals"][k].append(math.nan)
-            for k, series in traj["signals"].items():  # keys absent this step
+            for series in traj["signals"].values():  # keys absent this step
                 if len(series) < length:
                     series.append(math.nan)
         if terminated or truncated:
@@ -272,7 +273,7 @@ class ObsNormalizer:
         self.clip_obs = float(clip_obs)
 
     @classmethod
-    def from_vecnormalize(cls, vn) -> Optional["ObsNormalizer"]:
+    def from_vecnormalize(cls, vn) -> Optional[ObsNormalizer]:
         if vn is None or not getattr(vn, "norm_obs", False):
             return None
         return cls(vn.obs_rms.mean, vn.obs_rms.var, vn.epsilon, vn.clip_obs)
@@ -545,7 +546,8 @@ def add_cli(subparsers) -> None:
     p.add_argument("--controller", action="append", default=[], metavar="NAME",
                    help=f"a classical controller to evaluate too (repeatable): {', '.join(CONTROLLER_NAMES)}")
     p.add_argument("--controller-config", default=None, metavar="FILE.yaml",
-                   help="controller parameters (e.g. prosthesis_env/configs/controllers/default.yaml); default: built-in")
+                   help="controller parameters (e.g. prosthesis_env/configs/controllers/default.yaml); "
+                        "default: built-in")
     p.add_argument("--env", default=None, metavar="ENV_ID",
                    help="environment id (default: the run's env, else ProsthesisDrop-v0)")
     p.add_argument("--set", dest="env_overrides", action="append", default=[], metavar="NAME=VALUE",

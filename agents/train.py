@@ -295,7 +295,8 @@ def _baseline_returns(cfg: RunConfig, paths: RunPaths, make_eval_env, episodes: 
     try:
         if "constant" in available_baselines(env):
             try:
-                out["constant"] = summarize(run_episodes(env, make_baseline("constant", env), episodes, seed))["return"]["mean"]
+                results = run_episodes(env, make_baseline("constant", env), episodes, seed)
+                out["constant"] = summarize(results)["return"]["mean"]
             except ConfigError:
                 pass
     finally:

@@ -11,7 +11,8 @@ import contextlib
 import os
 import pathlib
 import tempfile
-from typing import Any, Iterator
+from collections.abc import Iterator
+from typing import Any
 
 _UMASK = os.umask(0)
 os.umask(_UMASK)

@@ -55,7 +55,8 @@ def main(argv=None):
         results = list(pool.map(run_one, jobs))
     ok = 0
     if a.markdown:
-        print(f"| scenario ({a.seconds:.0f} s walks) | walked | speed m/s | cadence steps/min | step length m | step-length SI % |")
+        print(f"| scenario ({a.seconds:.0f} s walks) | walked | speed m/s | cadence steps/min | step length m "
+              "| step-length SI % |")
         print("|---|---|---|---|---|---|")
     for name, out in results:
         walked = not out["fell"] and not out["physics_error"] and out["seconds"] >= a.seconds - 1e-6

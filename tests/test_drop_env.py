@@ -180,7 +180,7 @@ def test_pickle_round_trip_mid_episode():
 def test_over_compression_terminates_as_a_failure():
     env = gym.make(ENV_ID)
     env.reset(seed=0, options={"drop_height": 0.15, "load_mass": 50.0})
-    for n in range(1, 101):
+    for n in range(1, 101):  # noqa: B007  (n is read after the loop)
         obs, reward, terminated, truncated, info = env.step(np.array([-1.0], np.float32))
         if terminated or truncated:
             break
@@ -212,7 +212,7 @@ def test_physics_error_terminates_without_raising(monkeypatch):
 def test_episode_is_truncated_by_the_time_limit():
     env = gym.make(ENV_ID)
     env.reset(seed=1, options={"drop_height": 0.05})
-    for n in range(1, 200):
+    for n in range(1, 200):  # noqa: B007  (n is read after the loop)
         obs, reward, terminated, truncated, info = env.step(np.array([0.0], np.float32))
         assert not terminated
         if truncated:

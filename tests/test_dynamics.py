@@ -3,8 +3,7 @@
 import numpy as np
 import pytest
 
-from prosthesis_env.model.biped import BipedConfig, IDX
-from prosthesis_env.physics import dynamics as dyn
+from prosthesis_env.model.biped import IDX, BipedConfig
 from prosthesis_env.physics.lcp_backend import LcpBackend
 
 
@@ -121,7 +120,7 @@ def test_small_chain_against_closed_form():
     """A double pendulum (two revolute joints from the world) against its textbook equations."""
     from prosthesis_env.model.multibody import Body, Joint, MultibodyModel
 
-    m1, m2, l1, l2, I1, I2 = 1.3, 0.7, 0.5, 0.4, 0.02, 0.01
+    m1, m2, l1, I1, I2 = 1.3, 0.7, 0.5, 0.02, 0.01  # (the second link's length plays no part)
     c1, c2 = 0.2, 0.15
     model = MultibodyModel(
         "double_pendulum",

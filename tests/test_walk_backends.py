@@ -11,10 +11,10 @@ import pytest
 
 pytest.importorskip("pybullet")
 
-from prosthesis_env.resources import default_walk_config_path  # noqa: E402
 from prosthesis_env.gait.metrics import gait_metrics  # noqa: E402
 from prosthesis_env.gait.walker import WalkConfig, Walker  # noqa: E402
 from prosthesis_env.gait.walker_pybullet import PyBulletWalker, make_walker  # noqa: E402
+from prosthesis_env.resources import default_walk_config_path  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[1]
 SECONDS = 20.0

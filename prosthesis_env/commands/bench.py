@@ -239,7 +239,8 @@ PEERS = {
 
 def run_bench(quick: bool = False) -> dict:
     out = {
-        "machine": {"python": platform.python_version(), "cpu_count": os.cpu_count(), "processor": platform.processor()},
+        "machine": {"python": platform.python_version(), "cpu_count": os.cpu_count(),
+                    "processor": platform.processor()},
         "scenarios": {},
         "peers": {},
     }
@@ -255,7 +256,8 @@ def run_bench(quick: bool = False) -> dict:
 
 
 def format_bench(res: dict) -> str:
-    lines = [f"prosthesis bench  (python {res['machine']['python']}, {res['machine']['cpu_count']} cpus; one core used)"]
+    m = res["machine"]
+    lines = [f"prosthesis bench  (python {m['python']}, {m['cpu_count']} cpus; one core used)"]
     for name, r in {**res["scenarios"], **res["peers"]}.items():
         if "skipped" in r:
             lines.append(f"  {name:<28} skipped: {r['skipped']}")

@@ -164,7 +164,7 @@ class MRDamperParams:
         beta_max_factor: float = DEFAULT_BETA_MAX_FACTOR,
         on_off_ratio: float = DEFAULT_ON_OFF_RATIO,
         **kwargs,
-    ) -> "MRDamperParams":
+    ) -> MRDamperParams:
         """Bounds from the §3.4 design β of the load ``m1`` (kg) on a spring of rest length ``l0`` (m).
 
         ``beta_max = beta_max_factor · β_d`` and ``beta_min = beta_max / on_off_ratio``; other

@@ -17,6 +17,7 @@ from prosthesis_env.model.drop_model import DropParams
 from prosthesis_env.model.drop_multibody import PYLON, drop_multibody
 from prosthesis_env.physics.backend import PhysicsError
 from prosthesis_env.physics.lcp_backend import LcpBackend
+
 from .checks import check_action, finite, nonnegative, numpy_info, positive, to_unit, value_range
 
 __all__ = ["ProsthesisDropEnv", "ACTION_MODES", "OBSERVATION_NAMES"]

@@ -294,7 +294,7 @@ def draw_walker_frame(canvas: Canvas, model, poses, vertices, contact_forces, hu
             hx, hy = px(*top)
             canvas.disk(hx, hy, 0.1 * s, TRUNK)
     # joints as dots
-    for b, body in enumerate(model.bodies):
+    for b in range(len(model.bodies)):
         if b > pel and model.joints[b].kind == "revolute":
             o = px(P[b][0], P[b][1])
             canvas.disk(o[0], o[1], 2.5, TEXT)

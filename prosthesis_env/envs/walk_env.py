@@ -5,7 +5,8 @@ from __future__ import annotations
 import dataclasses
 import math
 import os
-from typing import Any, Mapping, Optional
+from collections.abc import Mapping
+from typing import Any, Optional
 
 import gymnasium as gym
 import numpy as np
@@ -15,11 +16,12 @@ from prosthesis_env.devices.mr_damper import MRDamperParams
 from prosthesis_env.gait.controller import S_CONTACT_L, S_CONTACT_R, S_NEVENTS, S_STANCE, S_T, S_VCOM
 from prosthesis_env.gait.metrics import GaitEvents, clean_events, gait_metrics, step_table, symmetry_index
 from prosthesis_env.gait.walk_kernel import SIG
-from prosthesis_env.gait.walker import Walker, WalkConfig
+from prosthesis_env.gait.walker import WalkConfig, Walker
 from prosthesis_env.model.biped import IDX
 from prosthesis_env.model.config import ConfigError, apply_overrides, load_yaml
 from prosthesis_env.physics.backend import PhysicsError, available_backends
 from prosthesis_env.resources import default_walk_config_path
+
 from .checks import check_action, finite, nonnegative, numpy_info, positive, to_unit, value_range
 
 __all__ = [
