@@ -7,7 +7,7 @@ BIN := $(VENV)/bin
 # extras installed by the set-up; torch is pinned in pyproject.toml (2.13.0, the CPU build)
 EXTRAS ?= all
 
-.PHONY: setup run test bench clean clean-cache
+.PHONY: setup run test test-all lint bench clean clean-cache
 
 $(BIN)/prosthesis: pyproject.toml
 	$(PY) -m venv $(VENV)
@@ -23,8 +23,17 @@ run: setup
 	$(BIN)/prosthesis train --config configs/envs/drop.yaml --out runs/quickstart --resume
 	$(BIN)/prosthesis evaluate runs/quickstart --controller constant --episodes 20
 
+# the fast subset (tests marked slow are skipped by pyproject's addopts)
 test: setup
 	$(BIN)/python -m pytest -q
+
+# everything, the slow tests included (what CI runs)
+test-all: setup
+	$(BIN)/python -m pytest -q -m "slow or not slow"
+
+# ruff over the tree (not in CI yet: files being rewritten elsewhere still have findings)
+lint: setup
+	$(BIN)/ruff check .
 
 bench: setup
 	$(BIN)/prosthesis bench
