@@ -49,6 +49,8 @@ def test_every_package_folder_is_listed_in_pyproject():
 
     listed = set(tomllib.loads((ROOT / "pyproject.toml").read_text(encoding="utf-8"))["tool"]["setuptools"]["packages"])
     found = {".".join(p.parent.relative_to(ROOT).parts) for p in (ROOT / "prosthesis_env").rglob("__init__.py")}
+    configs = ROOT / "prosthesis_env" / "configs"  # data folders, listed so setuptools ships them knowingly
+    found |= {".".join(p.relative_to(ROOT).parts) for p in [configs, *configs.iterdir()] if p.is_dir()}
     found.add("prosthesis_agents")  # agents/, mapped by [tool.setuptools.package-dir]
     assert found == listed, f"missing from pyproject: {sorted(found - listed)}; stale: {sorted(listed - found)}"
 
