@@ -30,7 +30,8 @@ No torch here.
 
 from __future__ import annotations
 
-from typing import Any, Callable, Mapping, Optional
+from collections.abc import Callable, Mapping
+from typing import Any, Optional
 
 import numpy as np
 
@@ -93,8 +94,8 @@ def _params_for(name: str, config) -> Optional[Mapping[str, Any]]:
 def make_baseline(name: str, env, config=None):
     """The classical controller ``name`` for ``env`` as a policy (see the module docstring).
 
-    ``config``: a YAML path or a mapping of the controller's parameters (``configs/controllers/
-    default.yaml`` has one entry per controller).  Unknown names raise ConfigError.
+    ``config``: a YAML path or a mapping of the controller's parameters (the package's
+    ``prosthesis_env/configs/controllers/default.yaml`` has one entry per controller).  Unknown names raise ConfigError.
     """
     env_id = _env_id(env)
     params = _params_for(name, config)
@@ -115,7 +116,7 @@ def make_baseline(name: str, env, config=None):
     raise ConfigError(
         f"--controller: no classical controllers for {env_id} (it offers neither "
         "classical_policy(name, config) nor controller_observation() + impedance_to_action(k, beta) "
-        "+ k_design/beta_design, and agents.baselines registers none)"
+        "+ k_design/beta_design, and prosthesis_agents.baselines registers none)"
     )
 
 

@@ -8,7 +8,7 @@ Examples::
     prosthesis evaluate runs/a runs/b --controller constant --json --plot cmp.png
 
 Every policy — a trained model (its VecNormalize statistics applied to the observation) or a
-classical controller from :mod:`agents.baselines` — is an object with
+classical controller from :mod:`prosthesis_agents.baselines` — is an object with
 ``predict(obs, deterministic=True) -> (action, None)`` and runs through the same episode loop
 (:func:`run_episodes`) on the same env with the same episode seeds (episode ``i`` resets with
 ``seed + i``), so the numbers compare like for like.  Actions are deterministic unless
@@ -33,10 +33,12 @@ import os
 import pathlib
 import sys
 import textwrap
-from typing import Any, Mapping, Optional, Sequence
+from collections.abc import Mapping, Sequence
+from typing import Any, Optional
 
 import numpy as np
 
+from prosthesis_env import strict_json
 from prosthesis_env.atomic import atomic_path
 from prosthesis_env.model.config import ConfigError, load_yaml, parse_assignments
 
@@ -159,7 +161,7 @@ def run_episode(env, policy, seed: int, deterministic: bool = True, record: bool
                     traj["signals"].setdefault(k, [math.nan] * (length - 1)).append(float(v))
                 elif k in traj["signals"]:
                     traj["signals"][k].append(math.nan)
-            for k, series in traj["signals"].items():  # keys absent this step
+            for series in traj["signals"].values():  # keys absent this step
                 if len(series) < length:
                     series.append(math.nan)
         if terminated or truncated:
@@ -271,7 +273,7 @@ class ObsNormalizer:
         self.clip_obs = float(clip_obs)
 
     @classmethod
-    def from_vecnormalize(cls, vn) -> Optional["ObsNormalizer"]:
+    def from_vecnormalize(cls, vn) -> Optional[ObsNormalizer]:
         if vn is None or not getattr(vn, "norm_obs", False):
             return None
         return cls(vn.obs_rms.mean, vn.obs_rms.var, vn.epsilon, vn.clip_obs)
@@ -544,7 +546,8 @@ def add_cli(subparsers) -> None:
     p.add_argument("--controller", action="append", default=[], metavar="NAME",
                    help=f"a classical controller to evaluate too (repeatable): {', '.join(CONTROLLER_NAMES)}")
     p.add_argument("--controller-config", default=None, metavar="FILE.yaml",
-                   help="controller parameters (e.g. configs/controllers/default.yaml); default: built-in")
+                   help="controller parameters (e.g. prosthesis_env/configs/controllers/default.yaml); "
+                        "default: built-in")
     p.add_argument("--env", default=None, metavar="ENV_ID",
                    help="environment id (default: the run's env, else ProsthesisDrop-v0)")
     p.add_argument("--set", dest="env_overrides", action="append", default=[], metavar="NAME=VALUE",
@@ -639,7 +642,7 @@ def run(args: argparse.Namespace) -> int:
                                    "vecnormalize": str(lp.vecnormalize_path) if lp.vecnormalize_path else None}
                         for lp in loaded},
         }
-        print(json.dumps(out, indent=2, default=cfgmod.json_default))
+        print(strict_json.dumps(out, indent=2, default=cfgmod.json_default))
     else:
         title = (f"{env_id}: {args.episodes} episodes per policy, seeds {args.seed}..{args.seed + args.episodes - 1}, "
                  f"{'deterministic' if deterministic else 'stochastic'} actions; mean ± sd")

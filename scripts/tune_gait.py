@@ -11,7 +11,7 @@ flight, stance shares, vGRF peaks, valley, loading rate and raw peak, touchdowns
 sound side's joint curves against the normative ones, its loading-response knee flexion and toe-off
 plantarflexion, and the stump's stride peak falling in the prosthetic loading window.  The search is
 a (1+λ) local search with an adaptive step size; the best parameters are written (atomically) as
-YAML, ready for the package's gait defaults.
+YAML, ready for ``prosthesis_env/configs/gait/default.yaml``.
 
     python scripts/tune_gait.py --budget 600 --workers 2 --out configs/gait/tuned.yaml
 """

@@ -2,7 +2,7 @@
 
 A semi-active device: the controller (an RL agent, a finite-state impedance law) does not push,
 it only sets how much the damper resists.  The model is the simple default of the literature
-(see MODEL.md §5–6): a viscous damper whose coefficient β is bounded between its field-off and
+(see docs/model.md §5–6): a viscous damper whose coefficient β is bounded between its field-off and
 saturated values and follows its command through a first-order lag, plus an optional
 variable-stiffness spring whose stiffness k is rate-limited.
 
@@ -164,7 +164,7 @@ class MRDamperParams:
         beta_max_factor: float = DEFAULT_BETA_MAX_FACTOR,
         on_off_ratio: float = DEFAULT_ON_OFF_RATIO,
         **kwargs,
-    ) -> "MRDamperParams":
+    ) -> MRDamperParams:
         """Bounds from the §3.4 design β of the load ``m1`` (kg) on a spring of rest length ``l0`` (m).
 
         ``beta_max = beta_max_factor · β_d`` and ``beta_min = beta_max / on_off_ratio``; other

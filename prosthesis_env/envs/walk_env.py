@@ -5,8 +5,8 @@ from __future__ import annotations
 import dataclasses
 import math
 import os
-import time
-from typing import Any, Mapping, Optional
+from collections.abc import Mapping
+from typing import Any, Optional
 
 import gymnasium as gym
 import numpy as np
@@ -17,11 +17,13 @@ from prosthesis_env.gait.controller import S_CONTACT_L, S_CONTACT_R, S_NEVENTS, 
 from prosthesis_env.gait.metrics import (STUMP_WINDOW_S, GaitEvents, clean_events, gait_metrics, step_table,
                                         symmetry_index)
 from prosthesis_env.gait.walk_kernel import SIG
-from prosthesis_env.gait.walker import Walker, WalkConfig
+from prosthesis_env.gait.walker import WalkConfig, Walker
 from prosthesis_env.model.biped import IDX
 from prosthesis_env.model.config import ConfigError, apply_overrides, load_yaml
 from prosthesis_env.physics.backend import PhysicsError, available_backends
-from .checks import check_action, finite, nonnegative, positive, to_unit, value_range
+from prosthesis_env.resources import default_walk_config_path
+
+from .checks import check_action, finite, nonnegative, numpy_info, positive, to_unit, value_range
 
 __all__ = [
     "ProsthesisWalkEnv",
@@ -31,13 +33,11 @@ __all__ = [
     "RANDOMIZE_KEYS",
     "GAIT_METRIC_KEYS",
     "stump_window_mask",
-    "bench_walk_env",
-    "bench_mujoco_walker2d",
 ]
 
 ACTION_MODES = ("damping", "stiffness", "both")
 
-#: The seven joints in the observation, in order (MODEL.md §2: q1 … q7).
+#: The seven joints in the observation, in order (docs/model.md §2: q1 … q7).
 JOINTS = ("hip_r", "pylon", "knee_r", "ankle_r", "hip_l", "knee_l", "ankle_l")
 
 #: Names of the observation entries, in order (see the class docstring for units and bounds).
@@ -74,12 +74,12 @@ class ProsthesisWalkEnv(gym.Env):
     r"""
     ## Description
 
-    The patient of Bravo & Rengifo (2014, §4; ``MODEL.md`` §2, §5) walks: a planar biped of 10
+    The patient of Bravo & Rengifo (2014, §4; ``docs/model.md`` §2, §5) walks: a planar biped of 10
     coordinates (floating base, pelvis pitch, sound hip/knee/ankle, a residual-limb hip, the
     prosthesis spring–damper q2 along the thigh, prosthetic knee and ankle) on the in-house
     velocity–impulse LCP stepper at 1 ms, under its own SIMBICON-style gait controller
     (:class:`~prosthesis_env.gait.walker.Walker`, all in one compiled loop; the patient's
-    parameters come from ``configs/gait/default.yaml`` when it exists).  The agent is the
+    parameters come from the package's ``configs/gait/default.yaml``).  The agent is the
     prosthesis: every control period (10 ms) it commands the semi-active magnetorheological (MR)
     damper in the pylon, its damping β (and/or a variable stiffness k), to cushion each heel strike
     (the stump should not be decelerated hard: stump oedema, discomfort) while keeping the gait
@@ -219,7 +219,10 @@ class ProsthesisWalkEnv(gym.Env):
     ``heel_strike`` ("prosthetic", "sound" or None) and the last ``step_length_si``,
     ``step_time_si`` (None before both sides have stepped); ``gait_metrics`` and
     ``gait_metrics_time_s``.  ``reset`` returns the patient (mass, height, design load), the
-    device ranges and lag, the speed target and the randomised draws.
+    device ranges and lag, the speed target and the randomised draws (``randomized_<key>``, one
+    per ``randomize`` key).  Numbers are numpy scalars (``np.float64``, ``np.bool_``; the ranges
+    float64 arrays), as in Gymnasium's MuJoCo envs, so torchrl's default info reader reads them
+    (name the numeric keys: undefined values are None, messages str, metrics a dict).
 
     ## Arguments
 
@@ -256,8 +259,8 @@ class ProsthesisWalkEnv(gym.Env):
     ``config``: a YAML path (built-in defaults, then the file: ``WalkConfig.load(path)``), a
     mapping of :class:`~prosthesis_env.gait.walker.WalkConfig` fields (nested or dotted, e.g.
     ``{"gait": {"v_target": 1.0}}`` or ``{"biped.patient.mass_kg": 90}``, applied on top of the
-    default), or a ``WalkConfig``; None: ``configs/gait/default.yaml`` when it exists (the tuned
-    gait), else the built-in defaults.  A top-level ``randomize:`` mapping in it is taken as the
+    default), or a ``WalkConfig``; None: the package's ``configs/gait/default.yaml`` (the tuned
+    gait, :func:`prosthesis_env.resources.default_walk_config_path`).  A top-level ``randomize:`` mapping in it is taken as the
     ``randomize`` argument (the argument wins).
 
     ``randomize``: ``{key: [low, high]}`` drawn uniformly at each reset; patient keys
@@ -439,11 +442,11 @@ class ProsthesisWalkEnv(gym.Env):
             "k_range_n_m": (float(dp.k_min), float(dp.k_max)),
             "damper_tau_s": float(dp.tau_s),
             "target_speed_m_s": self._v_target,
-            "randomized": dict(draw),
+            **{f"randomized_{key}": value for key, value in draw.items()},
         }
         if self.render_mode == "human":
             self.render()
-        return obs, info
+        return obs, numpy_info(info)
 
     def step(self, action):
         w = self._walker
@@ -527,7 +530,7 @@ class ProsthesisWalkEnv(gym.Env):
         )
         if self.render_mode == "human":
             self.render()
-        return obs, reward, terminated, False, info
+        return obs, reward, terminated, False, numpy_info(info)
 
     def render(self):
         if self.render_mode is None:
@@ -799,7 +802,10 @@ def stump_window_mask(times: np.ndarray, touch_times: np.ndarray, window_s: floa
 
 
 def _empty_metrics() -> dict:
-    return {key: None for key in GAIT_METRIC_KEYS}
+    """The metrics before any is computed: every documented key (``GAIT_METRIC_KEYS``, ``seconds``,
+    ``fell``) is there from the reset on, so an episode that a time limit of the user's own cuts
+    before the first refresh still has them."""
+    return {**{key: None for key in GAIT_METRIC_KEYS}, "seconds": 0.0, "fell": False}
 
 
 def _none_for_nan(m: dict) -> dict:
@@ -846,8 +852,6 @@ def _start_device(w: Walker, k0: float, beta0: float) -> None:
 
 def _load_config(config) -> tuple[WalkConfig, Mapping[str, Any]]:
     """(WalkConfig, randomize mapping from the config or {}) from None, a path, a mapping or a WalkConfig."""
-    from prosthesis_env.commands.walk import default_walk_config_path
-
     if isinstance(config, WalkConfig):
         return config, {}
     if config is None or isinstance(config, Mapping):
@@ -915,88 +919,3 @@ def _walker_restore(snap: dict) -> Walker:
     put(w, snap["walker"])
     put(w.sim, snap["sim"])
     return w
-
-
-# ---- argument checks -----------------------------------------------------------------------------
-
-
-# ---- speed ---------------------------------------------------------------------------------------
-
-
-def _best(fn, repeats: int) -> float:
-    best = math.inf
-    for _ in range(max(int(repeats), 1)):
-        t0 = time.perf_counter()
-        fn()
-        best = min(best, time.perf_counter() - t0)
-    return best
-
-
-def _bench_env(env, action, seconds: float, dt: float, repeats: int) -> dict:
-    n = max(int(round(seconds / dt)), 1)
-    env.reset(seed=0)
-    env.step(action)  # warm-up (compiles the walking loop on a cold numba cache)
-    resets = []
-
-    def run():
-        env.reset(seed=0)
-        r = 0
-        for _ in range(n):
-            _, _, term, trunc, _ = env.step(action)
-            if term or trunc:
-                env.reset()
-                r += 1
-        resets.append(r)
-
-    wall = _best(run, repeats)
-    return {"sim_s_per_wall_s": n * dt / wall, "steps_per_s": n / wall, "us_per_step": 1e6 * wall / n,
-            "resets": int(min(resets))}
-
-
-def bench_walk_env(seconds: float = 10.0, repeats: int = 3, compare: bool = True) -> dict:
-    """Simulated seconds per wall second of ``ProsthesisWalk-v0`` (through ``gymnasium.make``, its
-    wrappers included) under a constant action (the design damping), resetting on episode end.
-
-    With ``compare`` (and mujoco installed) Gymnasium's ``Walker2d-v5`` is measured in the same
-    call and ``ratio`` = this env's sim s per wall s / Walker2d-v5's.
-    """
-    import prosthesis_env  # noqa: F401  (registers the ids)
-
-    env = gym.make("prosthesis_env:ProsthesisWalk-v0")
-    try:
-        dt = env.unwrapped.control_period_s
-        env.reset(seed=0)
-        action = env.unwrapped._action_of_commands().astype(np.float32)
-        out = _bench_env(env, action, seconds, dt, repeats)
-    finally:
-        env.close()
-    if compare:
-        try:
-            peer = bench_mujoco_walker2d(seconds, repeats)
-        except ImportError as exc:
-            out["ratio_skipped"] = str(exc)
-        else:
-            out["mujoco_walker2d_v5_sim_s_per_wall_s"] = peer["sim_s_per_wall_s"]
-            out["ratio"] = out["sim_s_per_wall_s"] / peer["sim_s_per_wall_s"]
-    return out
-
-
-def bench_mujoco_walker2d(seconds: float = 10.0, repeats: int = 3) -> dict:
-    """The same measurement on Gymnasium's MuJoCo ``Walker2d-v5`` (zero action, reset on episode
-    end; simulated time = steps × ``env.unwrapped.dt``).  ImportError without mujoco."""
-    try:
-        import mujoco  # noqa: F401
-    except ImportError as exc:
-        raise ImportError("mujoco is not installed: pip install 'prosthesis_env[bench]'") from exc
-    try:
-        env = gym.make("Walker2d-v5")
-    except gym.error.DependencyNotInstalled as exc:
-        raise ImportError(str(exc)) from exc
-    try:
-        dt = float(env.unwrapped.dt)
-        action = np.zeros(env.action_space.shape, dtype=env.action_space.dtype)
-        out = _bench_env(env, action, seconds, dt, repeats)
-    finally:
-        env.close()
-    out["dt_s"] = dt
-    return out
