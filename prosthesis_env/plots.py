@@ -141,7 +141,8 @@ def plot_walk(walker, frames, path, t_start=0.0):
             poses = walker.sim.body_poses(q[i])
             poses = poses.copy()
             poses[:, 0] += 0.45 * n - q[i, 0] + q[sel[0], 0]
-            draw_patient(ax, walker.model, poses, walker.sim.vertex_positions(q[i]) + [0.45 * n - q[i, 0] + q[sel[0], 0], 0])
+            shift = [0.45 * n - q[i, 0] + q[sel[0], 0], 0]
+            draw_patient(ax, walker.model, poses, walker.sim.vertex_positions(q[i]) + shift)
         ax.axhline(0, color="k", lw=0.8)
         ax.set_aspect("equal")
         ax.set_title("One prosthetic stride (heel strike to heel strike), frames spread out; prosthesis in red")

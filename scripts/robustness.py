@@ -45,6 +45,12 @@ def run_one(args):
     return name, out
 
 
+def _num(out, key, scale=1.0):
+    """A figure of the walk for the table (NaN where it is undefined)."""
+    v = out.get(key)
+    return float("nan") if v is None or v != v else scale * v
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--seconds", type=float, default=60.0)
@@ -62,14 +68,10 @@ def main(argv=None):
     for name, out in results:
         walked = not out["fell"] and not out["physics_error"] and out["seconds"] >= a.seconds - 1e-3
         ok += walked
-        def num(key, scale=1.0):
-            v = out.get(key)
-            return float("nan") if v is None else scale * v
-
-        cells = (name, "yes" if walked else f"NO (t={out['seconds']:.1f} s)", num("speed_m_s"),
-                 num("cadence_steps_min"), num("step_length_m"), num("step_length_si", 100.0),
-                 num("double_support_pct"), num("stance_pct_r"), num("stance_pct_l"),
-                 num("raw_grf_peak_bw_r"), num("raw_grf_peak_bw_l"))
+        cells = (name, "yes" if walked else f"NO (t={out['seconds']:.1f} s)", _num(out, "speed_m_s"),
+                 _num(out, "cadence_steps_min"), _num(out, "step_length_m"), _num(out, "step_length_si", 100.0),
+                 _num(out, "double_support_pct"), _num(out, "stance_pct_r"), _num(out, "stance_pct_l"),
+                 _num(out, "raw_grf_peak_bw_r"), _num(out, "raw_grf_peak_bw_l"))
         if a.markdown:
             print("| {} | {} | {:.2f} | {:.0f} | {:.2f} | {:+.1f} | {:.1f} | {:.0f} / {:.0f} | {:.2f} / {:.2f} |"
                   .format(*cells))

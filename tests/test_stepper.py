@@ -59,7 +59,7 @@ def sliding_block(mu=0.5, v0=2.0, h=1e-3):
     sim.reset([0.0, 0.05, 0.0], [v0, 0.0, 0.0])
     xs, on_cone = [], []
     for _ in range(int(1.0 / h)):
-        info = sim.step()
+        sim.step()
         xs.append(sim.q[0])
         pn, pt = sim.last_impulses
         if sim.v[0] > 1e-3:

@@ -111,7 +111,8 @@ def test_metrics_agree_with_hand_computation(walk20):
     assert m["step_time_r_s"] == pytest.approx(right[:, 0].mean(), rel=1e-9)
     s = w.signals()
     k = s["time"] >= 5.0
-    assert m["speed_m_s"] == pytest.approx((s["com_x"][k][-1] - s["com_x"][k][0]) / (s["time"][k][-1] - s["time"][k][0]))
+    dx, dt = s["com_x"][k][-1] - s["com_x"][k][0], s["time"][k][-1] - s["time"][k][0]
+    assert m["speed_m_s"] == pytest.approx(dx / dt)
 
 
 @pytest.fixture(scope="module")

@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import json
 import math
-import os
 import time
 
 import numpy as np
@@ -41,7 +40,7 @@ def run_walk(seconds=20.0, controller="constant", overrides=None, config=None, c
     error = None
     from ..physics.backend import PhysicsError
 
-    for i in range(n):
+    for _ in range(n):
         k, beta = ctrl(w.observation())
         try:
             ok = w.step(k, beta, damper_tau=dp.tau_s)
@@ -128,8 +127,10 @@ def add_cli(sub):
     p.add_argument("--backend", choices=("lcp", "pybullet"), default="lcp",
                    help="physics backend: lcp (in-house, default) or pybullet (needs the pybullet extra; "
                         "~1 simulated s per wall s)")
-    p.add_argument("--config", default=None, help="walk YAML (default configs/gait/default.yaml)")
-    p.add_argument("--controller-config", default=None, help="controller YAML (configs/controllers/default.yaml)")
+    p.add_argument("--config", default=None,
+                   help="walk YAML (default: the package's prosthesis_env/configs/gait/default.yaml)")
+    p.add_argument("--controller-config", default=None,
+                   help="controller YAML (default: prosthesis_env/configs/controllers/default.yaml)")
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                    help="dotted override, e.g. biped.patient.mass_kg=95 or gait.v_target=1.0 (repeatable)")
     p.add_argument("--seed", type=int, default=None, help="perturb the start (±0.05 rad, ±5 %% speed) with this seed")

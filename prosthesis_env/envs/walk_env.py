@@ -14,8 +14,14 @@ from gymnasium import spaces
 
 from prosthesis_env.devices.mr_damper import MRDamperParams
 from prosthesis_env.gait.controller import S_CONTACT_L, S_CONTACT_R, S_NEVENTS, S_STANCE, S_T, S_VCOM
-from prosthesis_env.gait.metrics import (STUMP_WINDOW_S, GaitEvents, clean_events, gait_metrics, step_table,
-                                        symmetry_index)
+from prosthesis_env.gait.metrics import (
+    STUMP_WINDOW_S,
+    GaitEvents,
+    clean_events,
+    gait_metrics,
+    step_table,
+    symmetry_index,
+)
 from prosthesis_env.gait.walk_kernel import SIG
 from prosthesis_env.gait.walker import WalkConfig, Walker
 from prosthesis_env.model.biped import IDX

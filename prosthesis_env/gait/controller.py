@@ -56,7 +56,8 @@ PARAM_NAMES = (
     "preswing_thigh", "preswing_knee", "kp_preswing_knee",
     "speed_integral_gain", "speed_integral_limit",
     "hip_torque_limit", "knee_torque_limit", "ankle_torque_limit",
-    "prosthetic_hip_scale", "prosthetic_knee_scale", "prosthetic_ankle_scale", "gravity", "ankle_height",
+    "prosthetic_hip_scale", "prosthetic_knee_scale", "prosthetic_ankle_scale", "prosthetic_pushoff_scale",
+    "gravity", "ankle_height",
 )
 P = {name: i for i, name in enumerate(PARAM_NAMES)}
 NPARAM = len(PARAM_NAMES)
@@ -72,8 +73,8 @@ NPARAM = len(PARAM_NAMES)
  I_PRESWING_THIGH, I_PRESWING_KNEE, I_KP_PRESWING_KNEE,
  I_SPEED_INTEGRAL_GAIN, I_SPEED_INTEGRAL_LIMIT,
  I_HIP_TORQUE_LIMIT, I_KNEE_TORQUE_LIMIT, I_ANKLE_TORQUE_LIMIT,
- I_PROSTHETIC_HIP_SCALE, I_PROSTHETIC_KNEE_SCALE, I_PROSTHETIC_ANKLE_SCALE, I_GRAVITY,
- I_ANKLE_HEIGHT) = range(NPARAM)
+ I_PROSTHETIC_HIP_SCALE, I_PROSTHETIC_KNEE_SCALE, I_PROSTHETIC_ANKLE_SCALE, I_PROSTHETIC_PUSHOFF_SCALE,
+ I_GRAVITY, I_ANKLE_HEIGHT) = range(NPARAM)
 
 # ---- controller state slots ----------------------------------------------------------------
 # S_STANCE: the leg that holds the trunk (0 right, 1 left); S_T: time since its heel strike (in
@@ -267,7 +268,7 @@ def gait_control(p, cs, q, v, pos, ang, mass, com, com_x, com_vx, h, tau, K, B, 
         _pd_joint(wk, k_pre, oks * p[I_KP_PRESWING_KNEE], oks * p[I_KD_SWING_KNEE], knee_lim, q, v,
                   tau, K, B, qref, h, 0.0)
         # the unloading foot plantarflexes toward ``pushoff_ankle`` (heel rise to toe-off)
-        push = _push(p, com_x - pos[o_foot, 0], 10.0, v_err)
+        push = _push(p, com_x - pos[o_foot, 0], 10.0, v_err) * (p[I_PROSTHETIC_PUSHOFF_SCALE] if wa == ANK_R else 1.0)
         _pd_joint(wa, p[I_PUSHOFF_ANKLE], oas * p[I_KP_STANCE_ANKLE], oas * p[I_KD_STANCE_ANKLE], ankle_lim, q, v,
                   tau, K, B, qref, h, -push)
 
@@ -285,5 +286,7 @@ def gait_control(p, cs, q, v, pos, ang, mass, com, com_x, com_vx, h, tau, K, B, 
     _pd_joint(sk, p[I_STANCE_KNEE], sks * p[I_KP_STANCE_KNEE], sks * p[I_KD_STANCE_KNEE], knee_lim, q, v, tau, K, B,
               qref, h, 0.0)
     push = _push(p, com_x - pos[st_foot, 0], 10.0 if phase == PH_LOADING else phi, v_err)
+    if sa == ANK_R:
+        push *= p[I_PROSTHETIC_PUSHOFF_SCALE]  # a prosthetic ankle pushes off less than a sound one
     _pd_joint(sa, p[I_STANCE_ANKLE], sas * p[I_KP_STANCE_ANKLE], sas * p[I_KD_STANCE_ANKLE], ankle_lim, q, v, tau, K,
               B, qref, h, -push)

@@ -100,7 +100,7 @@ def clean_events(events: np.ndarray, min_swing_s: float = 0.1, min_stance_s: flo
                 merged[-1][2], merged[-1][3] = iv[2], iv[3]
             else:
                 merged.append(list(iv))
-        for k, iv in enumerate(merged):
+        for iv in merged:
             if iv[2] - iv[0] < min_stance_s:
                 scuffs += 1
                 continue

@@ -18,8 +18,24 @@ from ..physics.backend import PhysicsError
 from ..physics.lcp_backend import LcpBackend
 from ..physics.stepper import STATUS_NAMES
 from . import controller as gc
-from .controller import (NSTATE, PH_SINGLE, S_COMX, S_CONTACT_L, S_CONTACT_R, S_FELL, S_LIFT_A, S_LIFT_X,
-                         S_LIFT_Y, S_NEVENTS, S_PHASE, S_STANCE, S_STEP_X, S_T, S_TSW, S_VCOM)
+from .controller import (
+    NSTATE,
+    PH_SINGLE,
+    S_COMX,
+    S_CONTACT_L,
+    S_CONTACT_R,
+    S_FELL,
+    S_LIFT_A,
+    S_LIFT_X,
+    S_LIFT_Y,
+    S_NEVENTS,
+    S_PHASE,
+    S_STANCE,
+    S_STEP_X,
+    S_T,
+    S_TSW,
+    S_VCOM,
+)
 from .walk_kernel import NSIG, SIG, walk_kernel
 
 
@@ -73,6 +89,7 @@ class GaitParams:
     prosthetic_hip_scale: float = 1.0  # the prosthetic leg's swing hip gains, × (it is lighter)
     prosthetic_knee_scale: float = 1.0
     prosthetic_ankle_scale: float = 1.0
+    prosthetic_pushoff_scale: float = 1.0  # the prosthetic ankle's push-off torque, ×
 
     def __post_init__(self):
         for name in ("step_time", "swing_time", "hip_torque_limit", "knee_torque_limit", "ankle_torque_limit",
@@ -126,7 +143,7 @@ class WalkConfig:
             raise ConfigError("control_dt: must be a whole number of physics steps h")
 
     @classmethod
-    def load(cls, path=None, overrides=None) -> "WalkConfig":
+    def load(cls, path=None, overrides=None) -> WalkConfig:
         """Defaults, then the YAML file ``path`` (if given), then dotted ``overrides``."""
         return load_config(cls, path, overrides)
 

@@ -184,7 +184,8 @@ class PyBulletWalker(Walker):
             qref[:] = zn
             self.counts[0] += 1
             done += 1
-            if post_step(model, pos, ang, Jx, Jy, q, v, self.gp, self.cs, dev, h, pn, self._pt, self._filt, self._fstate,
+            if post_step(model, pos, ang, Jx, Jy, q, v, self.gp, self.cs, dev, h, pn, self._pt, self._filt,
+                         self._fstate,
                          self._sock, sig, s, self._events, tau, K, B, qref, self.socket_local, self.fall_height):
                 break
         bl.time = sim.time + done * h

@@ -1,9 +1,9 @@
 """The patient: a 10-coordinate planar biped with an above-knee prosthesis on the right side.
 
-Built from :class:`BipedConfig` (YAML ``configs/patient/default.yaml``, dotted overrides such as
+Built from :class:`BipedConfig` (YAML ``prosthesis_env/configs/patient/default.yaml``, dotted overrides such as
 ``patient.mass_kg=95``) into the one :class:`~prosthesis_env.model.multibody.MultibodyModel`.
 
-Generalized coordinates (MODEL.md §2, eq. 9); index = joint = body:
+Generalized coordinates (docs/model.md §2, eq. 9); index = joint = body:
 
 =====  ===========  =====================================================  ======
 index  name         meaning                                                unit
@@ -20,7 +20,7 @@ index  name         meaning                                                unit
 9      ankle_l      sound ankle, dorsiflexion +                            rad
 =====  ===========  =====================================================  ======
 
-Masses and lengths: Winter's anthropometric tables (MODEL.md §6) for the biological segments of a
+Masses and lengths: Winter's anthropometric tables (docs/model.md §6) for the biological segments of a
 ``mass_kg`` / ``height_m`` person; the right thigh is a residual limb (the stump, with the socket)
 of ``stump_length_fraction`` of the thigh, followed by the prosthesis: the spring–damper (q2), a
 light lower-thigh link, the prosthetic shank and foot at their own masses.  The prosthesis link
@@ -205,7 +205,7 @@ class BipedConfig:
         check_positive("gravity", self.gravity)
 
     @classmethod
-    def load(cls, path=None, overrides=None) -> "BipedConfig":
+    def load(cls, path=None, overrides=None) -> BipedConfig:
         """Defaults, then the YAML file ``path`` (if given), then dotted ``overrides``."""
         return load_config(cls, path, overrides)
 

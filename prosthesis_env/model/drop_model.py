@@ -14,7 +14,8 @@ design formulas of §3.4 (:mod:`prosthesis_env.devices.design`): ``k = m1 g / (0
 from __future__ import annotations
 
 import dataclasses
-from typing import Any, Mapping, Optional
+from collections.abc import Mapping
+from typing import Any, Optional
 
 from prosthesis_env.devices import design
 from prosthesis_env.model.config import (
@@ -152,7 +153,7 @@ class DropParams:
         return tuple(f.name for f in dataclasses.fields(cls))
 
     @classmethod
-    def from_overrides(cls, overrides: Mapping[str, Any] | None = None) -> "DropParams":
+    def from_overrides(cls, overrides: Mapping[str, Any] | None = None) -> DropParams:
         """The paper's defaults with ``{name: value}`` applied and validated.
 
         An unknown name raises :class:`ConfigError` listing the known ones; values are coerced

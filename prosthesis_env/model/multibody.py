@@ -155,7 +155,7 @@ class MultibodyModel:
                 return i
         raise KeyError(f"no body named {name!r}; bodies: {[b.name for b in self.bodies]}")
 
-    def arrays(self) -> "ModelArrays":
+    def arrays(self) -> ModelArrays:
         return ModelArrays.from_model(self)
 
 
@@ -200,7 +200,7 @@ class ModelArrays:
     restitution: float
 
     @classmethod
-    def from_model(cls, model: MultibodyModel) -> "ModelArrays":
+    def from_model(cls, model: MultibodyModel) -> ModelArrays:
         n = model.ndof
         axis = np.zeros((n, 2))
         for i, j in enumerate(model.joints):

@@ -1,6 +1,6 @@
 """The velocity–impulse LCP time-stepper (Stewart–Trinkle / Anitescu–Potra), compiled with numba.
 
-One step of size h (MODEL.md §3), with the impedance of every joint treated implicitly:
+One step of size h (docs/model.md §3), with the impedance of every joint treated implicitly:
 
     (A + h² K + h B) v⁺ = A v + h (τ − H + K (q_ref − q) + B v_ref) + Jnᵀ pn + D β
     q⁺ = q + h v⁺            (semi-implicit, default)   or   q + h v   (the paper's explicit form)
@@ -23,7 +23,8 @@ c vn⁺) as a regularised complementarity (ODE's CFM/ERP, MuJoCo's solref):
 
     0 ≤ pn ⟂ Jn v⁺ + pn / (h (h k + c)) + (h k / (h k + c)) φ/h ≥ 0        (φ ≤ 0; φ/h while φ > 0)
 
-and no restitution (the element's damping is its dissipation; docs/physics.md).  It is solved by Lemke (``physics.lemke``) with a
+and no restitution (the element's damping is its dissipation; docs/physics.md).  It is solved by
+Lemke (``physics.lemke``) with a
 verified answer and a regularised retry; if that fails, a box-friction projected Gauss–Seidel on
 the same contact problem is the fallback and the step's status says so.  A non-finite state ends
 the step with status ``NONFINITE``; nothing is silently clipped.
@@ -422,7 +423,7 @@ def step_n_kernel(mf, mi, wsf, wsi, q, v, tau, K, B, qref, vref, h, gap_tol, erp
     for c in range(pn_sum.shape[0]):
         pn_sum[c] = 0.0
         pt_sum[c] = 0.0
-    for s in range(nsteps):
+    for _s in range(nsteps):
         st, piv, rows, res = step_kernel(model, ws, q, v, tau, K, B, qref, vref, h, gap_tol, erp,
                                          explicit, max_pivots, lcp_tol, pn_out, pt_out, plim_out)
         if res > fstats[0]:
