@@ -51,7 +51,7 @@ SPACE = {
     "preswing_thigh": (-0.4, 0.4), "preswing_knee": (-1.2, -0.1), "kp_preswing_knee": (10.0, 500.0),
     "speed_integral_gain": (0.0, 0.1),
     "prosthetic_hip_scale": (0.4, 1.5), "prosthetic_knee_scale": (0.3, 2.0), "prosthetic_ankle_scale": (0.3, 2.0),
-    "prosthetic_pushoff_scale": (0.2, 1.5),
+    "prosthetic_pushoff_scale": (0.2, 1.5), "prosthetic_place_offset": (-0.15, 0.15),
 }
 BOUNDS = {"hip": 2.0, "knee": 1.5, "ankle": 2.5}
 

@@ -57,7 +57,7 @@ PARAM_NAMES = (
     "speed_integral_gain", "speed_integral_limit",
     "hip_torque_limit", "knee_torque_limit", "ankle_torque_limit",
     "prosthetic_hip_scale", "prosthetic_knee_scale", "prosthetic_ankle_scale", "prosthetic_pushoff_scale",
-    "gravity", "ankle_height",
+    "prosthetic_place_offset", "gravity", "ankle_height",
 )
 P = {name: i for i, name in enumerate(PARAM_NAMES)}
 NPARAM = len(PARAM_NAMES)
@@ -74,7 +74,7 @@ NPARAM = len(PARAM_NAMES)
  I_SPEED_INTEGRAL_GAIN, I_SPEED_INTEGRAL_LIMIT,
  I_HIP_TORQUE_LIMIT, I_KNEE_TORQUE_LIMIT, I_ANKLE_TORQUE_LIMIT,
  I_PROSTHETIC_HIP_SCALE, I_PROSTHETIC_KNEE_SCALE, I_PROSTHETIC_ANKLE_SCALE, I_PROSTHETIC_PUSHOFF_SCALE,
- I_GRAVITY, I_ANKLE_HEIGHT) = range(NPARAM)
+ I_PROSTHETIC_PLACE_OFFSET, I_GRAVITY, I_ANKLE_HEIGHT) = range(NPARAM)
 
 # ---- controller state slots ----------------------------------------------------------------
 # S_STANCE: the leg that holds the trunk (0 right, 1 left); S_T: time since its heel strike (in
@@ -218,8 +218,9 @@ def gait_control(p, cs, q, v, pos, ang, mass, com, com_x, com_vx, h, tau, K, B, 
         l2 = np.hypot(pos[o_foot, 0] - pos[o_shank, 0], pos[o_foot, 1] - pos[o_shank, 1])
         d = com_x - pos[st_foot, 0]
         # placement: a world angle of the swing leg at touchdown, with SIMBICON balance feedback
-        th_place = p[I_PLACE_ANGLE] + p[I_C_D] * d + p[I_C_V] * v_err + cs[S_VINT]
-        th_place = min(p[I_PLACE_ANGLE] + 0.2, max(p[I_PLACE_ANGLE] - 0.2, th_place))
+        th0 = p[I_PLACE_ANGLE] + (p[I_PROSTHETIC_PLACE_OFFSET] if wh == HIP_R else 0.0)
+        th_place = th0 + p[I_C_D] * d + p[I_C_V] * v_err + cs[S_VINT]
+        th_place = min(th0 + 0.2, max(th0 - 0.2, th_place))
         cs[S_TARGET_X] = th_place
         Tsw = p[I_SWING_TIME]
         land = p[I_LAND_PHASE]

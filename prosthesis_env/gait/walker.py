@@ -90,6 +90,7 @@ class GaitParams:
     prosthetic_knee_scale: float = 1.0
     prosthetic_ankle_scale: float = 1.0
     prosthetic_pushoff_scale: float = 1.0  # the prosthetic ankle's push-off torque, ×
+    prosthetic_place_offset: float = 0.0  # rad added to the prosthetic leg's placement angle
 
     def __post_init__(self):
         for name in ("step_time", "swing_time", "hip_torque_limit", "knee_torque_limit", "ankle_torque_limit",
