@@ -52,6 +52,7 @@ SPACE = {
     "speed_integral_gain": (0.0, 0.1),
     "prosthetic_hip_scale": (0.4, 1.5), "prosthetic_knee_scale": (0.3, 2.0), "prosthetic_ankle_scale": (0.3, 2.0),
     "prosthetic_pushoff_scale": (0.2, 1.5), "prosthetic_place_offset": (-0.15, 0.15),
+    "place_reach": (0.95, 0.999), "prosthetic_length_comp": (0.0, 1.5),
 }
 BOUNDS = {"hip": 2.0, "knee": 1.5, "ankle": 2.5}
 

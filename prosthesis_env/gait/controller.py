@@ -57,7 +57,8 @@ PARAM_NAMES = (
     "speed_integral_gain", "speed_integral_limit",
     "hip_torque_limit", "knee_torque_limit", "ankle_torque_limit",
     "prosthetic_hip_scale", "prosthetic_knee_scale", "prosthetic_ankle_scale", "prosthetic_pushoff_scale",
-    "prosthetic_place_offset", "gravity", "ankle_height",
+    "prosthetic_place_offset", "place_com", "place_reach", "prosthetic_length_comp", "gravity", "ankle_height", "leg_length",
+    "spring_nominal",
 )
 P = {name: i for i, name in enumerate(PARAM_NAMES)}
 NPARAM = len(PARAM_NAMES)
@@ -74,7 +75,8 @@ NPARAM = len(PARAM_NAMES)
  I_SPEED_INTEGRAL_GAIN, I_SPEED_INTEGRAL_LIMIT,
  I_HIP_TORQUE_LIMIT, I_KNEE_TORQUE_LIMIT, I_ANKLE_TORQUE_LIMIT,
  I_PROSTHETIC_HIP_SCALE, I_PROSTHETIC_KNEE_SCALE, I_PROSTHETIC_ANKLE_SCALE, I_PROSTHETIC_PUSHOFF_SCALE,
- I_PROSTHETIC_PLACE_OFFSET, I_GRAVITY, I_ANKLE_HEIGHT) = range(NPARAM)
+ I_PROSTHETIC_PLACE_OFFSET, I_PLACE_COM, I_PLACE_REACH, I_PROSTHETIC_LENGTH_COMP, I_GRAVITY, I_ANKLE_HEIGHT, I_LEG_LENGTH,
+ I_SPRING_NOMINAL) = range(NPARAM)
 
 # ---- controller state slots ----------------------------------------------------------------
 # S_STANCE: the leg that holds the trunk (0 right, 1 left); S_T: time since its heel strike (in
@@ -225,8 +227,14 @@ def gait_control(p, cs, q, v, pos, ang, mass, com, com_x, com_vx, h, tau, K, B, 
         Tsw = p[I_SWING_TIME]
         land = p[I_LAND_PHASE]
         s_sw = cs[S_TSW] / Tsw
-        th_leg = cs[S_LIFT_X] + (th_place - cs[S_LIFT_X]) * _smooth(s_sw / land)
+        sig = _smooth(s_sw / land)
+        th_leg = cs[S_LIFT_X] + (th_place - cs[S_LIFT_X]) * sig
         ground = p[I_ANKLE_HEIGHT]
+        if wh == HIP_R:
+            # the prosthetic leg swings with its spring at rest length, longer than the loaded leg it
+            # will stand on: aim its ankle higher by that extension (× prosthetic_length_comp), so it
+            # touches down in the geometry of a sound leg, not earlier and further ahead
+            ground += p[I_PROSTHETIC_LENGTH_COMP] * (q[PYL] - p[I_SPRING_NOMINAL]) * np.cos(th_o)
         clear = p[I_SWING_CLEARANCE]
         s_pk = p[I_SWING_PEAK] * land
         if s_sw < land:
@@ -241,7 +249,23 @@ def gait_control(p, cs, q, v, pos, ang, mass, com, com_x, com_vx, h, tau, K, B, 
             # then on down at the bump's final speed (continuous in position and speed): the leg
             # reaches for the ground instead of stepping its target
             ay_d = ground - 0.5 * np.pi * clear / ((land - s_pk) * Tsw) * (cs[S_TSW] - land * Tsw)
-        ax_d = hx + (hy - ay_d) * np.tan(th_leg)
+        if p[I_PLACE_COM] > 0.0:
+            # placement as a point on the ground: the ankle lands leg_length·sin(th_place) ahead of
+            # the centre of mass, whatever this leg's length now (the prosthetic leg is longer in
+            # swing, its spring at rest length); the path blends from the toe-off leg angle to it and
+            # then reaches straight down
+            ax_d = hx + (1.0 - sig) * (hy - ay_d) * np.tan(cs[S_LIFT_X]) + sig * (
+                com_x + p[I_LEG_LENGTH] * np.sin(th_place) - hx)
+            # a reachable target: while the hip is too high for the leg (of its length now) to
+            # reach the ground there, the ankle waits above that point with the knee a little
+            # flexed (place_reach of the leg's length) instead of the knee snapping straight and
+            # flinging the foot past it; the hip's descent then brings the foot down
+            dx = ax_d - hx
+            reach = p[I_PLACE_REACH] * (l1 + l2)
+            if dx * dx + (hy - ay_d) ** 2 > reach * reach and abs(dx) < reach:
+                ay_d = hy - np.sqrt(reach * reach - dx * dx)
+        else:
+            ax_d = hx + (hy - ay_d) * np.tan(th_leg)
         th_d, knee_d = leg_ik(hx, hy, ax_d, ay_d, l1, l2)
         gh, gk = _leg_gravity(p, pos, ang, mass, com, o_thigh, o_thigh, o_foot, o_shank, p[I_GRAVITY])
         tau_o = ohs * (p[I_KP_SWING_HIP] * (th_d - th_o) - p[I_KD_SWING_HIP] * w_o) + gh

@@ -91,6 +91,12 @@ class GaitParams:
     prosthetic_ankle_scale: float = 1.0
     prosthetic_pushoff_scale: float = 1.0  # the prosthetic ankle's push-off torque, ×
     prosthetic_place_offset: float = 0.0  # rad added to the prosthetic leg's placement angle
+    # 0: the placement target is the swing leg's world angle at touchdown; 1: a point on the ground
+    # leg_length·sin(angle) ahead of the centre of mass (the same for both legs, whatever their length)
+    place_com: float = 0.0
+    prosthetic_length_comp: float = 0.0  # × the spring's extension above its nominal length, added to the
+    # prosthetic swing ankle's touchdown height (1: plan the touchdown as for a leg of the stance length)
+    place_reach: float = 0.99  # place_com: the swing leg's hip–ankle reach, fraction of its length
 
     def __post_init__(self):
         for name in ("step_time", "swing_time", "hip_torque_limit", "knee_torque_limit", "ankle_torque_limit",
@@ -107,15 +113,18 @@ class GaitParams:
             raise ConfigError(f"handover_fraction: must be in (0, 1], got {self.handover_fraction!r}")
 
     def vector(self, mass_kg: float, height_m: float, gravity: float = 9.81,
-               ankle_height_m: float | None = None) -> np.ndarray:
+               ankle_height_m: float | None = None, leg_length_m: float | None = None,
+               spring_nominal_m: float = 0.12) -> np.ndarray:
         """The packed parameters for this patient; ``ankle_height_m``: the ankle's height above the
         ground with the foot flat (default: Winter's 0.039 × height)."""
         scale = (mass_kg / 75.0) * (height_m / 1.75) ** 2
         vec = np.zeros(gc.NPARAM)
         vec[gc.I_GRAVITY] = gravity
         vec[gc.I_ANKLE_HEIGHT] = 0.039 * height_m if ankle_height_m is None else ankle_height_m
+        vec[gc.I_LEG_LENGTH] = 0.491 * height_m if leg_length_m is None else leg_length_m
+        vec[gc.I_SPRING_NOMINAL] = spring_nominal_m
         for name, idx in gc.P.items():
-            if name in ("gravity", "ankle_height"):
+            if name in ("gravity", "ankle_height", "leg_length", "spring_nominal"):
                 continue
             val = getattr(self, name)
             if name.startswith(("kp_", "kd_")) or name in ("pushoff_torque", "pushoff_speed_gain"):
@@ -166,7 +175,8 @@ class Walker:
         self.h = cfg.h
         self.substeps = int(round(cfg.control_dt / cfg.h))
         P = cfg.biped.patient
-        self.gp = cfg.gait.vector(P.mass_kg, P.height_m, cfg.biped.gravity, self.model.meta["foot_height_m"])
+        self.gp = cfg.gait.vector(P.mass_kg, P.height_m, cfg.biped.gravity, self.model.meta["foot_height_m"],
+                                  self.model.meta["leg_length_m"], self.model.meta["q2_nominal_m"])
         self.cs = np.zeros(NSTATE)
         self.record = record
         nrec = int(round(max_seconds / cfg.h)) + 1 if record else self.substeps
