@@ -86,7 +86,7 @@ def cycle_penalty(c: dict) -> float:
         pen += 3 * _band(c[f"touchdowns_per_stride_{sd}"], 1, 1, 0.1)
     pen += _band(c["corr_hip_l"], 0.9, 1, 0.03) + _band(c["corr_knee_l"], 0.88, 1, 0.03)
     pen += _band(c["corr_ankle_l"], 0.7, 1, 0.05)
-    pen += _band(c["knee_stance_flexion_deg_l"], 10, 25, 2) + _band(c["ankle_toe_off_deg_l"], -30, -8, 2)
+    pen += _band(c["knee_stance_flexion_deg_l"], 10, 25, 2) + 3 * _band(c["ankle_toe_off_deg_l"], -30, -8, 2)
     return pen
 
 

@@ -253,16 +253,16 @@ def _strict(text):
 def test_cli_walk_json_is_strict_and_series_is_written(tmp_path):
     csv = tmp_path / "s.csv"
     cmd = [sys.executable, "-c", "import sys; from prosthesis_env.cli import main; sys.exit(main())",
-           "walk", "--seconds", "1", "--json", "--series", str(csv)]
+           "walk", "--seconds", "0.3", "--json", "--series", str(csv)]
     res = subprocess.run(cmd, capture_output=True, text=True, timeout=300, cwd=REPO)
     assert res.returncode == 0, res.stdout + res.stderr
     out = _strict(res.stdout)
-    assert out["stance_pct_r"] is None  # 1 s: no complete stride after the warm-up, so null
-    assert out["series_rows"] == 1000
+    assert out["stance_pct_r"] is None  # 0.3 s: shorter than any stride, so no complete one: null
+    assert out["series_rows"] == 300
     assert "NaN" not in res.stdout and "Infinity" not in res.stdout
     with open(csv) as fh:
         assert fh.readline().strip().split(",")[: len(SERIES_COLUMNS)] == list(SERIES_COLUMNS)
-        assert sum(1 for _ in fh) == 1000
+        assert sum(1 for _ in fh) == 300
     from prosthesis_env.commands.walk import strict_json
 
     assert _strict(json.dumps(strict_json({"a": float("nan"), "b": [np.float64("inf"), 1.5], "c": np.int64(2)}),

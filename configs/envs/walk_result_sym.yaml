@@ -1,7 +1,7 @@
 # The "real result" run, second try (asymmetry weighted 8x more): PPO on ProsthesisWalk-v0 commanding the MR damper's damping AND the spring's
 # stiffness, rewarded against stump deceleration above 1 g and against gait asymmetry, 20-s walks.
 #
-#   prosthesis train --config configs/envs/walk_result.yaml --out runs/walk_result_sym
+#   prosthesis train --config configs/envs/walk_result_sym.yaml --out runs/walk_result_sym
 #   prosthesis evaluate runs/walk_result_sym --controller constant --controller fsm --episodes 20
 #
 # Budget: about 30 minutes of wall time on this 2-core machine (see README, "The real result").

@@ -3,10 +3,16 @@
 One leg *holds the trunk* (``S_STANCE``); a step runs through three phases (docs/walking.md):
 
 * **single support** (``PH_SINGLE``): the other leg swings.  Its ankle follows a planned path from
-  its toe-off point to a placement target — a world angle of the leg at touchdown, ``place_angle`` +
-  ``c_d``·d + ``c_v``·(v − v_target) (SIMBICON's balance feedback) — rising by ``swing_clearance``
-  and reaching the ground height at ``land_phase`` of ``swing_time``, then reaching on down at the
-  same speed (continuous targets: no step in the plan).  Hip and knee targets come from the leg's
+  its toe-off point to a placement target — a world angle of the leg at touchdown, θ = ``place_angle``
+  + ``c_d``·d + ``c_v``·(v − v_target) (SIMBICON's balance feedback); with ``place_com`` the target
+  is the point ``leg_length``·sin θ ahead of the centre of mass, the same for both legs whatever
+  their length now (the prosthetic leg is longer in swing, its spring at rest) — rising by
+  ``swing_clearance`` and reaching the ground height at ``land_phase`` of ``swing_time``, then
+  reaching on down at the same speed (continuous targets: no step in the plan).  While the hip is
+  too high for the leg to reach the target, the ankle waits above it at ``place_reach`` of the
+  leg's length (the knee does not snap straight and fling the foot past it); the prosthetic
+  swing ankle aims higher by ``prosthetic_length_comp`` × its spring's extension above nominal, so
+  it lands in the geometry of a loaded leg.  Hip and knee targets come from the leg's
   inverse kinematics (the prosthetic thigh's length includes the spring's current length), tracked by
   PD loops with the swing leg's gravity compensated; the swing hip tracks a *world* thigh angle.  The
   swing ankle returns from its toe-off angle to near neutral (``swing_ankle``).
@@ -57,8 +63,8 @@ PARAM_NAMES = (
     "speed_integral_gain", "speed_integral_limit",
     "hip_torque_limit", "knee_torque_limit", "ankle_torque_limit",
     "prosthetic_hip_scale", "prosthetic_knee_scale", "prosthetic_ankle_scale", "prosthetic_pushoff_scale",
-    "prosthetic_place_offset", "place_com", "place_reach", "prosthetic_length_comp", "gravity", "ankle_height", "leg_length",
-    "spring_nominal",
+    "prosthetic_place_offset", "place_com", "place_reach", "prosthetic_length_comp",
+    "gravity", "ankle_height", "leg_length", "spring_nominal",
 )
 P = {name: i for i, name in enumerate(PARAM_NAMES)}
 NPARAM = len(PARAM_NAMES)
@@ -75,8 +81,8 @@ NPARAM = len(PARAM_NAMES)
  I_SPEED_INTEGRAL_GAIN, I_SPEED_INTEGRAL_LIMIT,
  I_HIP_TORQUE_LIMIT, I_KNEE_TORQUE_LIMIT, I_ANKLE_TORQUE_LIMIT,
  I_PROSTHETIC_HIP_SCALE, I_PROSTHETIC_KNEE_SCALE, I_PROSTHETIC_ANKLE_SCALE, I_PROSTHETIC_PUSHOFF_SCALE,
- I_PROSTHETIC_PLACE_OFFSET, I_PLACE_COM, I_PLACE_REACH, I_PROSTHETIC_LENGTH_COMP, I_GRAVITY, I_ANKLE_HEIGHT, I_LEG_LENGTH,
- I_SPRING_NOMINAL) = range(NPARAM)
+ I_PROSTHETIC_PLACE_OFFSET, I_PLACE_COM, I_PLACE_REACH, I_PROSTHETIC_LENGTH_COMP,
+ I_GRAVITY, I_ANKLE_HEIGHT, I_LEG_LENGTH, I_SPRING_NOMINAL) = range(NPARAM)
 
 # ---- controller state slots ----------------------------------------------------------------
 # S_STANCE: the leg that holds the trunk (0 right, 1 left); S_T: time since its heel strike (in

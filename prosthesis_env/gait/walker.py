@@ -224,7 +224,9 @@ class Walker:
         q[IDX["ankle_l"]] = -(q[IDX["pelvis"]] + q[IDX["hip_l"]] + q[IDX["knee_l"]])
         q[IDX["hip_r"]] = 0.25 - g.trunk_target
         q[IDX["knee_r"]] = -1.0
-        q[IDX["ankle_r"]] = 0.1 - (q[IDX["pelvis"]] + q[IDX["hip_r"]] + q[IDX["knee_r"]])  # toes up, clear
+        # toes up (clear of the ground), inside the ankle's range
+        q[IDX["ankle_r"]] = min(0.1 - (q[IDX["pelvis"]] + q[IDX["hip_r"]] + q[IDX["knee_r"]]),
+                                cfg.biped.limits.ankle_max - 0.05)
         q[IDX["pylon"]] = self.rest
         speed = cfg.start_speed
         if rng is not None:

@@ -1,48 +1,55 @@
 # Gait controller parameters (prosthesis_env/gait/walker.py GaitParams), found by
-# scripts/tune_gait.py (random local search scored on the gait cycle; see docs/walking.md).
+# scripts/tune_gait.py --scenarios default,small,large --perturbed 1 --seconds 14 (a local search scored on
+# speed, cadence, step length, asymmetry, torques and, on the default patient, the gait-cycle figures of
+# docs/walking.md), started from a search on the default patient alone.
 gait:
   v_target: 1.2
-  step_time: 0.45482
-  swing_time: 0.44578
-  min_swing_fraction: 0.85911
-  trunk_target: -0.08193
-  kp_trunk: 1085.51077
-  kd_trunk: 150.40617
-  place_angle: 0.33767
+  step_time: 0.61984
+  swing_time: 0.44371
+  min_swing_fraction: 0.85857
+  trunk_target: -0.06726
+  kp_trunk: 1124.77124
+  kd_trunk: 118.91558
+  place_angle: 0.34607
   c_d: 0.0
-  c_v: 0.00394
-  swing_clearance: 0.2
-  swing_peak: 0.15
-  land_phase: 0.65662
-  pushoff_distance: 0.17689
-  kp_swing_hip: 807.38633
-  kd_swing_hip: 27.51313
-  kp_swing_knee: 314.64219
-  kd_swing_knee: 6.8862
-  swing_ankle: 0.04952
-  pushoff_ankle: -0.10838
-  kp_swing_ankle: 142.91546
-  kd_swing_ankle: 17.17476
-  stance_knee: -0.12203
+  c_v: 0.0898
+  swing_clearance: 0.18801
+  swing_peak: 0.15843
+  land_phase: 0.78729
+  pushoff_distance: 0.17877
+  kp_swing_hip: 945.52859
+  kd_swing_hip: 21.02668
+  kp_swing_knee: 134.24558
+  kd_swing_knee: 6.73155
+  swing_ankle: 0.10755
+  pushoff_ankle: -0.00613
+  kp_swing_ankle: 185.70912
+  kd_swing_ankle: 15.29988
+  stance_knee: -0.11649
   kp_stance_knee: 150.0
-  kd_stance_knee: 146.73352
-  stance_ankle: -0.05665
-  kp_stance_ankle: 428.96816
-  kd_stance_ankle: 21.14074
-  pushoff_torque: 80.2023
-  pushoff_phase: 0.36579
-  speed_gain: 185.05099
-  handover_fraction: 0.59758
-  max_loading_time: 0.16597
-  max_preswing_time: 0.07194
-  preswing_thigh: 0.00507
-  preswing_knee: -0.72456
-  kp_preswing_knee: 258.03761
-  speed_integral_gain: 0.01271
+  kd_stance_knee: 145.72536
+  stance_ankle: -0.01493
+  kp_stance_ankle: 390.17487
+  kd_stance_ankle: 34.33915
+  pushoff_torque: 80.08489
+  pushoff_phase: 0.44838
+  speed_gain: 210.68683
+  handover_fraction: 0.36072
+  max_loading_time: 0.17621
+  max_preswing_time: 0.13063
+  preswing_thigh: -0.04703
+  preswing_knee: -0.63831
+  kp_preswing_knee: 500.0
+  speed_integral_gain: 0.02132
   speed_integral_limit: 0.2
   hip_torque_limit: 2.0
   knee_torque_limit: 1.5
   ankle_torque_limit: 2.5
-  prosthetic_hip_scale: 1.00078
-  prosthetic_knee_scale: 1.01048
-  prosthetic_ankle_scale: 0.90869
+  prosthetic_hip_scale: 0.97428
+  prosthetic_knee_scale: 1.98935
+  prosthetic_ankle_scale: 0.3
+  prosthetic_pushoff_scale: 1.13289
+  prosthetic_place_offset: -0.00742
+  place_com: 1.0
+  prosthetic_length_comp: 1.5
+  place_reach: 0.98375
