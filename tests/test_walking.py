@@ -210,3 +210,11 @@ def test_damper_lag_follows_first_order():
     assert beta == pytest.approx(expected, rel=1e-9)
     with pytest.raises(ValueError, match="finite"):
         w.step(k=None, beta=float("nan"))
+
+
+def test_walk_takes_the_patient_override_paths_of_every_command():
+    a = WalkConfig.load(None, {"patient.mass_kg": 90.0, "contact.mu": 0.6, "gait.v_target": 1.1})
+    b = WalkConfig.load(None, {"biped.patient.mass_kg": 90.0, "biped.contact.mu": 0.6, "gait.v_target": 1.1})
+    assert a == b and a.biped.patient.mass_kg == 90.0 and a.biped.contact.mu == 0.6
+    with pytest.raises(Exception, match="nonsense"):
+        WalkConfig.load(None, {"patient.nonsense": 1.0})

@@ -1,5 +1,5 @@
-# Run config for `prosthesis train` on the walking env (placeholder: the walk env's engineer
-# fills env_kwargs and the budget once ProsthesisWalk-v0 is registered).
+# Run config for `prosthesis train` on the walking env with its registered defaults (the result
+# configs walk_result_*.yaml set the reward weights of the README's result).
 #
 #   prosthesis train --config configs/envs/walk.yaml --out runs/walk
 #   prosthesis evaluate runs/walk --controller constant --controller fsm

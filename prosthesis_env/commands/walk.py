@@ -132,7 +132,8 @@ def add_cli(sub):
     p.add_argument("--controller-config", default=None,
                    help="controller YAML (default: prosthesis_env/configs/controllers/default.yaml)")
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
-                   help="dotted override, e.g. biped.patient.mass_kg=95 or gait.v_target=1.0 (repeatable)")
+                   help="dotted override, e.g. patient.mass_kg=95 (= biped.patient.mass_kg) or gait.v_target=1.0 "
+                        "(repeatable)")
     p.add_argument("--seed", type=int, default=None, help="perturb the start (±0.05 rad, ±5 %% speed) with this seed")
     p.add_argument("--plot", default=None, metavar="FILE.png", help="write the Figure 7-8 analogues")
     p.add_argument("--series", default=None, metavar="FILE.csv",

@@ -154,7 +154,12 @@ class WalkConfig:
 
     @classmethod
     def load(cls, path=None, overrides=None) -> WalkConfig:
-        """Defaults, then the YAML file ``path`` (if given), then dotted ``overrides``."""
+        """Defaults, then the YAML file ``path`` (if given), then dotted ``overrides``.
+
+        Patient-model paths may be given as every other command takes them (``patient.mass_kg``,
+        ``contact.mu``, ...): they mean ``biped.patient.mass_kg`` and so on."""
+        biped = {f.name for f in fields(BipedConfig)}
+        overrides = {(f"biped.{k}" if k.split(".")[0] in biped else k): v for k, v in (overrides or {}).items()}
         return load_config(cls, path, overrides)
 
 
