@@ -42,6 +42,7 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from prosthesis_env.model.drop_model import DropParams
+from prosthesis_env.signals import STUMP_ACCEL_FILTER_HZ, LowPass2
 
 __all__ = [
     "FLIGHT",
@@ -496,71 +497,6 @@ def _sample(p: DropParams, model: _Model, segments, events, grid_dt: float) -> D
 
 
 # --- the LCP time-stepping method -------------------------------------------------------------
-
-#: Hz. Cut-off of the accelerometer filter applied to the stump acceleration of time-stepped runs.
-STUMP_ACCEL_FILTER_HZ = 30.0
-
-
-class LowPass2:
-    """Causal 2nd-order Butterworth low-pass filter of a signal sampled every ``dt`` seconds.
-
-    The digital filter is the bilinear transform of the analogue Butterworth prototype with the
-    cut-off pre-warped, i.e. the same coefficients as ``scipy.signal.butter(2, cutoff_hz,
-    fs=1/dt)``; it runs as one biquad in transposed direct form II, one sample at a time
-    (:meth:`__call__`) or over an array (:meth:`filter`).  Unit gain at DC, -3 dB at the cut-off,
-    about ``√2 / (2π f_c)`` (7.5 ms at 30 Hz) of group delay at low frequency.
-
-    Plain floats only: copies and pickles exactly.
-
-    Parameters
-    ----------
-    cutoff_hz : float
-        Hz, > 0 and below the Nyquist frequency ``1 / (2 dt)``.
-    dt : float
-        s, the sampling interval, > 0.
-    """
-
-    def __init__(self, cutoff_hz: float, dt: float):
-        if not (math.isfinite(dt) and dt > 0.0):
-            raise ValueError(f"dt: sampling interval must be finite and > 0 s, got {dt!r}")
-        nyquist = 0.5 / dt
-        if not (math.isfinite(cutoff_hz) and 0.0 < cutoff_hz < nyquist):
-            raise ValueError(
-                f"cutoff_hz: must be in (0, {nyquist:g}) Hz (the Nyquist frequency of dt = {dt:g} s), "
-                f"got {cutoff_hz!r}"
-            )
-        self.cutoff_hz, self.dt = float(cutoff_hz), float(dt)
-        w = math.tan(math.pi * cutoff_hz * dt)
-        norm = 1.0 / (1.0 + math.sqrt(2.0) * w + w * w)
-        self.b0 = w * w * norm
-        self.b1 = 2.0 * self.b0
-        self.b2 = self.b0
-        self.a1 = 2.0 * (w * w - 1.0) * norm
-        self.a2 = (1.0 - math.sqrt(2.0) * w + w * w) * norm
-        self.reset(0.0)
-
-    def reset(self, x0: float = 0.0) -> None:
-        """Put the filter in its steady state for a constant input ``x0`` (output ``x0``)."""
-        x0 = float(x0)
-        self._z2 = (self.b2 - self.a2) * x0
-        self._z1 = (1.0 - self.b0) * x0
-        self.y = x0
-
-    def __call__(self, x: float) -> float:
-        """Feed one sample; returns the filtered value (also kept as :attr:`y`)."""
-        x = float(x)
-        y = self.b0 * x + self._z1
-        self._z1 = self.b1 * x - self.a1 * y + self._z2
-        self._z2 = self.b2 * x - self.a2 * y
-        self.y = y
-        return y
-
-    def filter(self, xs, x0: float | None = None) -> np.ndarray:
-        """Filter an array from the steady state of ``x0`` (default: its first sample)."""
-        xs = np.asarray(xs, dtype=float)
-        self.reset(xs[0] if x0 is None and xs.size else (x0 or 0.0))
-        return np.array([self(x) for x in xs])
-
 
 @dataclasses.dataclass
 class LcpDropResult(DropResult):

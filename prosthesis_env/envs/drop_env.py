@@ -12,11 +12,11 @@ from gymnasium import spaces
 
 from prosthesis_env.devices import design
 from prosthesis_env.devices.mr_damper import MRDamper, MRDamperParams
-from prosthesis_env.drop import STUMP_ACCEL_FILTER_HZ, LowPass2
 from prosthesis_env.model.drop_model import DropParams
 from prosthesis_env.model.drop_multibody import PYLON, drop_multibody
 from prosthesis_env.physics.backend import PhysicsError
 from prosthesis_env.physics.lcp_backend import LcpBackend
+from prosthesis_env.signals import STUMP_ACCEL_FILTER_HZ, LowPass2
 
 from .checks import check_action, finite, nonnegative, numpy_info, positive, to_unit, value_range
 
@@ -72,7 +72,7 @@ class ProsthesisDropEnv(gym.Env):
 
     The stump's acceleration is measured like an accelerometer: the one-step velocity difference
     (an impulse divided by h at an impact) through a causal 2nd-order Butterworth low-pass at
-    ``accel_filter_hz`` (30 Hz; :class:`~prosthesis_env.drop.LowPass2`), run every sub-step.
+    ``accel_filter_hz`` (30 Hz; :class:`~prosthesis_env.signals.LowPass2`), run every sub-step.
 
     ## Action Space
 

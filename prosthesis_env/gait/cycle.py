@@ -40,6 +40,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..signals import zero_phase_lowpass
 from . import normative
 
 CONTACT_THRESHOLD_N = 20.0
@@ -83,15 +84,6 @@ def _intervals(c: np.ndarray):
     """(start, end) sample indices of the True runs, end exclusive."""
     e = np.flatnonzero(np.diff(np.concatenate(([0], c.astype(np.int8), [0]))))
     return list(zip(e[0::2], e[1::2]))
-
-
-def _lowpass(x, h, fc):
-    from scipy.signal import butter, filtfilt
-
-    if len(x) < 16 or fc >= 0.5 / h:
-        return np.asarray(x, float)
-    b, a = butter(2, fc, fs=1.0 / h)
-    return filtfilt(b, a, x)
 
 
 def _crossing(t, f, level):
@@ -150,7 +142,7 @@ def gait_cycle(signals: dict, body_weight_n: float, h: float | None = None, t_st
         t_end = float(t[-1]) if len(t) else 0.0
     bw = float(body_weight_n)
     raw = {s: np.asarray(signals[f"grf_y_{s}"], float) for s in SIDES}
-    filt = {s: _lowpass(raw[s], h, GRF_FILTER_HZ) for s in SIDES}
+    filt = {s: zero_phase_lowpass(raw[s], h, GRF_FILTER_HZ) for s in SIDES}
     con = {s: contact(raw[s], h) for s in SIDES}
     rawc = {s: raw[s] > CONTACT_THRESHOLD_N for s in SIDES}
     both = con["r"] & con["l"]

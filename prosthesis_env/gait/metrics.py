@@ -37,18 +37,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..signals import STUMP_ACCEL_FILTER_HZ, zero_phase_lowpass
+
 G = 9.81
 #: s: the loading window after a prosthetic heel strike in which the stump deceleration is measured
 STUMP_WINDOW_S = 0.2
-
-
-def _lowpass(x, dt, fc=30.0):
-    from scipy.signal import butter, filtfilt
-
-    if len(x) < 16:
-        return x
-    b, a = butter(2, fc, fs=1.0 / dt)
-    return filtfilt(b, a, x)
 
 
 def _moving_average(x, dt, window_s=0.02):
@@ -194,7 +187,7 @@ def gait_metrics(signals: dict, events: np.ndarray, mass_kg: float, t_start: flo
         peaks_vy.append(signals["acc_vertical"][k].max() / G)
         f = signals["socket_force"][k]
         peaks_f.append(f.max())
-        rates.append(np.max(np.diff(_lowpass(f, dt))) / dt)
+        rates.append(np.max(np.diff(zero_phase_lowpass(f, dt, STUMP_ACCEL_FILTER_HZ))) / dt)
     out["strides"] = len(peaks_ax)
     if peaks_ax:
         out["peak_stump_decel_g_mean"] = float(np.mean(peaks_win))

@@ -17,6 +17,7 @@ from ..model.config import ConfigError, check_positive, load_config
 from ..physics.backend import PhysicsError
 from ..physics.lcp_backend import LcpBackend
 from ..physics.stepper import STATUS_NAMES
+from ..signals import STUMP_ACCEL_FILTER_HZ, LowPass2
 from . import controller as gc
 from .controller import (
     NSTATE,
@@ -189,10 +190,7 @@ class Walker:
         self._scratch_sig = np.zeros((self.substeps, NSIG))
         self._events = np.zeros((4 * int(max_seconds * 4) + 64, 4))
         self._nrec = 0
-        from scipy.signal import butter
-
-        b, a = butter(2, 30.0, fs=1.0 / cfg.h)
-        self._filt = np.array([b[0], b[1], b[2], a[1], a[2]])
+        self._filt = LowPass2(STUMP_ACCEL_FILTER_HZ, cfg.h).coefficients()  # the socket accelerometer
         self._fstate = np.zeros((2, 2))
         self._sock = np.zeros(4)
         n, nv = self.model.ndof, len(self.model.vertices)
