@@ -23,8 +23,9 @@ choice (soft, for a smooth stump) and well above it (overdamped, stops the stump
 paper's β at action ≈ -1/3.  ``MRDamperParams.for_load`` sizes the same rule for another load.
 τ = 15 ms is the middle of the 10–20 ms of real devices.
 
-numpy only; the pure functions (:func:`action_to_value`, :func:`first_order_lag`,
-:func:`rate_limit`, :func:`damper_force`) work on floats or arrays and can be used anywhere.
+The pure functions (:func:`action_to_value`, :func:`rate_limit`, :func:`damper_force`) work on
+floats or arrays and can be used anywhere; :func:`first_order_lag` is compiled (numba, scalars) so
+that the walking loop's sub-steps run the device's own lag.
 """
 
 from __future__ import annotations
@@ -34,6 +35,7 @@ import math
 from typing import Optional
 
 import numpy as np
+from numba import njit
 
 from prosthesis_env.devices import design
 
@@ -65,10 +67,13 @@ def action_to_value(action, lo, hi):
     return lo + 0.5 * (a + 1.0) * (hi - lo)
 
 
+@njit(cache=True)
 def first_order_lag(value, target, dt, tau):
-    """Exact step of ``tau x' = target - x`` over ``dt`` with ``target`` held: ``tau = 0`` jumps."""
+    """Exact step of ``tau x' = target - x`` over ``dt`` with ``target`` held: ``tau = 0`` jumps.
+
+    Compiled (scalars), so the walking loop's sub-steps run this same function."""
     if tau <= 0.0:
-        return target + 0.0 * value
+        return target
     return target + (value - target) * math.exp(-dt / tau)
 
 

@@ -17,6 +17,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from ..devices.mr_damper import first_order_lag
 from ..physics.dynamics import com_position, forward_kinematics, point_jacobian, point_world
 from ..physics.stepper import FAILED, model_views, step_kernel, ws_views
 from .controller import (
@@ -116,11 +117,8 @@ def pre_step(model, pos, ang, q, v, gp, cs, dev, h, first, tau, K, B, qref):
         tau[j] = 0.0
         K[j] = 0.0
         B[j] = 0.0
-    # the prosthesis device: lagged damping, rate-limited stiffness
-    if dev[5] > 0.0:
-        dev[2] = dev[3] + (dev[2] - dev[3]) * np.exp(-h / dev[5])
-    else:
-        dev[2] = dev[3]
+    # the prosthesis device: lagged damping (the MR damper model's own lag), rate-limited stiffness
+    dev[2] = first_order_lag(dev[2], dev[3], h, dev[5])
     dk = dev[1] - dev[0]
     if abs(dk) > dev[6] * h:
         dk = dev[6] * h if dk > 0.0 else -dev[6] * h
