@@ -35,7 +35,7 @@ from typing import Any, Optional
 
 import numpy as np
 
-from prosthesis_env.envs.checks import to_unit
+from prosthesis_env.devices.mr_damper import value_to_action
 from prosthesis_env.model.config import ConfigError, apply_mapping, load_yaml
 
 __all__ = [
@@ -142,7 +142,7 @@ class ConstantActionPolicy:
 
 def _to_action(value: float, lo: float, hi: float) -> float:
     """Inverse of the env's linear map -1 -> lo, +1 -> hi, clipped to [-1, 1]."""
-    return float(np.clip(to_unit(value, lo, hi), -1.0, 1.0))
+    return float(np.clip(value_to_action(value, lo, hi), -1.0, 1.0))
 
 
 def paper_action(env, k_factor: float = 1.0, beta_factor: float = 1.0) -> np.ndarray:

@@ -43,6 +43,7 @@ __all__ = [
     "MRDamperParams",
     "MRDamper",
     "action_to_value",
+    "value_to_action",
     "first_order_lag",
     "rate_limit",
     "damper_force",
@@ -62,9 +63,19 @@ _PAPER_BETA = design.damping_coefficient(40.0, design.spring_stiffness(40.0, 0.1
 
 
 def action_to_value(action, lo, hi):
-    """Map ``action`` in [-1, 1] linearly to [lo, hi] (clipped; -1 → lo, +1 → hi)."""
+    """Map ``action`` in [-1, 1] linearly to [lo, hi] (clipped; -1 → lo, +1 → hi).  A float gives a
+    float (the envs call it every control step), an array an array."""
+    if isinstance(action, float):
+        a = -1.0 if action < -1.0 else (1.0 if action > 1.0 else action)
+        return lo + 0.5 * (a + 1.0) * (hi - lo)
     a = np.clip(action, -1.0, 1.0)
     return lo + 0.5 * (a + 1.0) * (hi - lo)
+
+
+def value_to_action(x, lo, hi):
+    """The inverse of :func:`action_to_value` (not clipped): a value in [lo, hi] as an action or
+    observation coordinate in [-1, 1]."""
+    return 2.0 * (x - lo) / (hi - lo) - 1.0
 
 
 @njit(cache=True)

@@ -62,11 +62,6 @@ def check_action(action, shape: tuple, env_name: str, action_mode: str) -> np.nd
     return a
 
 
-def to_unit(x: float, lo: float, hi: float) -> float:
-    """A physical value in [lo, hi] as an action/observation coordinate in [-1, 1]."""
-    return 2.0 * (x - lo) / (hi - lo) - 1.0
-
-
 def numpy_info(info: dict) -> dict:
     """``info`` with its numbers as numpy scalars, as Gymnasium's MuJoCo envs give them.
 

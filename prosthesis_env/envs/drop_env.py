@@ -11,14 +11,14 @@ import numpy as np
 from gymnasium import spaces
 
 from prosthesis_env.devices import design
-from prosthesis_env.devices.mr_damper import MRDamper, MRDamperParams
+from prosthesis_env.devices.mr_damper import MRDamper, MRDamperParams, value_to_action
 from prosthesis_env.model.drop_model import DropParams
 from prosthesis_env.model.drop_multibody import PYLON, drop_multibody
 from prosthesis_env.physics.backend import PhysicsError
 from prosthesis_env.physics.lcp_backend import LcpBackend
 from prosthesis_env.signals import STUMP_ACCEL_FILTER_HZ, LowPass2
 
-from .checks import check_action, finite, nonnegative, numpy_info, positive, to_unit, value_range
+from .checks import check_action, finite, nonnegative, numpy_info, positive, value_range
 
 __all__ = ["ProsthesisDropEnv", "ACTION_MODES", "OBSERVATION_NAMES"]
 
@@ -456,11 +456,11 @@ class ProsthesisDropEnv(gym.Env):
 
     def _norm_beta(self, beta: float) -> float:
         lo, hi = self.damper_params.beta_min, self.damper_params.beta_max
-        return to_unit(beta, lo, hi)
+        return value_to_action(beta, lo, hi)
 
     def _norm_k(self, k: float) -> float:
         lo, hi = self.stiffness_range
-        return to_unit(k, lo, hi)
+        return value_to_action(k, lo, hi)
 
     def _action_of_state(self) -> np.ndarray:
         a = [self._norm_beta(self._damper.beta_target)]

@@ -12,7 +12,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from prosthesis_env.devices.mr_damper import MRDamperParams
+from prosthesis_env.devices.mr_damper import MRDamperParams, action_to_value, value_to_action
 from prosthesis_env.gait.controller import S_CONTACT_L, S_CONTACT_R, S_NEVENTS, S_STANCE, S_T, S_VCOM
 from prosthesis_env.gait.metrics import (
     STUMP_WINDOW_S,
@@ -29,7 +29,7 @@ from prosthesis_env.model.config import ConfigError, apply_overrides, load_yaml
 from prosthesis_env.physics.backend import PhysicsError, available_backends
 from prosthesis_env.resources import default_walk_config_path
 
-from .checks import check_action, finite, nonnegative, numpy_info, positive, to_unit, value_range
+from .checks import check_action, finite, nonnegative, numpy_info, positive, value_range
 
 __all__ = [
     "ProsthesisWalkEnv",
@@ -461,14 +461,14 @@ class ProsthesisWalkEnv(gym.Env):
         a = self._check_action(action)
         dp = self._damper
         if self.action_mode == "damping":
-            self._beta_cmd = _to_value(a[0], dp.beta_min, dp.beta_max)
+            self._beta_cmd = action_to_value(float(a[0]), dp.beta_min, dp.beta_max)
             self._k_cmd = self._k_hold
         elif self.action_mode == "stiffness":
-            self._k_cmd = _to_value(a[0], dp.k_min, dp.k_max)
+            self._k_cmd = action_to_value(float(a[0]), dp.k_min, dp.k_max)
             self._beta_cmd = self._beta_hold
         else:
-            self._beta_cmd = _to_value(a[0], dp.beta_min, dp.beta_max)
-            self._k_cmd = _to_value(a[1], dp.k_min, dp.k_max)
+            self._beta_cmd = action_to_value(float(a[0]), dp.beta_min, dp.beta_max)
+            self._k_cmd = action_to_value(float(a[1]), dp.k_min, dp.k_max)
         physics_error = None
         try:
             alive = w.step(self._k_cmd, self._beta_cmd, damper_tau=dp.tau_s,
@@ -632,11 +632,11 @@ class ProsthesisWalkEnv(gym.Env):
 
     def _norm_beta(self, beta: float) -> float:
         lo, hi = self._damper.beta_min, self._damper.beta_max
-        return to_unit(beta, lo, hi)
+        return value_to_action(beta, lo, hi)
 
     def _norm_k(self, k: float) -> float:
         lo, hi = self._k_range
-        return to_unit(k, lo, hi)
+        return value_to_action(k, lo, hi)
 
     def _action_of_commands(self) -> np.ndarray:
         if self.action_mode == "damping":
@@ -829,11 +829,6 @@ def _none_for_nan(m: dict) -> dict:
 
 def _mean_sq(x: np.ndarray) -> float:
     return float(np.dot(x, x)) / len(x)
-
-
-def _to_value(a: float, lo: float, hi: float) -> float:
-    """:func:`~prosthesis_env.devices.mr_damper.action_to_value` for one clipped float (faster)."""
-    return float(lo + 0.5 * (a + 1.0) * (hi - lo))
 
 
 def _copy_metrics(m: dict) -> dict:
