@@ -6,6 +6,7 @@ vGRF), as gait labs filter recorded data.
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -85,10 +86,18 @@ def zero_phase_lowpass(x, dt: float, cutoff_hz: float) -> np.ndarray:
     """Zero-phase (forward–backward) 2nd-order Butterworth low-pass of a recorded signal
     (``scipy.signal.filtfilt``); a signal too short to pad, or a cut-off at or above Nyquist, is
     returned unfiltered."""
-    from scipy.signal import butter, filtfilt
+    from scipy.signal import filtfilt
 
     x = np.asarray(x, float)
     if len(x) < 16 or cutoff_hz >= 0.5 / dt:
         return x
-    b, a = butter(2, cutoff_hz, fs=1.0 / dt)
+    b, a = _butter2(float(cutoff_hz), float(dt))
     return filtfilt(b, a, x)
+
+
+@functools.lru_cache(maxsize=32)
+def _butter2(cutoff_hz: float, dt: float):
+    """The filter's design, once per (cut-off, step): the metrics filter every stride."""
+    from scipy.signal import butter
+
+    return butter(2, cutoff_hz, fs=1.0 / dt)

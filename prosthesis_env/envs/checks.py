@@ -62,6 +62,10 @@ def check_action(action, shape: tuple, env_name: str, action_mode: str) -> np.nd
     return a
 
 
+_NUMPY_OF = {bool: np.bool_, np.bool_: np.bool_, int: np.int64, np.int64: np.int64, float: np.float64,
+             np.float64: np.float64}
+
+
 def numpy_info(info: dict) -> dict:
     """``info`` with its numbers as numpy scalars, as Gymnasium's MuJoCo envs give them.
 
@@ -72,7 +76,10 @@ def numpy_info(info: dict) -> dict:
     """
     out = {}
     for key, val in info.items():
-        if isinstance(val, (bool, np.bool_)):
+        conv = _NUMPY_OF.get(type(val))  # the common types by one look-up: this runs every step
+        if conv is not None:
+            val = conv(val)
+        elif isinstance(val, (bool, np.bool_)):
             val = np.bool_(val)
         elif isinstance(val, (int, np.integer)):
             val = np.int64(val)

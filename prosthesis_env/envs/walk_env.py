@@ -13,8 +13,9 @@ import numpy as np
 from gymnasium import spaces
 
 from prosthesis_env.devices.mr_damper import MRDamperParams, action_to_value, value_to_action
-from prosthesis_env.gait.controller import S_CONTACT_L, S_CONTACT_R, S_NEVENTS, S_STANCE, S_T, S_VCOM
+from prosthesis_env.gait.controller import S_CONTACT_L, S_CONTACT_R, S_NEVENTS, S_STANCE, S_T, S_TOUCH_R, S_VCOM
 from prosthesis_env.gait.metrics import (
+    METRIC_SIGNALS,
     STUMP_WINDOW_S,
     GaitEvents,
     clean_events,
@@ -483,12 +484,17 @@ class ProsthesisWalkEnv(gym.Env):
         n = 0 if sig is None else len(sig)
         if n:
             acc_g = sig[:, _COL["acc_axial"]] * (1.0 / _G)
-            # only the loading window after the latest prosthetic heel strike counts
-            ev = w.events()
-            touches = ev[(ev[:, 1] == 0) & (ev[:, 2] == 0), 0]
-            inside = stump_window_mask(sig[:, _COL["time"]], touches)
-            excess = np.where(inside, np.maximum(acc_g - self.comfort_decel_g, 0.0), 0.0)
-            decel = float(np.dot(excess, excess)) / n
+            # only the loading window after the latest prosthetic heel strike counts; most periods
+            # lie wholly outside it (the latest touchdown before them, none inside), so skip those
+            t_touch = float(w.cs[S_TOUCH_R])
+            if t_touch < sig[0, _COL["time"]] - STUMP_WINDOW_S:
+                decel = 0.0
+            else:
+                ev = w.events()
+                touches = ev[(ev[:, 1] == 0) & (ev[:, 2] == 0), 0]
+                inside = stump_window_mask(sig[:, _COL["time"]], touches)
+                excess = np.where(inside, np.maximum(acc_g - self.comfort_decel_g, 0.0), 0.0)
+                decel = float(np.dot(excess, excess)) / n
             speed = float(np.add.reduce(sig[:, _COL["com_vx"]])) / n
             peak = float(acc_g.max())
         else:
@@ -711,7 +717,7 @@ class ProsthesisWalkEnv(gym.Env):
         cfg = self._episode_config
         m = _empty_metrics()
         if w.time > 0.0:
-            m.update(_none_for_nan(gait_metrics(w.signals(), w.events(), cfg.biped.patient.mass_kg,
+            m.update(_none_for_nan(gait_metrics(w.signals(METRIC_SIGNALS), w.events(), cfg.biped.patient.mass_kg,
                                                 t_start=self.metrics_warmup_s)))
         m["seconds"] = float(w.time)
         m["fell"] = bool(w.fell)

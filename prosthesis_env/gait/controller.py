@@ -93,7 +93,8 @@ S_STANCE, S_T, S_LIFT_X, S_LIFT_Y, S_STEPS, S_VINT, S_VCOM, S_TIME, S_COMX, S_FE
 S_NEVENTS, S_STEP_X, S_CONTACT_R, S_CONTACT_L, S_TARGET_X = 10, 11, 12, 13, 14
 S_PHASE, S_TSW, S_TPH, S_LIFT_A, S_HOLD, S_LOAD_R, S_LOAD_L = 15, 16, 17, 18, 19, 20, 21
 S_PRE_KNEE, S_PRE_THIGH = 22, 23  # the trailing leg's knee and world thigh angle at the hand-over
-NSTATE = 24
+S_TOUCH_R = 24  # time of the prosthetic foot's latest touchdown (-inf before the first)
+NSTATE = 26
 # phases of a step (docs/walking.md): single support (the other leg swings), double support
 # before the trunk is handed to the leading leg (loading response), and after it (pre-swing)
 PH_SINGLE, PH_LOADING, PH_PRESWING = 0, 1, 2

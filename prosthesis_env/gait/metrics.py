@@ -136,6 +136,11 @@ def stance_swing(ev: GaitEvents):
     return out
 
 
+#: the signals :func:`gait_metrics` reads (a walker can hand over just these)
+METRIC_SIGNALS = ("time", "com_x", "acc_axial", "acc_vertical", "socket_force", "tau_hip_r", "tau_knee_r",
+                  "tau_ankle_r", "tau_hip_l", "tau_knee_l", "tau_ankle_l")
+
+
 def gait_metrics(signals: dict, events: np.ndarray, mass_kg: float, t_start: float = 0.0,
                  t_end: float | None = None) -> dict:
     """Per-stride gait metrics over [t_start, t_end] (see the module docstring for definitions)."""
@@ -175,8 +180,9 @@ def gait_metrics(signals: dict, events: np.ndarray, mass_kg: float, t_start: flo
     peaks_ax, peaks_win, in_win, peaks_vy, peaks_f, rates = [], [], [], [], [], []
     dt = float(t[1] - t[0]) if len(t) > 1 else 1e-3
     for a, b in zip(hr[:-1], hr[1:]):
-        k = (t >= a) & (t < b)
-        if k.sum() < 3:
+        i0, i1 = np.searchsorted(t, (a, b))  # the stride [a, b) as a slice (t ascending)
+        k = slice(i0, i1)
+        if i1 - i0 < 3:
             continue
         acc = signals["acc_axial"][k]
         i = int(np.argmax(acc))

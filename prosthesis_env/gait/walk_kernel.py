@@ -56,6 +56,7 @@ from .controller import (
     S_STEPS,
     S_T,
     S_TIME,
+    S_TOUCH_R,
     S_TPH,
     S_TSW,
     S_VCOM,
@@ -165,6 +166,8 @@ def post_step(model, pos, ang, Jx, Jy, q, v, gp, cs, dev, h, pn_out, pt_out, fil
         incontact = 1.0 if (pn_out[c0] > 0.0 or pn_out[c0 + 1] > 0.0) else 0.0
         slot = S_CONTACT_R + side
         if incontact != cs[slot]:
+            if side == 0 and incontact > 0.0:
+                cs[S_TOUCH_R] = cs[S_TIME]
             ne = int(cs[S_NEVENTS])
             if ne < events.shape[0]:
                 events[ne, 0] = cs[S_TIME]

@@ -34,10 +34,13 @@ from .controller import (
     S_STANCE,
     S_STEP_X,
     S_T,
+    S_TOUCH_R,
     S_TSW,
     S_VCOM,
 )
 from .walk_kernel import NSIG, SIG, walk_kernel
+
+_SIG_COL = {name: i for i, name in enumerate(SIG)}
 
 
 @dataclass(frozen=True)
@@ -284,6 +287,7 @@ class Walker:
         low = self.sim.vertex_positions(q)[:, 1]
         cs[S_CONTACT_R] = float(min(low[0], low[1]) < 1e-3)
         cs[S_CONTACT_L] = float(min(low[2], low[3]) < 1e-3)
+        cs[S_TOUCH_R] = -np.inf
         return q, v
 
     # ---- run ---------------------------------------------------------------------------------
@@ -406,9 +410,11 @@ class Walker:
     def time(self) -> float:
         return self.sim.time
 
-    def signals(self) -> dict:
+    def signals(self, names=None) -> dict:
+        """The recorded signals (copies), every column of ``walk_kernel.SIG`` or only ``names``."""
         s = self._sig[: self._nrec]
-        return {name: s[:, i].copy() for i, name in enumerate(SIG)}
+        cols = SIG if names is None else names
+        return {name: s[:, _SIG_COL[name]].copy() for name in cols}
 
     def events(self) -> np.ndarray:
         """(m, 4): time (s), type (0 heel strike, 1 toe off), side (0 right, 1 left), x (m)."""
