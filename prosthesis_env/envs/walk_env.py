@@ -84,8 +84,9 @@ class ProsthesisWalkEnv(gym.Env):
     The patient of Bravo & Rengifo (2014, §4; ``docs/model.md`` §2, §5) walks: a planar biped of 10
     coordinates (floating base, pelvis pitch, sound hip/knee/ankle, a residual-limb hip, the
     prosthesis spring–damper q2 along the thigh, prosthetic knee and ankle) on the in-house
-    velocity–impulse LCP stepper at 1 ms, under its own SIMBICON-style gait controller
-    (:class:`~prosthesis_env.gait.walker.Walker`, all in one compiled loop; the patient's
+    velocity–impulse LCP stepper at 1 ms, its feet on compliant heel pads, under its own gait
+    controller — heel strike, loading response, double support, push-off, swing (docs/walking.md;
+    :class:`~prosthesis_env.gait.walker.Walker`, all in one compiled loop; the patient's
     parameters come from the package's ``configs/gait/default.yaml``).  The agent is the
     prosthesis: every control period (10 ms) it commands the semi-active magnetorheological (MR)
     damper in the pylon, its damping β (and/or a variable stiffness k), to cushion each heel strike
@@ -184,7 +185,7 @@ class ProsthesisWalkEnv(gym.Env):
     ## Starting State
 
     The walker's :meth:`~prosthesis_env.gait.walker.Walker.initial_state`: sound (left) foot in
-    mid-stance on the ground, prosthetic leg in mid-swing, the body moving at
+    mid-stance on the ground, prosthetic leg in early swing, the body moving at
     ``config.start_speed``; every joint angle gets uniform noise of ±``reset_angle_noise`` rad and
     the speed ±``reset_speed_noise`` (a fraction), drawn from ``self.np_random``.  The damper
     starts at the design impedance (k_d, β_d clipped to the device range).  With ``randomize``

@@ -213,11 +213,12 @@ class Walker:
     # ---- start ---------------------------------------------------------------------------
     def initial_state(self, rng: np.random.Generator | None = None, angle_noise: float = 0.0,
                       speed_noise: float = 0.0):
-        """A state on the gait cycle: sound (left) mid-stance, prosthetic (right) leg in mid-swing.
+        """A state on the gait cycle: sound (left) mid-stance, prosthetic (right) leg in early swing.
 
         The stance leg is near vertical under the hip, the swing thigh slightly forward with its
         knee flexed and foot clear of the ground, the body moving at ``start_speed`` with the stance
-        heel at rest; the controller starts at the middle of the step.  With ``rng``, every joint
+        heel at rest; the controller starts in single support, mid-stance and early in the
+        swing.  With ``rng``, every joint
         angle gets uniform noise of ±angle_noise rad and the speed ±speed_noise (a fraction).
         """
         cfg = self.config
@@ -263,7 +264,7 @@ class Walker:
         self.sim.reset(q, v)
         cs = self.cs
         cs[:] = 0.0
-        cs[S_STANCE] = 1.0  # left (sound) stance first, the prosthetic leg in mid-swing
+        cs[S_STANCE] = 1.0  # left (sound) stance first, the prosthetic leg in early swing
         cs[S_COMX] = np.nan
         cs[S_VCOM] = float(v[IDX["base_x"]])
         cs[S_STEP_X] = self.sim.center_of_mass(q)[0]
