@@ -66,12 +66,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..physics.backend import PhysicsError
+from ..physics.backend import PhysicsError, available_backends
 from ..physics.stepper import model_views
 from .walk_kernel import ACT, post_step, pre_step, torque_limits
 from .walker import WalkConfig, Walker
 
-BACKENDS = ("lcp", "pybullet")
 _EXTRA_HINT = "pip install 'prosthesis_env[pybullet]'"
 
 
@@ -199,8 +198,7 @@ def make_walker(config: WalkConfig | None = None, backend: str = "lcp", **kw) ->
     ``bullet_options``).  Raises ValueError for an unknown backend and ImportError (naming the
     extra to install) when pybullet is missing.
     """
-    if backend == "lcp":
-        return Walker(config, **kw)
-    if backend == "pybullet":
-        return PyBulletWalker(config, **kw)
-    raise ValueError(f"unknown walking backend {backend!r}; choose one of {list(BACKENDS)}")
+    walkers = {"lcp": Walker, "pybullet": PyBulletWalker}  # one per backend of physics.backend
+    if backend not in available_backends():
+        raise ValueError(f"unknown walking backend {backend!r}; choose one of {list(available_backends())}")
+    return walkers[backend](config, **kw)
