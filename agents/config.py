@@ -522,6 +522,7 @@ class RunPaths:
 # ---- atomic writes -------------------------------------------------------------------------------
 
 
+from prosthesis_env import strict_json  # noqa: E402
 from prosthesis_env.atomic import atomic_write  # noqa: E402 (one place for atomic writes)
 
 
@@ -531,7 +532,8 @@ def atomic_write_text(path, text: str) -> None:
 
 
 def atomic_write_json(path, data: Any) -> None:
-    atomic_write_text(path, json.dumps(data, indent=2, sort_keys=False, default=json_default) + "\n")
+    # strict JSON (null, never NaN) like every --json: run folders are read by other tools too
+    atomic_write_text(path, strict_json.dumps(data, indent=2, sort_keys=False, default=json_default) + "\n")
 
 
 def atomic_write_yaml(path, data: Any, header: str = "") -> None:

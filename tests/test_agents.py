@@ -398,3 +398,19 @@ def test_kill_9_mid_run_then_resume(tmp_path):
     assert f"from step {step}" in r.stdout
     assert _num_timesteps(p.model) == step + 128
     _check_files_intact(run)
+
+
+def test_run_folder_json_is_strict(tmp_path):
+    """Run-folder JSON (evaluations, best model, baselines) is strict JSON: NaN is written null."""
+    import json
+
+    from prosthesis_agents.config import atomic_write_json
+
+    path = tmp_path / "e.json"
+    atomic_write_json(path, [{"timesteps": 0, "mean_return": 1.5, "step_length_si": float("nan")}])
+
+    def refuse(c):
+        raise ValueError(c)
+
+    assert json.loads(path.read_text(), parse_constant=refuse) == [
+        {"timesteps": 0, "mean_return": 1.5, "step_length_si": None}]

@@ -263,10 +263,10 @@ def test_cli_walk_json_is_strict_and_series_is_written(tmp_path):
     with open(csv) as fh:
         assert fh.readline().strip().split(",")[: len(SERIES_COLUMNS)] == list(SERIES_COLUMNS)
         assert sum(1 for _ in fh) == 300
-    from prosthesis_env.commands.walk import strict_json
+    from prosthesis_env import strict_json
 
-    assert _strict(json.dumps(strict_json({"a": float("nan"), "b": [np.float64("inf"), 1.5], "c": np.int64(2)}),
-                              allow_nan=False)) == {"a": None, "b": [None, 1.5], "c": 2}
+    assert _strict(strict_json.dumps({"a": float("nan"), "b": [np.float64("inf"), 1.5], "c": np.int64(2)})) == {
+        "a": None, "b": [None, 1.5], "c": 2}
 
 
 def test_series_with_the_fsm_controller(tmp_path):

@@ -3,12 +3,11 @@ from a classical controller (constant, as the paper's passive device, or finite-
 
 from __future__ import annotations
 
-import json
-import math
 import time
 
 import numpy as np
 
+from .. import strict_json
 from ..resources import default_walk_config_path  # noqa: F401  (the package's tuned gait; importable here too)
 
 GAIT_CONFIG = default_walk_config_path()
@@ -72,22 +71,6 @@ def run_walk(seconds=20.0, controller="constant", overrides=None, config=None, c
         **cycle.figures,
     }
     return out, w, ctrl, frames
-
-
-def strict_json(obj):
-    """``obj`` with every non-finite float (NaN, ±inf) as None and numpy scalars as Python ones,
-    recursively: what ``json.dumps(..., allow_nan=False)`` accepts."""
-    if isinstance(obj, dict):
-        return {k: strict_json(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [strict_json(v) for v in obj]
-    if isinstance(obj, (bool, np.bool_)):
-        return bool(obj)
-    if isinstance(obj, (int, np.integer)):
-        return int(obj)
-    if isinstance(obj, (float, np.floating)):
-        return float(obj) if math.isfinite(obj) else None
-    return obj
 
 
 SERIES_HELP = """\
@@ -167,7 +150,7 @@ def _run(args) -> int:
         out["series_rows"] = write_series_csv(w.signals(), args.series)
         out["series"] = args.series
     if args.json:
-        print(json.dumps(strict_json(out), indent=2, allow_nan=False))
+        print(strict_json.dumps(out, indent=2))
     else:
         for k, v in out.items():
             if isinstance(v, dict):
