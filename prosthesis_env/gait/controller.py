@@ -176,16 +176,32 @@ def _leg_gravity(p, pos, ang, mass, com, hip_body, bodies_from, bodies_to, knee_
 
 
 @njit(cache=True)
-def _push(p, d, phi, v_err):
-    """Ankle push-off torque (plantarflexion +) once the centre of mass is ``pushoff_distance``
-    ahead of the stance ankle, late in the stance (phi: stance time / step_time)."""
-    push = (p[I_PUSHOFF_TORQUE] - p[I_SPEED_GAIN] * v_err) * _smooth((d - p[I_PUSHOFF_DISTANCE]) / 0.05)
-    push *= _smooth(phi / p[I_PUSHOFF_PHASE])
-    return push if push > 0.0 else 0.0
+def _pscale(p, j):
+    """The factor of joint j's loops: the prosthetic leg is lighter than the sound one and its ankle
+    is a device, so its hip, knee and ankle loops (and push-off) may be scaled."""
+    if j == HIP_R:
+        return p[I_PROSTHETIC_HIP_SCALE]
+    if j == KNEE_R:
+        return p[I_PROSTHETIC_KNEE_SCALE]
+    if j == ANK_R:
+        return p[I_PROSTHETIC_ANKLE_SCALE]
+    return 1.0
 
 
 @njit(cache=True)
-def _leg(side):
+def _push(p, d, phi, v_err, ankle):
+    """Push-off torque of ``ankle`` (plantarflexion +) once the centre of mass is
+    ``pushoff_distance`` ahead of it, late in the stance (phi: stance time / step_time); a
+    prosthetic ankle pushes off ``prosthetic_pushoff_scale`` as hard as a sound one."""
+    push = (p[I_PUSHOFF_TORQUE] - p[I_SPEED_GAIN] * v_err) * _smooth((d - p[I_PUSHOFF_DISTANCE]) / 0.05)
+    push *= _smooth(phi / p[I_PUSHOFF_PHASE])
+    if push < 0.0:
+        push = 0.0
+    return push * p[I_PROSTHETIC_PUSHOFF_SCALE] if ankle == ANK_R else push
+
+
+@njit(cache=True)
+def leg_joints(side):
     """(hip, knee, ankle) coordinates and (thigh, shank, foot) bodies of a side (0 right, 1 left)."""
     if side == 0:
         return HIP_R, KNEE_R, ANK_R, 3, 5, 6
@@ -200,8 +216,8 @@ def gait_control(p, cs, q, v, pos, ang, mass, com, com_x, com_vx, h, tau, K, B, 
     (module docstring, docs/walking.md)."""
     st = int(cs[S_STANCE])
     phase = int(cs[S_PHASE])
-    sh, sk, sa, _sth, _ssh, st_foot = _leg(st)
-    wh, wk, wa, o_thigh, o_shank, o_foot = _leg(1 - st)
+    sh, sk, sa, _sth, _ssh, st_foot = leg_joints(st)
+    wh, wk, wa, o_thigh, o_shank, o_foot = leg_joints(1 - st)
     hip_lim = p[I_HIP_TORQUE_LIMIT]
     knee_lim = p[I_KNEE_TORQUE_LIMIT]
     ankle_lim = p[I_ANKLE_TORQUE_LIMIT]
@@ -213,12 +229,8 @@ def gait_control(p, cs, q, v, pos, ang, mass, com, com_x, com_vx, h, tau, K, B, 
     tau_trunk = p[I_KP_TRUNK] * (p[I_TRUNK_TARGET] - pel) - p[I_KD_TRUNK] * wpel
     th_o = pel + q[wh]  # the other thigh's world angle
     w_o = wpel + v[wh]
-    # the prosthetic leg is lighter than the sound one: its loops may be scaled
-    ohs = p[I_PROSTHETIC_HIP_SCALE] if wh == HIP_R else 1.0
-    oks = p[I_PROSTHETIC_KNEE_SCALE] if wk == KNEE_R else 1.0
-    oas = p[I_PROSTHETIC_ANKLE_SCALE] if wa == ANK_R else 1.0
-    sks = p[I_PROSTHETIC_KNEE_SCALE] if sk == KNEE_R else 1.0
-    sas = p[I_PROSTHETIC_ANKLE_SCALE] if sa == ANK_R else 1.0
+    ohs, oks, oas = _pscale(p, wh), _pscale(p, wk), _pscale(p, wa)
+    sks, sas = _pscale(p, sk), _pscale(p, sa)
 
     if phase == PH_SINGLE:
         # ---- swing: a planned ankle path from the toe-off point to the placement target
@@ -300,7 +312,7 @@ def gait_control(p, cs, q, v, pos, ang, mass, com, com_x, com_vx, h, tau, K, B, 
         _pd_joint(wk, k_pre, oks * p[I_KP_PRESWING_KNEE], oks * p[I_KD_SWING_KNEE], knee_lim, q, v,
                   tau, K, B, qref, h, 0.0)
         # the unloading foot plantarflexes toward ``pushoff_ankle`` (heel rise to toe-off)
-        push = _push(p, com_x - pos[o_foot, 0], 10.0, v_err) * (p[I_PROSTHETIC_PUSHOFF_SCALE] if wa == ANK_R else 1.0)
+        push = _push(p, com_x - pos[o_foot, 0], 10.0, v_err, wa)
         _pd_joint(wa, p[I_PUSHOFF_ANKLE], oas * p[I_KP_STANCE_ANKLE], oas * p[I_KD_STANCE_ANKLE], ankle_lim, q, v,
                   tau, K, B, qref, h, -push)
 
@@ -317,8 +329,6 @@ def gait_control(p, cs, q, v, pos, ang, mass, com, com_x, com_vx, h, tau, K, B, 
     # (the rockers) with the push-off late in its stance (plantarflexion is a negative torque)
     _pd_joint(sk, p[I_STANCE_KNEE], sks * p[I_KP_STANCE_KNEE], sks * p[I_KD_STANCE_KNEE], knee_lim, q, v, tau, K, B,
               qref, h, 0.0)
-    push = _push(p, com_x - pos[st_foot, 0], 10.0 if phase == PH_LOADING else phi, v_err)
-    if sa == ANK_R:
-        push *= p[I_PROSTHETIC_PUSHOFF_SCALE]  # a prosthetic ankle pushes off less than a sound one
+    push = _push(p, com_x - pos[st_foot, 0], 10.0 if phase == PH_LOADING else phi, v_err, sa)
     _pd_joint(sa, p[I_STANCE_ANKLE], sas * p[I_KP_STANCE_ANKLE], sas * p[I_KD_STANCE_ANKLE], ankle_lim, q, v, tau, K,
               B, qref, h, -push)

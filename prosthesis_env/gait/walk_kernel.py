@@ -62,6 +62,7 @@ from .controller import (
     S_VCOM,
     S_VINT,
     gait_control,
+    leg_joints,
 )
 
 # recorded signals per sub-step (columns of ``sig``)
@@ -192,8 +193,7 @@ def post_step(model, pos, ang, Jx, Jy, q, v, gp, cs, dev, h, pn_out, pt_out, fil
     if phase == PH_SINGLE:
         if o_on and cs[S_TSW] > gp[I_MIN_SWING_FRACTION] * gp[I_SWING_TIME]:
             # heel strike of the other leg: it leads; the trunk stays on the trailing leg for now
-            o_hip = 3 if o == 0 else 7
-            cs[S_HOLD] = q[PEL] + q[o_hip]
+            cs[S_HOLD] = q[PEL] + q[leg_joints(o)[0]]
             cs[S_PHASE] = PH_LOADING
             cs[S_TPH] = 0.0
             stepdur = cs[S_T]
@@ -215,14 +215,14 @@ def post_step(model, pos, ang, Jx, Jy, q, v, gp, cs, dev, h, pn_out, pt_out, fil
         if cs[S_LOAD_R + o] >= gp[I_HANDOVER_FRACTION] * total or cs[S_TPH] > gp[I_MAX_LOADING_TIME]:
             cs[S_STANCE] = o
             cs[S_PHASE] = PH_PRESWING
-            cs[S_PRE_KNEE] = q[5 if st == 0 else 8]  # the trailing (old st) leg's knee and thigh
-            cs[S_PRE_THIGH] = q[PEL] + q[3 if st == 0 else 7]
+            hip, knee, _a, _t, _s, _f = leg_joints(st)  # the trailing (old st) leg's knee and thigh
+            cs[S_PRE_KNEE] = q[knee]
+            cs[S_PRE_THIGH] = q[PEL] + q[hip]
             cs[S_TPH] = 0.0
     else:
         if not o_on or cs[S_TPH] > gp[I_MAX_PRESWING_TIME]:
             # toe-off of the trailing leg: its swing starts from here
-            foot = 6 if o == 0 else 9
-            hip = 3 if o == 0 else 7
+            hip, _k, _a, _t, _s, foot = leg_joints(o)
             cs[S_LIFT_X] = np.arctan2(pos[foot, 0] - pos[hip, 0], pos[hip, 1] - pos[foot, 1])
             cs[S_LIFT_Y] = pos[foot, 1]
             cs[S_LIFT_A] = q[foot]  # its ankle angle (coordinate = foot body)
@@ -249,7 +249,7 @@ def post_step(model, pos, ang, Jx, Jy, q, v, gp, cs, dev, h, pn_out, pt_out, fil
     for side in range(2):
         c0 = 2 * side
         sig[s, SIG_GRF + 2 * side] = (pt_out[c0] + pt_out[c0 + 1]) / h
-        sig[s, SIG_GRF + 2 * side + 1] = (pn_out[c0] + pn_out[c0 + 1]) / h
+        sig[s, SIG_GRF + 2 * side + 1] = cs[S_LOAD_R + side]  # its vertical load, from above
     sig[s, SIG_GRF + 4] = cs[S_PHASE]
     # ---- fall: pelvis too low or trunk too far from upright
     if q[BY] < fall_height or abs(q[PEL]) > 1.0:

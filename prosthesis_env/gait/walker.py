@@ -116,16 +116,16 @@ class GaitParams:
         if not 0.0 < self.handover_fraction <= 1.0:
             raise ConfigError(f"handover_fraction: must be in (0, 1], got {self.handover_fraction!r}")
 
-    def vector(self, mass_kg: float, height_m: float, gravity: float = 9.81,
-               ankle_height_m: float | None = None, leg_length_m: float | None = None,
-               spring_nominal_m: float = 0.12) -> np.ndarray:
-        """The packed parameters for this patient; ``ankle_height_m``: the ankle's height above the
-        ground with the foot flat (default: Winter's 0.039 × height)."""
+    def vector(self, mass_kg: float, height_m: float, gravity: float, ankle_height_m: float,
+               leg_length_m: float, spring_nominal_m: float) -> np.ndarray:
+        """The packed parameters for this patient, with the model's geometry the controller plans
+        with (the model description's ``meta``): the ankle's height above the ground with the foot
+        flat, the sound leg's length, the prosthesis spring's nominal (loaded) length."""
         scale = (mass_kg / 75.0) * (height_m / 1.75) ** 2
         vec = np.zeros(gc.NPARAM)
         vec[gc.I_GRAVITY] = gravity
-        vec[gc.I_ANKLE_HEIGHT] = 0.039 * height_m if ankle_height_m is None else ankle_height_m
-        vec[gc.I_LEG_LENGTH] = 0.491 * height_m if leg_length_m is None else leg_length_m
+        vec[gc.I_ANKLE_HEIGHT] = ankle_height_m
+        vec[gc.I_LEG_LENGTH] = leg_length_m
         vec[gc.I_SPRING_NOMINAL] = spring_nominal_m
         for name, idx in gc.P.items():
             if name in ("gravity", "ankle_height", "leg_length", "spring_nominal"):
