@@ -17,11 +17,11 @@ $(BIN)/prosthesis: pyproject.toml
 
 setup: $(BIN)/prosthesis
 
-# the main job on its defaults: a short PPO run on the default run config, then its evaluation
-# beside the classical controller (--resume: a second `make run` reuses the finished run)
+# the main job on its defaults: PPO on the walking patient (about 5 minutes on 2 cores), then the
+# policy beside the constant and finite-state devices on 20 episode seeds: table, figure and
+# summary.json in runs/quickstart (a second `make run` reuses the finished run and re-prints)
 run: setup
-	$(BIN)/prosthesis train --config configs/envs/drop.yaml --out runs/quickstart --resume
-	$(BIN)/prosthesis evaluate runs/quickstart --controller constant --episodes 20
+	$(BIN)/prosthesis quickstart --config configs/envs/quickstart.yaml --out runs/quickstart
 
 # the fast subset (tests marked slow are skipped by pyproject's addopts)
 test: setup

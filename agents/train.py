@@ -505,7 +505,7 @@ def train(cfg: RunConfig, paths: RunPaths, resume: bool = False) -> int:
             model.learn(total_timesteps=remaining, callback=cb, reset_num_timesteps=manifest is None,
                         progress_bar=bar, tb_log_name="ppo")
             learn_seconds = time.time() - t0
-        if cb.model is None:  # nothing left to learn: the callback still evaluates and saves
+        if getattr(cb, "model", None) is None:  # nothing learnt (SB3 sets .model in init_callback): evaluate, save
             cb.init_callback(model)
         step = int(model.num_timesteps)
         if cb.last_eval_step != step:

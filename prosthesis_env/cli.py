@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import sys
 
 # (module, ...) each exposing add_cli(subparsers) -> None, registering a parser whose
@@ -54,6 +55,10 @@ def main(argv: list[str] | None = None) -> int:
         kind = "configuration error" if isinstance(exc, ConfigError) else "error"
         print(f"prosthesis {args.command}: {kind}: {exc}", file=sys.stderr)
         return 2
+    except BrokenPipeError:  # `prosthesis ... | head`: the reader left; no traceback (Python's own advice)
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        return 1
 
 
 if __name__ == "__main__":  # pragma: no cover

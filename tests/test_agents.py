@@ -377,6 +377,17 @@ def test_resume_continues_the_step_counter(trained_run, tmp_path):
     assert yaml.safe_load(p.config.read_text())["total_timesteps"] == 640
 
 
+def test_resume_of_a_finished_run_trains_nothing(trained_run, tmp_path):
+    run = tmp_path / "run"
+    shutil.copytree(trained_run, run)
+    r = _cli("train", "--out", run, "--resume")
+    assert r.returncode == 0, r.stdout + r.stderr
+    p = RunPaths(run)
+    _check_files_intact(run)
+    assert _num_timesteps(p.model) == 384
+    assert [e["timesteps"] for e in json.loads(p.evaluations_json.read_text())] == [0, 128, 256, 384]
+
+
 def test_kill_9_mid_run_then_resume(tmp_path):
     cfg = _write_config(tmp_path / "long.yaml", {**TINY, "n_envs": 1, "total_timesteps": 1_000_000,
                                                  "eval_freq": 0, "checkpoint_freq": 64,

@@ -25,6 +25,7 @@ from prosthesis_env.envs.walk_env import (
     stump_window_mask,
 )
 from prosthesis_env.gait.controller import S_FELL
+from prosthesis_env.gait.metrics import STUMP_WINDOW_S
 from prosthesis_env.physics.backend import PhysicsError
 
 ENV_ID = "prosthesis_env:ProsthesisWalk-v0"
@@ -153,10 +154,11 @@ def test_stump_window_mask_synthetic():
     assert not stump_window_mask(t, np.zeros(0)).any()
 
 
-def test_deceleration_reward_only_inside_the_prosthetic_loading_window():
+@pytest.mark.parametrize("window_s", [STUMP_WINDOW_S, 0.1, None])
+def test_deceleration_reward_only_inside_the_prosthetic_loading_window(window_s):
     # comfort far below any deceleration: every sub-step has an excess, so a zero term can only
-    # come from the window
-    e = ProsthesisWalkEnv(comfort_decel_g=-100.0, deceleration_weight=1.0)
+    # come from the window; None: every sub-step (the whole stride) counts
+    e = ProsthesisWalkEnv(comfort_decel_g=-100.0, deceleration_weight=1.0, deceleration_window_s=window_s)
     e.reset(seed=1)
     inside_steps = outside_steps = 0
     for _ in range(150):
@@ -165,7 +167,8 @@ def test_deceleration_reward_only_inside_the_prosthetic_loading_window():
         sig = w.last_sig
         ev = w.events()
         touches = ev[(ev[:, 1] == 0) & (ev[:, 2] == 0), 0]
-        mask = stump_window_mask(sig[:, 0], touches)
+        mask = (np.ones(len(sig), bool) if window_s is None
+                else stump_window_mask(sig[:, 0], touches, window_s))
         excess = sig[:, 1] / 9.81 + 100.0
         expected = -float(np.sum((excess * mask) ** 2)) / len(sig)
         assert info["reward_deceleration"] == pytest.approx(expected, rel=1e-12, abs=0.0)
@@ -176,7 +179,13 @@ def test_deceleration_reward_only_inside_the_prosthetic_loading_window():
             outside_steps += 1
             assert info["reward_deceleration"] == 0.0
         assert not term
-    assert inside_steps >= 20 and outside_steps >= 20
+    assert inside_steps >= 10 and (outside_steps >= 20 if window_s else outside_steps == 0)
+
+
+def test_deceleration_window_is_checked():
+    for bad in (0.0, -0.2, float("nan"), "0.2"):
+        with pytest.raises((ValueError, TypeError), match="deceleration_window_s"):
+            ProsthesisWalkEnv(deceleration_window_s=bad)
 
 
 def test_same_seed_same_trajectory_side_by_side(env):

@@ -73,7 +73,9 @@ def _same_info(vec: dict, raw: dict, i: int, where=""):
 @pytest.mark.parametrize("mode,parallel", [(AutoresetMode.NEXT_STEP, False), (AutoresetMode.SAME_STEP, True)])
 def test_batched_env_equals_sync_vector_env(mode, parallel):
     n, steps = 4, 300
-    kw = {"randomize": RANDOMIZE, "metrics_every": 50, "reset_angle_noise": ANGLE_NOISE}
+    kw = {"randomize": RANDOMIZE, "metrics_every": 50, "reset_angle_noise": ANGLE_NOISE,
+          # the whole-stride deceleration term of the quick start on one of them (comfort low: it counts)
+          **({"deceleration_window_s": None, "comfort_decel_g": 0.3} if parallel else {})}
     ref = _sync(n, mode, **kw)
     vec = gym.make_vec(ENV_ID, num_envs=n, vectorization_mode="vector_entry_point", max_episode_steps=LIMIT,
                        autoreset_mode=mode, parallel=parallel, **kw)

@@ -1,4 +1,4 @@
-# The headline over seeds (issue 14): walk_result_fast.yaml with domain randomisation inside the
+# The headline over seeds (issue 14): quickstart.yaml with domain randomisation inside the
 # patient ranges that hold (docs/walking.md) and the device's β range and lag, trained over 5 seeds:
 #
 #   prosthesis sweep --config configs/envs/walk_headline.yaml --seeds 5 --out runs/headline --num-cpus 2 --cpus-per-trial 2
@@ -8,6 +8,7 @@ env_kwargs:
   action_mode: both
   deceleration_weight: 20.0   # per g² above the comfort threshold, averaged over the sub-steps
   comfort_decel_g: 0.5
+  deceleration_window_s: null # the whole stride, as the quick start (configs/envs/quickstart.yaml says why)
   asymmetry_weight: 40.0      # per unit of |SI| (length + time) at each heel strike
   failure_penalty: 100.0
   randomize:

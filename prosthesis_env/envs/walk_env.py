@@ -161,11 +161,13 @@ class ProsthesisWalkEnv(EpisodeContract, gym.Env):
 
     Per control step, with N the physics sub-steps taken, ``a_f`` the filtered axial stump
     acceleration (g, deceleration +, the walker's ``acc_axial`` of each sub-step), ``w`` = 1 on a
-    sub-step inside the prosthetic loading window — [HS, HS + 0.2 s) after the most recent
-    prosthetic heel strike (``STUMP_WINDOW_S`` of :mod:`prosthesis_env.gait.metrics`, the window of
-    ``peak_stump_decel_g_mean``; heel strikes are the walker's prosthetic touchdowns, as in
-    ``since_prosthetic_hs_s`` of :meth:`~prosthesis_env.gait.walker.Walker.observation`) — and 0
-    elsewhere, v̄ the mean forward speed of the centre of mass over the period and
+    sub-step inside the prosthetic loading window — [HS, HS + ``deceleration_window_s``) after the
+    most recent prosthetic heel strike (default 0.2 s: ``STUMP_WINDOW_S`` of
+    :mod:`prosthesis_env.gait.metrics`, the window of ``peak_stump_decel_g_mean``; heel strikes are
+    the walker's prosthetic touchdowns, as in ``since_prosthetic_hs_s`` of
+    :meth:`~prosthesis_env.gait.walker.Walker.observation`) — and 0 elsewhere
+    (``deceleration_window_s=None``: ``w`` = 1 on every sub-step, the whole stride), v̄ the mean
+    forward speed of the centre of mass over the period and
     ``x⁺ = max(x, 0)``:
 
         reward = reward_alive + reward_speed + reward_deceleration + reward_asymmetry
@@ -175,7 +177,9 @@ class ProsthesisWalkEnv(EpisodeContract, gym.Env):
     - ``reward_speed = -speed_weight · (v̄ - target_speed)²``;
     - ``reward_deceleration = -deceleration_weight · (1/N) Σ w · (a_f - comfort_decel_g)⁺²``: the
       stump is penalised while the prosthesis takes the weight, not for the sound foot's landing
-      passing through the pelvis half a stride later;
+      passing through the pelvis half a stride later.  A policy can lower the window's peak by
+      moving the load later in the stride; ``deceleration_window_s=None`` penalises every sub-step
+      (the quick start's and the headline's reward, ``configs/envs/quickstart.yaml``);
     - ``reward_asymmetry = -asymmetry_weight · (|SI_length| + |SI_time|)`` on a step in which a
       heel strike of either foot is detected (debounced like the gait metrics,
       :func:`~prosthesis_env.gait.metrics.clean_events`), else 0; the symmetry indices
@@ -262,6 +266,7 @@ class ProsthesisWalkEnv(EpisodeContract, gym.Env):
     | `speed_weight`          | float               | `1.0`         | per (m/s)² |
     | `deceleration_weight`   | float               | `1.0`         | per g² |
     | `comfort_decel_g`       | float               | `1.5`         | g, penalised above this |
+    | `deceleration_window_s` | float or None       | `0.2`         | s after a prosthetic heel strike in which it is penalised; None: every sub-step |
     | `asymmetry_weight`      | float               | `5.0`         | per unit of \|SI\|, at each heel strike |
     | `impedance_rate_weight` | float               | `0.1`         | per unit² of action change |
     | `failure_penalty`       | float               | `50.0`        | once, on a fall or physics failure |
@@ -317,6 +322,7 @@ class ProsthesisWalkEnv(EpisodeContract, gym.Env):
         speed_weight: float = 1.0,
         deceleration_weight: float = 1.0,
         comfort_decel_g: float = 1.5,
+        deceleration_window_s: Optional[float] = STUMP_WINDOW_S,
         asymmetry_weight: float = 5.0,
         impedance_rate_weight: float = 0.1,
         failure_penalty: float = 50.0,
@@ -356,6 +362,8 @@ class ProsthesisWalkEnv(EpisodeContract, gym.Env):
         self.speed_weight = nonnegative("speed_weight", speed_weight)
         self.deceleration_weight = nonnegative("deceleration_weight", deceleration_weight)
         self.comfort_decel_g = finite("comfort_decel_g", comfort_decel_g)
+        self.deceleration_window_s = (None if deceleration_window_s is None
+                                      else positive("deceleration_window_s", deceleration_window_s))
         self.asymmetry_weight = nonnegative("asymmetry_weight", asymmetry_weight)
         self.impedance_rate_weight = nonnegative("impedance_rate_weight", impedance_rate_weight)
         self.failure_penalty = nonnegative("failure_penalty", failure_penalty)
@@ -502,7 +510,7 @@ class ProsthesisWalkEnv(EpisodeContract, gym.Env):
         failed = fell or physics_error is not None
         sig = getattr(w, "last_sig", None)
         decel, speed, peak = period_terms(sig if sig is not None else _NO_SIG, 0 if sig is None else len(sig),
-                                          w._events, w.cs, self.comfort_decel_g)
+                                          w._events, w.cs, self.comfort_decel_g, self._decel_window())
         hs_side, si = self._heel_strike()
         asym = 0.0
         if si is not None:
@@ -682,6 +690,10 @@ class ProsthesisWalkEnv(EpisodeContract, gym.Env):
     def _device_ranges(self) -> np.ndarray:
         """β_min, β_max, k_min, k_max of the episode's device (the observation's normalisation)."""
         return np.array([self._damper.beta_min, self._damper.beta_max, *self._k_range], dtype=np.float64)
+
+    def _decel_window(self) -> float:
+        """The deceleration term's window (s) for :func:`~.walk_terms.period_terms`; inf: every sub-step."""
+        return np.inf if self.deceleration_window_s is None else self.deceleration_window_s
 
     def _heel_strike(self):
         """(side name or None, (SI_length, SI_time) or None) for a heel strike new in this step."""

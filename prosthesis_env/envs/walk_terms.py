@@ -13,7 +13,6 @@ import numpy as np
 from numba import njit
 
 from prosthesis_env.gait.controller import S_CONTACT_L, S_CONTACT_R, S_NEVENTS, S_STANCE, S_T, S_TOUCH_R, S_VCOM
-from prosthesis_env.gait.metrics import STUMP_WINDOW_S
 from prosthesis_env.gait.walk_kernel import SIG
 from prosthesis_env.model.biped import IDX
 
@@ -83,9 +82,10 @@ def observations_into(out, rows, q, v, cs, rest, acc_g, step_time, ranges, devic
 
 
 @njit(cache=True)
-def period_terms(sig, n, events, cs, comfort_g):
+def period_terms(sig, n, events, cs, comfort_g, window_s):
     """(mean squared stump excess in the loading window, mean CoM speed, peak stump acceleration
-    (g)) of a control period's ``n`` sub-steps ``sig[:n]``; ``events``/``cs``: the walker's."""
+    (g)) of a control period's ``n`` sub-steps ``sig[:n]``; ``events``/``cs``: the walker's;
+    ``window_s``: the loading window after a prosthetic heel strike (``inf``: every sub-step)."""
     if n == 0:
         vcom = cs[S_VCOM]
         return 0.0, vcom if np.isfinite(vcom) else 0.0, 0.0
@@ -98,8 +98,14 @@ def period_terms(sig, n, events, cs, comfort_g):
             peak = a
         speed += sig[s, _VX]
     decel = 0.0
+    if window_s == np.inf:  # the whole stride
+        for s in range(n):
+            x = sig[s, _ACC] * inv_g - comfort_g
+            if x > 0.0:
+                decel += x * x
+        decel /= n
     # most periods lie wholly after the loading window of the latest prosthetic touchdown
-    if cs[S_TOUCH_R] >= sig[0, _T] - STUMP_WINDOW_S:
+    elif cs[S_TOUCH_R] >= sig[0, _T] - window_s:
         nev = int(cs[S_NEVENTS])
         for s in range(n):
             t = sig[s, _T]
@@ -107,7 +113,7 @@ def period_terms(sig, n, events, cs, comfort_g):
             for e in range(nev):
                 if events[e, 1] == 0 and events[e, 2] == 0 and events[e, 0] <= t:
                     touch = events[e, 0]
-            if t - touch < STUMP_WINDOW_S:
+            if t - touch < window_s:
                 x = sig[s, _ACC] * inv_g - comfort_g
                 if x > 0.0:
                     decel += x * x
@@ -116,10 +122,10 @@ def period_terms(sig, n, events, cs, comfort_g):
 
 
 @njit(cache=True)
-def period_terms_into(out, rows, sig, n, events, cs, comfort_g):
+def period_terms_into(out, rows, sig, n, events, cs, comfort_g, window_s):
     """:func:`period_terms` for each env ``i`` in ``rows`` into ``out[i]`` (decel, speed, peak)."""
     for i in rows:
-        d, s, p = period_terms(sig[i], n[i], events[i], cs[i], comfort_g)
+        d, s, p = period_terms(sig[i], n[i], events[i], cs[i], comfort_g, window_s)
         out[i, 0] = d
         out[i, 1] = s
         out[i, 2] = p

@@ -250,7 +250,8 @@ class ProsthesisWalkVectorEnv(VectorEnv):
         fell[rows] = cs[rows, S_FELL] != 0.0
         failed = fell | (errors != None)  # noqa: E711  (an object array: element-wise)
         terms = np.zeros((n, 3))
-        period_terms_into(terms, rows, sig, nsig, arrays["events"], cs, envs[0].comfort_decel_g)
+        period_terms_into(terms, rows, sig, nsig, arrays["events"], cs, envs[0].comfort_decel_g,
+                          envs[0]._decel_window())
         # heel strikes: only an env with new gait events can have one
         hs = np.full(n, None, dtype=object)
         si_len = np.full(n, None, dtype=object)

@@ -143,6 +143,36 @@ METRIC_SIGNALS = ("time", "com_x", "acc_axial", "acc_vertical", "socket_force", 
                   "tau_ankle_r", "tau_hip_l", "tau_knee_l", "tau_ankle_l", "knee_r")
 
 
+def _strides(t: np.ndarray, hs: np.ndarray):
+    """(heel-strike time, sample slice) of each stride [hs_i, hs_i+1) with at least 3 samples."""
+    for a, b in zip(hs[:-1], hs[1:]):
+        i0, i1 = np.searchsorted(t, (a, b))  # t ascending
+        if i1 - i0 >= 3:
+            yield float(a), slice(i0, i1)
+
+
+def _stump_peaks(t: np.ndarray, acc_axial: np.ndarray, hs: np.ndarray) -> np.ndarray:
+    rows = []
+    for a, k in _strides(t, hs):
+        acc = acc_axial[k]
+        i = int(np.argmax(acc))
+        w = t[k] < a + STUMP_WINDOW_S
+        rows.append((a, acc[w].max() / G, acc[i] / G, t[k][i] - a))
+    return np.array(rows, dtype=float).reshape(-1, 4)
+
+
+def stump_peaks(signals: dict, events: np.ndarray, t_start: float = 0.0, t_end: float | None = None) -> np.ndarray:
+    """One row per prosthetic stride of [t_start, t_end] (the strides of :func:`gait_metrics`):
+    heel-strike time (s), the peak axial stump deceleration in the loading window (g), the
+    stride's peak (g), and when the stride's peak comes after the heel strike (s)."""
+    t = signals["time"]
+    if t_end is None:
+        t_end = float(t[-1]) if len(t) else 0.0
+    hs = clean_events(events).heel_strikes
+    hr = hs[(hs[:, 1] == 0) & (hs[:, 0] >= t_start) & (hs[:, 0] <= t_end)][:, 0]
+    return _stump_peaks(t, signals["acc_axial"], hr)
+
+
 def gait_metrics(signals: dict, events: np.ndarray, mass_kg: float, t_start: float = 0.0,
                  t_end: float | None = None) -> dict:
     """Per-stride gait metrics over [t_start, t_end] (see the module docstring for definitions)."""
@@ -179,19 +209,12 @@ def gait_metrics(signals: dict, events: np.ndarray, mass_kg: float, t_start: flo
     out["scuffs"] = int(ev.scuffs)
     # per-stride peaks, strides delimited by prosthetic heel strikes
     hr = ev_w.heel_strikes[ev_w.heel_strikes[:, 1] == 0][:, 0]
-    peaks_ax, peaks_win, in_win, peaks_vy, peaks_f, rates, knee = [], [], [], [], [], [], []
+    stump = _stump_peaks(t, signals["acc_axial"], hr)
+    peaks_ax, peaks_win = stump[:, 2].tolist(), stump[:, 1].tolist()
+    in_win = (stump[:, 3] < STUMP_WINDOW_S).tolist()
+    peaks_vy, peaks_f, rates, knee = [], [], [], []
     dt = float(t[1] - t[0]) if len(t) > 1 else 1e-3
-    for a, b in zip(hr[:-1], hr[1:]):
-        i0, i1 = np.searchsorted(t, (a, b))  # the stride [a, b) as a slice (t ascending)
-        k = slice(i0, i1)
-        if i1 - i0 < 3:
-            continue
-        acc = signals["acc_axial"][k]
-        i = int(np.argmax(acc))
-        peaks_ax.append(acc[i] / G)
-        w = t[k] < a + STUMP_WINDOW_S
-        peaks_win.append(acc[w].max() / G)
-        in_win.append(bool(w[i]))
+    for _, k in _strides(t, hr):
         peaks_vy.append(signals["acc_vertical"][k].max() / G)
         f = signals["socket_force"][k]
         peaks_f.append(f.max())
