@@ -7,6 +7,8 @@ Examples::
     prosthesis sweep --config configs/envs/walk_result.yaml --seeds 5 \\
         --grid ppo.learning_rate=1e-4,3e-4 --grid env_kwargs.deceleration_weight=0.5,1.0
     prosthesis sweep ... --out runs/sweep-drop --resume          # continue an interrupted sweep
+    prosthesis sweep --config configs/envs/walk_headline.yaml --seeds 5 \\
+        --eval-envs configs/eval/heldout.yaml                   # on the default and held-out patients
     prosthesis sweep ... --address HEAD:6379 --cpus-per-trial 4  # on a Ray cluster
 
 Every trial is an ordinary ``prosthesis train`` run folder, ``DIR/trials/<configuration>/seed<k>/``,
@@ -18,20 +20,27 @@ listed with its error in the table and ``summary.json`` and the exit status is 1
 
 At the end every finished trial and the classical controllers (:mod:`prosthesis_agents.baselines`:
 constant and fsm where the env has them) run through :func:`prosthesis_agents.evaluate.run_episodes`
-on the same episode seeds (``--eval-seed``, ``--episodes``).  Per configuration, each quantity of
-:data:`SWEEP_METRICS` is averaged over a trial's episodes, then the IQM and its interval over the
-seeds come from :mod:`prosthesis_agents.stats`.  Written to ``DIR``:
+on the same episode seeds (``--eval-seed``, ``--episodes``), on each eval set: without
+``--eval-envs`` one, ``train``, the trial's own env; with ``--eval-envs FILE.yaml`` the file's
+sets, ``name: {env_kwargs overrides}`` deep-merged over each trial's env_kwargs (``randomize:
+null``: no domain randomisation; :func:`load_eval_sets`), every one built over every
+configuration's env before anything trains (:func:`validate_eval_sets`).  Per configuration and
+eval set, each quantity of :data:`SWEEP_METRICS` is averaged over a trial's episodes, then the IQM
+and its interval over the seeds come from :mod:`prosthesis_agents.stats`.  Written to ``DIR``:
 
 ======================  ===========================================================================
-``summary.json``        the request, per configuration its trials (status, error, values) and the
-                        IQM / CI of every metric, the controllers' values (strict JSON)
+``summary.json``        the request and the eval sets; per configuration its trials (status,
+                        error, values per eval set) and per eval set the IQM / CI of every
+                        metric; per eval set the controllers' values (strict JSON)
 ``training_curves.png`` evaluation return against env steps, mean and ± sd band over the seeds
-``trials/``             the run folders (each with ``sweep_evaluation.json``, the final evaluation)
+``trials/``             the run folders (each with ``sweep_evaluation.json``, the final evaluation
+                        per eval set, keyed by its overrides: a changed set is evaluated again)
 ``logs/``               each trial's training output and outcome; ``ray/`` Ray Tune's records
 ======================  ===========================================================================
 
-The cluster set-up (``ray start``, shared storage) is in the README's "Sweeps" and ``docs/sweeps.md``.
-Ray is imported only when the command runs (extra ``sweep``).
+The table has one block per eval set, headed by its name and overrides.  The cluster set-up
+(``ray start``, shared storage) is in the README's "Sweeps" and ``docs/sweeps.md``.  Ray is
+imported only when the command runs (extra ``sweep``).
 """
 
 from __future__ import annotations
@@ -61,7 +70,11 @@ from .train import _read_json
 
 __all__ = [
     "SWEEP_METRICS",
+    "TRAIN_SET",
     "TrialSpec",
+    "load_eval_sets",
+    "eval_env_kwargs",
+    "validate_eval_sets",
     "parse_grid",
     "configurations",
     "plan_trials",
@@ -79,16 +92,23 @@ __all__ = [
 
 #: (key in summary.json, table heading, where it is in a :func:`prosthesis_agents.evaluate.summarize`
 #: result).  The stump deceleration is the walking env's windowed peak after the prosthetic heel
-#: strike (``gait_metrics``' ``peak_stump_decel_g_mean``; the drop env's is its landing peak).
+#: strike (``gait_metrics``' ``peak_stump_decel_g_mean``, the 0-200 ms loading window; the drop
+#: env's is its landing peak); the stride peak is the walking env's peak over the whole stride
+#: (``peak_stump_decel_stride_g_mean``, heel strike to heel strike: what a reward over the whole
+#: stride penalises; the drop env has none).
 SWEEP_METRICS: tuple[tuple[str, str, tuple[str, ...]], ...] = (
     ("return", "return", ("return",)),
     ("peak_stump_decel_g", "stump decel (g)", ("metrics", "peak_stump_decel_g_mean", "peak_stump_decel_g")),
+    ("peak_stump_decel_stride_g", "stride peak (g)", ("metrics", "peak_stump_decel_stride_g_mean")),
     ("fall_rate", "falls (rate)", ("failures",)),
     ("step_length_si", "step-length SI", ("metrics", "step_length_si")),
     ("step_time_si", "step-time SI", ("metrics", "step_time_si")),
 )
 
 EVALUATION_FILE = "sweep_evaluation.json"
+#: The one eval set of a sweep without ``--eval-envs``: the trial's own training env.
+TRAIN_SET = "train"
+DEFAULT_EVAL_SETS: tuple[tuple[str, dict[str, Any]], ...] = ((TRAIN_SET, {}),)
 DID_NOT_FINISH = "did not finish (the sweep was interrupted?): continue it with --resume"
 
 
@@ -197,27 +217,128 @@ def trial_state(run_dir: str | os.PathLike) -> str:
     return "unfinished"
 
 
+# ---- the eval sets -------------------------------------------------------------------------------
+
+
+def load_eval_sets(path: str | os.PathLike) -> list[tuple[str, dict[str, Any]]]:
+    """``--eval-envs FILE.yaml``: a mapping ``name -> env_kwargs overrides`` as
+    ``[(name, overrides), ...]`` in the file's order (dotted keys nested, ``1e-4`` a number).  The
+    overrides are deep-merged over a trial's env_kwargs (:func:`eval_env_kwargs`); a value ``null``
+    replaces the trial's (``randomize: null``: no domain randomisation).  A file that is not such a
+    mapping is a ConfigError naming the set; the envs themselves are checked by
+    :func:`validate_eval_sets`."""
+    where = f"--eval-envs {path}"
+    try:
+        data = load_yaml(path)
+    except ConfigError as exc:
+        raise ConfigError(f"--eval-envs: {exc}") from None
+    if not data:
+        raise ConfigError(f"{where}: no eval sets (expected a mapping: name -> env_kwargs overrides)")
+    out = []
+    for name, overrides in data.items():
+        if not isinstance(name, str) or not name.strip():
+            raise ConfigError(f"{where}: eval set name {name!r}: expected a non-empty string")
+        if not isinstance(overrides, Mapping):
+            raise ConfigError(f"{where} [{name}]: expected a mapping of env_kwargs overrides ({{}}: the trial's "
+                              f"own env), got {overrides!r}")
+        try:
+            nested = cfgmod.plain_data(cfgmod.nest_dotted(cfgmod.yaml_numbers(dict(overrides))))
+            json.dumps(nested, allow_nan=False)  # it keys the evaluation cache
+        except ConfigError as exc:
+            raise ConfigError(f"{where} [{name}]: {exc}") from None
+        except (TypeError, ValueError) as exc:
+            raise ConfigError(f"{where} [{name}]: not plain data (numbers, strings, lists, mappings): {exc}") from None
+        out.append((name, nested))
+    return out
+
+
+def eval_env_kwargs(env_kwargs: Mapping[str, Any], overrides: Mapping[str, Any]) -> dict[str, Any]:
+    """A trial's env_kwargs with an eval set's overrides deep-merged over them."""
+    return cfgmod.deep_merge(cfgmod.plain_data(dict(env_kwargs)), overrides)
+
+
+def _configuration_envs(configs: Sequence[tuple[str, Sequence[str]]], config: str,
+                        sets: Sequence[str]) -> dict[str, Optional[dict[str, Any]]]:
+    """Per configuration ``{"env_id", "env_kwargs", "spaces"}`` of its training env, or None where
+    its config or env is invalid (its trials fail and say why)."""
+    out: dict[str, Optional[dict[str, Any]]] = {}
+    for label, assign in configs:
+        try:
+            cfg, _ = cfgmod.load_run_config(config, parse_assignments(list(sets) + list(assign)))
+            spaces = cfgmod.validate_env(cfg.env_id, cfg.env_kwargs)
+        except ConfigError:
+            out[label] = None
+            continue
+        out[label] = {"env_id": cfg.env_id, "env_kwargs": cfg.to_dict()["env_kwargs"], "spaces": spaces}
+    return out
+
+
+def validate_eval_sets(eval_sets: Sequence[tuple[str, Mapping[str, Any]]],
+                       envs: Mapping[str, Optional[Mapping[str, Any]]], source: str = "") -> None:
+    """Build every eval set's env over every configuration's training env (``envs`` of
+    :func:`_configuration_envs`) once: a bad key or value, or an env whose observation or action
+    shape is not the training env's (a trained policy could not run on it), is a ConfigError
+    naming the set (and the configuration, in a grid)."""
+    for name, overrides in eval_sets:
+        if not overrides:
+            continue  # the training env itself
+        for label, env in envs.items():
+            if env is None:
+                continue
+            where = f"--eval-envs{' ' + source if source else ''} [{name}]" + (
+                f" (configuration {label})" if len(envs) > 1 else "")
+            try:
+                obs, act = cfgmod.validate_env(env["env_id"], eval_env_kwargs(env["env_kwargs"], overrides))
+            except ConfigError as exc:
+                raise ConfigError(f"{where}: {exc}") from None
+            obs0, act0 = env["spaces"]
+            if obs.shape != obs0.shape or act.shape != act0.shape:
+                raise ConfigError(f"{where}: observations {obs.shape} and actions {act.shape}, the training env's "
+                                  f"are {obs0.shape} and {act0.shape}: a trained policy cannot run on it")
+
+
 # ---- one trial -----------------------------------------------------------------------------------
 
 
-def evaluate_trial(run_dir: str | os.PathLike, episodes: int, seed: int) -> dict[str, Any]:
-    """:func:`~prosthesis_agents.evaluate.summarize` of the run's final model on episodes
-    ``seed .. seed + episodes - 1`` of its own env, cached in the run folder's
-    ``sweep_evaluation.json`` (keyed by the episodes and the model file)."""
-    from .evaluate import load_policy
-
+def evaluate_trial(run_dir: str | os.PathLike, episodes: int, seed: int,
+                   eval_sets: Optional[Sequence[tuple[str, Mapping[str, Any]]]] = None) -> dict[str, dict[str, Any]]:
+    """``{eval set: summarize(...)}``: :func:`~prosthesis_agents.evaluate.summarize` of the run's
+    final model on episodes ``seed .. seed + episodes - 1`` of each eval set's env (the run's own
+    env_kwargs with the set's overrides merged over them; default: one set ``train``, the run's
+    own env), cached in the run folder's ``sweep_evaluation.json``: per set, keyed by the episodes,
+    the model file and the set's overrides, so a set is evaluated again only when one of those
+    changed."""
+    eval_sets = list(eval_sets if eval_sets is not None else DEFAULT_EVAL_SETS)
     paths = cfgmod.RunPaths(pathlib.Path(run_dir))
     stat = paths.model.stat()
-    key = {"episodes": episodes, "seed": seed, "model_mtime_ns": stat.st_mtime_ns, "model_size": stat.st_size}
+    base = {"episodes": episodes, "seed": seed, "model_mtime_ns": stat.st_mtime_ns, "model_size": stat.st_size}
     cache = paths.root / EVALUATION_FILE
     cached = _read_json(cache)
-    if isinstance(cached, dict) and cached.get("key") == key:
-        return cached["summary"]
-    lp = load_policy(paths.root, "final")
-    cfg = lp.config or {}
-    summary = _evaluate_policy(cfg["env_id"], cfg.get("env_kwargs") or {}, lp.policy, episodes, seed)
-    cfgmod.atomic_write_json(cache, {"key": key, "summary": summary})
-    return summary
+    cached = cached if isinstance(cached, dict) else {}
+    old = cached.get("sets") if isinstance(cached.get("sets"), dict) else {}
+    # a cache of the single-env sweep before eval sets ({"key", "summary"}): its run's own env
+    legacy = cached.get("summary") if cached.get("key") == base else None
+    entries: dict[str, dict[str, Any]] = {}
+    loaded = None
+    for name, overrides in eval_sets:
+        key = {**base, "overrides": cfgmod.plain_data(dict(overrides))}
+        hit = old.get(name)
+        if isinstance(hit, dict) and hit.get("key") == key and isinstance(hit.get("summary"), dict):
+            summary = hit["summary"]
+        elif legacy is not None and not overrides:
+            summary = legacy
+        else:
+            if loaded is None:
+                from .evaluate import load_policy
+
+                loaded = load_policy(paths.root, "final")
+            cfg = loaded.config or {}
+            summary = _evaluate_policy(cfg["env_id"], eval_env_kwargs(cfg.get("env_kwargs") or {}, overrides),
+                                       loaded.policy, episodes, seed)
+        entries[name] = {"key": key, "summary": summary}
+    if entries != old:
+        cfgmod.atomic_write_json(cache, {"sets": entries})
+    return {name: entry["summary"] for name, entry in entries.items()}
 
 
 def _evaluate_policy(env_id: str, env_kwargs: Mapping[str, Any], policy, episodes: int, seed: int,
@@ -235,8 +356,10 @@ def _evaluate_policy(env_id: str, env_kwargs: Mapping[str, Any], policy, episode
         env.close()
 
 
-def run_trial(trial: Mapping[str, Any], config: str, episodes: int, eval_seed: int) -> dict[str, Any]:
-    """Train (or resume) one trial with ``prosthesis train``'s own code, then evaluate it.
+def run_trial(trial: Mapping[str, Any], config: str, episodes: int, eval_seed: int,
+              eval_sets: Optional[Sequence[tuple[str, Mapping[str, Any]]]] = None) -> dict[str, Any]:
+    """Train (or resume) one trial with ``prosthesis train``'s own code, then evaluate it on the
+    eval sets (:func:`evaluate_trial`).
     Returns ``{"status": "ok"}`` or ``{"status": "failed", "error": "Type: message"}``, also
     written to the trial's ``seed<k>.outcome.json`` beside its log (the driver reads that file, not
     Ray's result, which an interrupted Tune run does not return): nothing raises, so a failure
@@ -245,13 +368,13 @@ def run_trial(trial: Mapping[str, Any], config: str, episodes: int, eval_seed: i
     log = pathlib.Path(spec.log)
     log.parent.mkdir(parents=True, exist_ok=True)
     spec.outcome_file.unlink(missing_ok=True)  # a previous attempt's
-    outcome = _train_and_evaluate(spec, log, config, episodes, eval_seed)
+    outcome = _train_and_evaluate(spec, log, config, episodes, eval_seed, eval_sets)
     cfgmod.atomic_write_json(spec.outcome_file, outcome)
     return outcome
 
 
-def _train_and_evaluate(spec: TrialSpec, log: pathlib.Path, config: str, episodes: int,
-                        eval_seed: int) -> dict[str, Any]:
+def _train_and_evaluate(spec: TrialSpec, log: pathlib.Path, config: str, episodes: int, eval_seed: int,
+                        eval_sets: Optional[Sequence[tuple[str, Mapping[str, Any]]]]) -> dict[str, Any]:
     from . import train
 
     with open(log, "a", encoding="utf-8") as fh, contextlib.redirect_stdout(fh), contextlib.redirect_stderr(fh):
@@ -264,21 +387,31 @@ def _train_and_evaluate(spec: TrialSpec, log: pathlib.Path, config: str, episode
                 rc = train.run(args)
                 if rc != 0:
                     raise RuntimeError(f"prosthesis train exited with status {rc}")
-            evaluate_trial(spec.run_dir, episodes, eval_seed)
+            evaluate_trial(spec.run_dir, episodes, eval_seed, eval_sets)
             return {"status": "ok", "error": ""}
         except Exception as exc:  # noqa: BLE001  (reported, never hidden: the summary lists it)
             traceback.print_exc()
             return {"status": "failed", "error": f"{type(exc).__name__}: {exc}"}
 
 
+def _shared_config(config: str, episodes: int, eval_seed: int,
+                   eval_sets: Sequence[tuple[str, Mapping[str, Any]]]) -> dict[str, Any]:
+    """What every Ray trial gets beside its own :class:`TrialSpec` (see :func:`_ray_trainable`)."""
+    # the eval sets travel as JSON text: Tune resolves the param space's nested dicts and lists
+    return {"config": config, "episodes": episodes, "eval_seed": eval_seed,
+            "eval_sets": json.dumps([[name, dict(overrides)] for name, overrides in eval_sets])}
+
+
 def _ray_trainable(config: dict) -> None:
     from ray import tune
 
-    tune.report(run_trial(config["trial"], config["config"], config["episodes"], config["eval_seed"]))
+    eval_sets = [(name, overrides) for name, overrides in json.loads(config["eval_sets"])]
+    tune.report(run_trial(config["trial"], config["config"], config["episodes"], config["eval_seed"], eval_sets))
 
 
 def _run_on_ray(pending: Sequence[TrialSpec], config: str, episodes: int, eval_seed: int, out: pathlib.Path,
-                address: Optional[str], num_cpus: Optional[int], cpus_per_trial: float) -> dict[str, str]:
+                address: Optional[str], num_cpus: Optional[int], cpus_per_trial: float,
+                eval_sets: Sequence[tuple[str, Mapping[str, Any]]] = DEFAULT_EVAL_SETS) -> dict[str, str]:
     """Run ``pending`` as one Ray Tune grid; ``{trial name: Ray's error}`` for the trials whose
     worker died (the others' outcomes are in their files)."""
     # Tune's progress boxes: the run folders and the table here are the record, so keep the
@@ -298,10 +431,8 @@ def _run_on_ray(pending: Sequence[TrialSpec], config: str, episodes: int, eval_s
             ray.init(num_cpus=num_cpus, include_dashboard=False, log_to_driver=False, logging_level=logging.WARNING)
     try:
         trainable = tune.with_resources(_ray_trainable, {"cpu": cpus_per_trial})
-        param_space = {
-            "trial": tune.grid_search([dataclasses.asdict(s) for s in pending]),
-            "config": config, "episodes": episodes, "eval_seed": eval_seed,
-        }
+        param_space = {"trial": tune.grid_search([dataclasses.asdict(s) for s in pending]),
+                       **_shared_config(config, episodes, eval_seed, eval_sets)}
         tuner = tune.Tuner(
             trainable,
             param_space=param_space,
@@ -327,14 +458,15 @@ def _run_on_ray(pending: Sequence[TrialSpec], config: str, episodes: int, eval_s
 # ---- aggregation ---------------------------------------------------------------------------------
 
 
-def trial_outcome(spec: TrialSpec, ray_errors: Mapping[str, str], episodes: int,
-                  eval_seed: int) -> tuple[dict[str, str], dict[str, Any]]:
-    """``({"status", "error"}, evaluation summary or {})`` of a trial after the Ray run: finished
-    (the run folder says so) and evaluated is ok; else the error its outcome file or Ray gave, or
-    "did not finish" (an interrupted sweep)."""
+def trial_outcome(spec: TrialSpec, ray_errors: Mapping[str, str], episodes: int, eval_seed: int,
+                  eval_sets: Optional[Sequence[tuple[str, Mapping[str, Any]]]] = None,
+                  ) -> tuple[dict[str, str], dict[str, Any]]:
+    """``({"status", "error"}, {eval set: evaluation summary} or {})`` of a trial after the Ray
+    run: finished (the run folder says so) and evaluated is ok; else the error its outcome file or
+    Ray gave, or "did not finish" (an interrupted sweep)."""
     if trial_state(spec.run_dir) == "finished":
         try:  # cached by the trial (or by an earlier sweep), else computed now
-            return {"status": "ok", "error": ""}, evaluate_trial(spec.run_dir, episodes, eval_seed)
+            return {"status": "ok", "error": ""}, evaluate_trial(spec.run_dir, episodes, eval_seed, eval_sets)
         except Exception as exc:  # noqa: BLE001
             return {"status": "failed", "error": f"evaluation: {type(exc).__name__}: {exc}"}, {}
     said = _read_json(spec.outcome_file)
@@ -360,9 +492,12 @@ def trial_values(summary: Mapping[str, Any]) -> dict[str, Optional[float]]:
 
 
 def summarize_sweep(request: Mapping[str, Any], trials: Sequence[Mapping[str, Any]],
-                    controllers: Sequence[Mapping[str, Any]], reps: int = 50_000) -> dict[str, Any]:
+                    controllers: Mapping[str, Sequence[Mapping[str, Any]]], reps: int = 50_000,
+                    eval_sets: Optional[Sequence[tuple[str, Mapping[str, Any]]]] = None) -> dict[str, Any]:
     """``summary.json``: ``trials`` are ``{"label", "seed", "run_dir", "status", "error",
-    "values"}`` in configuration order; per configuration the IQM and CI over its ok trials."""
+    "values"}`` in configuration order, ``values`` ``{eval set: {metric: value}}``; ``controllers``
+    ``{eval set: [rows]}``.  Per configuration and eval set, the IQM and CI over its ok trials."""
+    eval_sets = list(eval_sets if eval_sets is not None else DEFAULT_EVAL_SETS)
     labels: list[str] = []
     for t in trials:
         if t["label"] not in labels:
@@ -377,8 +512,9 @@ def summarize_sweep(request: Mapping[str, Any], trials: Sequence[Mapping[str, An
             "seeds": [t["seed"] for t in ts],
             "finished": len(ok),
             "failed": len(ts) - len(ok),
-            "aggregate": {key: interval_estimate([t["values"].get(key) for t in ok], reps=reps)
-                          for key, _, _ in SWEEP_METRICS},
+            "aggregate": {name: {key: interval_estimate([(t["values"].get(name) or {}).get(key) for t in ok], reps=reps)
+                                 for key, _, _ in SWEEP_METRICS}
+                          for name, _ in eval_sets},
             "trials": [dict(t) for t in ts],
         })
     return {
@@ -387,38 +523,63 @@ def summarize_sweep(request: Mapping[str, Any], trials: Sequence[Mapping[str, An
         "statistics": "per trial: the mean over the evaluation episodes; per configuration: the IQM over "
                       "seeds (25 % trimmed mean) and its 95 % percentile stratified-bootstrap interval "
                       f"({reps} resamples), as rliable computes them",
+        "eval_sets": [{"name": name, "overrides": dict(overrides)} for name, overrides in eval_sets],
         "configurations": confs,
-        "controllers": [dict(c) for c in controllers],
+        "controllers": {name: [dict(c) for c in controllers.get(name, [])] for name, _ in eval_sets},
         "failed_trials": [{"trial": f"{t['label']}/seed{t['seed']}", "error": t["error"]}
                           for t in trials if t["status"] != "ok"],
     }
 
 
+def _leaves(value: Mapping[str, Any], prefix: str = "") -> list[tuple[str, Any]]:
+    out: list[tuple[str, Any]] = []
+    for k, v in value.items():
+        if isinstance(v, Mapping) and v:
+            out += _leaves(v, f"{prefix}{k}.")
+        else:
+            out.append((f"{prefix}{k}", v))
+    return out
+
+
+def describe_eval_set(name: str, overrides: Mapping[str, Any]) -> str:
+    """The table's heading of an eval set: its name and its overrides as ``--set`` assignments."""
+    if not overrides:
+        return f"eval set {name}: the trial's own training env"
+    text = " ".join(f"{k}={json.dumps(v)}" for k, v in _leaves(overrides))
+    return f"eval set {name}: the trial's env with {text}"
+
+
 def format_sweep_table(summary: Mapping[str, Any]) -> str:
-    """Rows: configurations (IQM [95 % CI] over seeds), then the classical controllers; failed
-    trials listed below."""
+    """One block per eval set, headed by its name and overrides; rows: configurations (IQM [95 %
+    CI] over seeds), then the classical controllers.  Failed trials listed below."""
     heads = ["configuration", "seeds ok"] + [h for _, h, _ in SWEEP_METRICS]
-    rows = []
-    for c in summary["configurations"]:
-        cells = [c["label"], f"{c['finished']}/{c['finished'] + c['failed']}"]
-        for key, _, _ in SWEEP_METRICS:
-            a = c["aggregate"][key]
-            cells.append("-" if a["iqm"] is None else f"{_fmt(a['iqm'])} [{_fmt(a['ci_low'])}, {_fmt(a['ci_high'])}]")
-        rows.append(cells)
-    for ctl in summary["controllers"]:
-        cells = [f"{ctl['name']} (classical)", "-"] + [_fmt(ctl["values"].get(k)) for k, _, _ in SWEEP_METRICS]
-        rows.append(cells)
-    widths = [max(len(r[i]) for r in rows + [heads]) for i in range(len(heads))]
+    blocks = []
+    for es in summary["eval_sets"]:
+        name, rows = es["name"], []
+        for c in summary["configurations"]:
+            cells = [c["label"], f"{c['finished']}/{c['finished'] + c['failed']}"]
+            for key, _, _ in SWEEP_METRICS:
+                a = c["aggregate"][name][key]
+                cells.append("-" if a["iqm"] is None else
+                             f"{_fmt(a['iqm'])} [{_fmt(a['ci_low'])}, {_fmt(a['ci_high'])}]")
+            rows.append(cells)
+        ctls = summary["controllers"].get(name, [])
+        for ctl in ctls:
+            rows.append([f"{ctl['name']} (classical)", "-"] + [_fmt(ctl["values"].get(k)) for k, _, _ in SWEEP_METRICS])
+        blocks.append((es, rows, ctls))
+    widths = [max([len(h)] + [len(r[i]) for _, rows, _ in blocks for r in rows]) for i, h in enumerate(heads)]
     req = summary["request"]
     lines = [f"sweep {req.get('config')}: {req.get('episodes')} evaluation episodes per policy, seeds "
              f"{req.get('eval_seed')}..{req.get('eval_seed', 0) + req.get('episodes', 1) - 1}; IQM [95 % "
-             "stratified-bootstrap CI] over training seeds; classical controllers: the mean over the episodes",
-             "  ".join(h.ljust(w) for h, w in zip(heads, widths)),
-             "  ".join("-" * w for w in widths)]
-    lines += ["  ".join(c.ljust(w) for c, w in zip(r, widths)) for r in rows]
-    for ctl in summary["controllers"]:
-        if ctl["name"] != ctl["controller"]:  # several envs (a grid over env_kwargs): which is which
-            lines.append(f"  {ctl['name']}: on the env of {', '.join(ctl['configurations'])}")
+             "stratified-bootstrap CI] over training seeds; classical controllers: the mean over the episodes"]
+    for i, (es, rows, ctls) in enumerate(blocks):
+        lines += [""] * (i > 0) + [describe_eval_set(es["name"], es["overrides"]),
+                  "  ".join(h.ljust(w) for h, w in zip(heads, widths)),
+                  "  ".join("-" * w for w in widths)]
+        lines += ["  ".join(c.ljust(w) for c, w in zip(r, widths)) for r in rows]
+        for ctl in ctls:
+            if ctl["name"] != ctl["controller"]:  # several envs (a grid over env_kwargs): which is which
+                lines.append(f"  {ctl['name']}: on the env of {', '.join(ctl['configurations'])}")
     failed = summary["failed_trials"]
     if failed:
         lines.append(f"FAILED trials ({len(failed)}):")
@@ -505,38 +666,45 @@ def add_cli(subparsers) -> None:
     p.add_argument("--episodes", type=int, default=20, help="evaluation episodes per policy (default 20)")
     p.add_argument("--eval-seed", type=int, default=0,
                    help="evaluation episode i resets with eval-seed + i, as prosthesis evaluate --seed (default 0)")
+    p.add_argument("--eval-envs", default=None, metavar="FILE.yaml",
+                   help="evaluate on these named envs instead of each trial's own: a YAML mapping name -> "
+                        "env_kwargs overrides, deep-merged over the trial's env_kwargs (randomize: null: no "
+                        "domain randomisation; train: {} keeps the trial's own env), e.g. configs/eval/heldout.yaml")
     p.add_argument("--bootstrap-reps", type=int, default=50_000, metavar="N",
                    help="bootstrap resamples of each interval (default 50000, rliable's)")
     p.set_defaults(func=run)
 
 
-def _controller_rows(configs: Sequence[tuple[str, Sequence[str]]], config: str, sets: Sequence[str],
-                     episodes: int, seed: int) -> list[dict[str, Any]]:
-    """The classical controllers on each distinct env of the configurations (a grid over
+def _controller_rows(envs: Mapping[str, Optional[Mapping[str, Any]]],
+                     eval_sets: Sequence[tuple[str, Mapping[str, Any]]], episodes: int,
+                     seed: int) -> dict[str, list[dict[str, Any]]]:
+    """Per eval set, the classical controllers on each distinct env of the configurations (their
+    training env, ``envs`` of :func:`_configuration_envs`, with the set's overrides; a grid over
     ``env_kwargs`` changes the reward and so their return), same episodes as the trials."""
     from .baselines import available_baselines
 
-    envs: dict[str, dict[str, Any]] = {}
-    for label, assign in configs:
-        try:
-            cfg, _ = cfgmod.load_run_config(config, parse_assignments(list(sets) + list(assign)))
-            cfgmod.validate_env(cfg.env_id, cfg.env_kwargs)
-        except ConfigError:
-            continue  # its trials fail and say why
-        env = {"env_id": cfg.env_id, "env_kwargs": cfg.to_dict()["env_kwargs"]}
-        envs.setdefault(json.dumps(env, sort_keys=True), {**env, "configurations": []})["configurations"].append(label)
-    rows = []
-    for i, env in enumerate(envs.values()):
-        probe = cfgmod.make_env(env["env_id"], env["env_kwargs"])
-        try:
-            names = available_baselines(probe)
-        finally:
-            probe.close()
-        for name in names:
-            summary = _evaluate_policy(env["env_id"], env["env_kwargs"], None, episodes, seed, controller=name)
-            rows.append({"name": name if len(envs) == 1 else f"{name} [env {i + 1}]", "controller": name, **env,
-                         "values": trial_values(summary)})
-    return rows
+    out: dict[str, list[dict[str, Any]]] = {}
+    for set_name, overrides in eval_sets:
+        distinct: dict[str, dict[str, Any]] = {}
+        for label, env in envs.items():
+            if env is None:
+                continue  # its trials fail and say why
+            e = {"env_id": env["env_id"], "env_kwargs": eval_env_kwargs(env["env_kwargs"], overrides)}
+            row = distinct.setdefault(json.dumps(e, sort_keys=True), {**e, "configurations": []})
+            row["configurations"].append(label)
+        rows = []
+        for i, env in enumerate(distinct.values()):
+            probe = cfgmod.make_env(env["env_id"], env["env_kwargs"])
+            try:
+                names = available_baselines(probe)
+            finally:
+                probe.close()
+            for name in names:
+                summary = _evaluate_policy(env["env_id"], env["env_kwargs"], None, episodes, seed, controller=name)
+                rows.append({"name": name if len(distinct) == 1 else f"{name} [env {i + 1}]", "controller": name,
+                             "eval_set": set_name, **env, "values": trial_values(summary)})
+        out[set_name] = rows
+    return out
 
 
 def run(args: argparse.Namespace) -> int:
@@ -557,6 +725,11 @@ def run(args: argparse.Namespace) -> int:
     cfgmod.validate_env(base.env_id, base.env_kwargs)
     grid = parse_grid(args.grid)
     configs = configurations(grid)
+    eval_envs = getattr(args, "eval_envs", None)
+    eval_sets = load_eval_sets(eval_envs) if eval_envs else list(DEFAULT_EVAL_SETS)
+    envs = _configuration_envs(configs, config, args.overrides)
+    if eval_envs:  # every set over every configuration's env, before anything trains
+        validate_eval_sets(eval_sets, envs, eval_envs)
     out = pathlib.Path(args.out or f"runs/sweep-{pathlib.Path(config).stem}").resolve()
     seeds = [base.seed + k for k in range(args.seeds)]
     specs = plan_trials(out, args.overrides, configs, seeds)
@@ -569,33 +742,41 @@ def run(args: argparse.Namespace) -> int:
           f" in {out}" + (f"; {len(specs) - len(pending)} finished (skipped)" if len(pending) < len(specs) else "")
           + (f"; {sum(states[s.name] == 'unfinished' for s in pending)} to resume" if args.resume else ""),
           flush=True)
+    if eval_envs:
+        print(f"sweep: evaluated on {len(eval_sets)} eval set(s) of {eval_envs}: {', '.join(n for n, _ in eval_sets)}",
+              flush=True)
 
     ray_errors: dict[str, str] = {}
     if pending:
         t0 = time.time()
         ray_errors = _run_on_ray(pending, config, args.episodes, args.eval_seed, out, args.address,
-                               args.num_cpus, args.cpus_per_trial)
+                                 args.num_cpus, args.cpus_per_trial, eval_sets)
         print(f"sweep: {len(pending)} trial(s) ran in {time.time() - t0:.0f} s (logs: {out / 'logs'})", flush=True)
 
     trials, curves = [], {}
     for s in specs:
-        outcome, evaluation = trial_outcome(s, ray_errors, args.episodes, args.eval_seed)
-        values = trial_values(evaluation) if evaluation else {}
+        outcome, evaluation = trial_outcome(s, ray_errors, args.episodes, args.eval_seed, eval_sets)
+        values = {name: trial_values(summary) for name, summary in evaluation.items()}
         history = _read_json(cfgmod.RunPaths(pathlib.Path(s.run_dir)).evaluations_json)
         curves.setdefault(s.label, []).append(history if outcome["status"] == "ok" and history else [])
         trials.append({"label": s.label, "overrides": list(s.overrides), "seed": s.seed, "run_dir": s.run_dir,
                        "status": outcome["status"], "error": outcome["error"], "values": values})
 
-    controllers = _controller_rows(configs, config, args.overrides, args.episodes, args.eval_seed)
+    controllers = _controller_rows(envs, eval_sets, args.episodes, args.eval_seed)
     request = {"config": config, "env_id": base.env_id, "seeds": seeds, "grid": [[k, v] for k, v in grid],
                "set": list(args.overrides), "episodes": args.episodes, "eval_seed": args.eval_seed,
+               "eval_envs": str(pathlib.Path(eval_envs).resolve()) if eval_envs else None,
                "address": args.address, "cpus_per_trial": args.cpus_per_trial,
                "written": time.strftime("%Y-%m-%d %H:%M:%S")}
-    summary = summarize_sweep(request, trials, controllers, reps=args.bootstrap_reps)
+    summary = summarize_sweep(request, trials, controllers, reps=args.bootstrap_reps, eval_sets=eval_sets)
     cfgmod.atomic_write_json(out / "summary.json", summary)
-    one_env = len({json.dumps(c["env_kwargs"], sort_keys=True) for c in controllers}) <= 1
+    # the curves are the runs' periodic evaluations on their training env: the controllers' lines
+    # come from an eval set without overrides (that env), when there is one
+    own = next((name for name, overrides in eval_sets if not overrides), None)
+    ref = controllers.get(own, []) if own is not None else []
+    one_env = len({json.dumps(c["env_kwargs"], sort_keys=True) for c in ref}) <= 1
     plot_training_curves(out / "training_curves.png", curves,
-                         {c["name"]: c["values"]["return"] for c in controllers} if one_env else None,
+                         {c["name"]: c["values"]["return"] for c in ref} if one_env else None,
                          title=f"{base.env_id}: evaluation return, mean ± sd over seeds")
     print(format_sweep_table(summary))
     print(f"summary: {out / 'summary.json'}; curves: {out / 'training_curves.png'}", flush=True)

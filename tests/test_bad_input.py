@@ -40,6 +40,11 @@ def workdir(tmp_path, monkeypatch):
     (tmp_path / "a_folder").mkdir()
     (tmp_path / "a_file").write_text("not a folder\n")
     (tmp_path / "existing.png").write_bytes(b"old figure")
+    # sweep --eval-envs files: a set that is no mapping, a bad value, a range the walker does not hold
+    (tmp_path / "eval_scalar.yaml").write_text("train: {}\nheavy: 3\n")
+    (tmp_path / "eval_value.yaml").write_text("heavy: {load_mass_range: [50, 30]}\n")
+    (tmp_path / "eval_space.yaml").write_text("both: {action_mode: both}\n")
+    (tmp_path / "eval_walk.yaml").write_text("heldout: {randomize: {mass_kg: [100.0, 250.0]}}\n")
     monkeypatch.chdir(tmp_path)
     return tmp_path
 
@@ -119,15 +124,27 @@ BAD = [
     ("sweep --config DROP --num-cpus 0", "--num-cpus"),
     ("sweep --config DROP --eval-seed -2", "--eval-seed"),
     ("sweep --config DROP --set ppo.lerning_rate=1", "ppo.lerning_rate"),
+    ("sweep --config DROP --eval-envs missing.yaml", "missing.yaml"),
+    ("sweep --config DROP --eval-envs binary.yaml", "binary.yaml"),
+    ("sweep --config DROP --eval-envs list.yaml", "list.yaml"),
+    ("sweep --config DROP --eval-envs a_folder", "a_folder"),
+    ("sweep --config DROP --eval-envs eval_scalar.yaml", "[heavy]"),
+    ("sweep --config DROP --eval-envs unknown.yaml", "[patient]: env_kwargs: unknown key 'shoe_size'"),
+    ("sweep --config DROP --eval-envs eval_value.yaml", "[heavy]: env_kwargs.load_mass_range"),
+    ("sweep --config DROP --eval-envs eval_space.yaml", "[both]"),
+    ("sweep --config DROP --grid env_kwargs.action_mode=damping,stiffness --eval-envs eval_value.yaml",
+     "[heavy] (configuration env_kwargs.action_mode=damping): env_kwargs.load_mass_range"),
+    ("sweep --config WALK --eval-envs eval_walk.yaml", "[heldout]: randomize.mass_kg"),
 ]
 
 
 @pytest.mark.parametrize("argv, field", BAD, ids=[a for a, _ in BAD])
 def test_bad_input_is_one_line_and_exit_2(argv, field, workdir, capsys):
     before = _tree_hash(workdir)
-    drop = str(pathlib.Path(__file__).resolve().parents[1] / "configs" / "envs" / "drop.yaml")
+    envs = pathlib.Path(__file__).resolve().parents[1] / "configs" / "envs"
+    argv = argv.replace("DROP", str(envs / "drop.yaml")).replace("WALK", str(envs / "walk_headline.yaml"))
     try:
-        rc = main(argv.replace("DROP", drop).split())
+        rc = main(argv.split())
     except SystemExit as exc:  # argparse's own refusals
         rc = exc.code
     # anything else propagating from main() would be a traceback for the user: the test fails on it

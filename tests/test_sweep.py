@@ -42,7 +42,7 @@ def _config(tmp_path: pathlib.Path, **extra) -> pathlib.Path:
 
 def _args(config, out, **kw) -> argparse.Namespace:
     base = dict(config=str(config), seeds=2, grid=[], overrides=[], out=str(out), resume=False, address=None,
-                num_cpus=1, cpus_per_trial=1.0, episodes=1, eval_seed=0, bootstrap_reps=500)
+                num_cpus=1, cpus_per_trial=1.0, episodes=1, eval_seed=0, bootstrap_reps=500, eval_envs=None)
     return argparse.Namespace(**{**base, **kw})
 
 
@@ -91,6 +91,158 @@ def test_trial_state(tmp_path):
         "unfinished", "unfinished", "unfinished", "finished"]
 
 
+# ---- the eval sets (--eval-envs) -----------------------------------------------------------------
+
+# two drop envs beside the training one: lighter and heavier loads (the same spaces)
+EVAL_SETS = {"light": {"load_mass_range": [30.0, 35.0]},
+             "heavy": {"load_mass_range": [45.0, 50.0], "drop_height_range": [0.1, 0.15]}}
+
+
+def _eval_file(tmp_path, sets, name="eval.yaml") -> pathlib.Path:
+    p = tmp_path / name
+    p.write_text(yaml.safe_dump(sets, sort_keys=False), encoding="utf-8")
+    return p
+
+
+def test_eval_sets_are_parsed_and_validated(tmp_path):
+    dotted = {"randomize.mass_kg": [1, 2]}
+    sets = sweep.load_eval_sets(_eval_file(tmp_path, {"train": {}, **EVAL_SETS, "dotted": dotted}))
+    assert [n for n, _ in sets] == ["train", "light", "heavy", "dotted"]  # the file's order
+    assert sets[2][1] == {"load_mass_range": [45.0, 50.0], "drop_height_range": [0.1, 0.15]}
+    assert sets[3][1] == {"randomize": {"mass_kg": [1, 2]}}
+    assert sweep.eval_env_kwargs({"randomize": {"mass_kg": [55, 100], "tau_s": [0.01, 0.02]}, "a": 1},
+                                 {"randomize": {"mass_kg": [100, 130]}}) == {
+        "randomize": {"mass_kg": [100, 130], "tau_s": [0.01, 0.02]}, "a": 1}  # deep-merged
+    assert sweep.eval_env_kwargs({"randomize": {"mass_kg": [55, 100]}}, {"randomize": None}) == {"randomize": None}
+    (tmp_path / "list.yaml").write_text("- 1\n")
+    (tmp_path / "empty.yaml").write_text("")
+    for bad, said in [("list.yaml", "mapping"), ("empty.yaml", "no eval sets"), ("missing.yaml", "missing.yaml"),
+                      (_eval_file(tmp_path, {"a": 3}, "n.yaml"), "[a]"),
+                      (_eval_file(tmp_path, {"a": None}, "z.yaml"), "[a]"),
+                      (_eval_file(tmp_path, {1: {}}, "i.yaml"), "name 1")]:
+        with pytest.raises(ConfigError, match="--eval-envs") as e:
+            sweep.load_eval_sets(tmp_path / bad)
+        assert said in str(e.value)
+
+    confs = sweep.configurations(sweep.parse_grid(["env_kwargs.comfort_decel_g=1.0,2.0"]))
+    envs = sweep._configuration_envs(confs, str(_config(tmp_path)), [])
+    sweep.validate_eval_sets(sweep.load_eval_sets(_eval_file(tmp_path, EVAL_SETS)), envs, "e.yaml")
+    for overrides, said in [({"randomize": None}, "unknown key 'randomize'"),  # the drop env has none
+                            ({"load_mass_range": [50.0, 30.0]}, "load_mass_range"),
+                            ({"action_mode": "both"}, "a trained policy cannot run on it")]:
+        with pytest.raises(ConfigError) as e:
+            sweep.validate_eval_sets([("light", {}), ("bad", overrides)], envs, "e.yaml")
+        assert str(e.value).startswith("--eval-envs e.yaml [bad] (configuration env_kwargs.comfort_decel_g=1.0)")
+        assert said in str(e.value)
+
+
+def test_the_committed_heldout_sets_build_over_the_headline_env():
+    sets = sweep.load_eval_sets(ROOT / "configs" / "eval" / "heldout.yaml")
+    assert [n for n, _ in sets] == ["default", "heldout"] and sets[0][1] == {"randomize": None}
+    envs = sweep._configuration_envs([("base", [])], str(ROOT / "configs" / "envs" / "walk_headline.yaml"), [])
+    sweep.validate_eval_sets(sets, envs, "heldout.yaml")
+    train = envs["base"]["env_kwargs"]["randomize"]
+    held = sweep.eval_env_kwargs(envs["base"]["env_kwargs"], sets[1][1])["randomize"]
+    assert held["mass_kg"][0] >= train["mass_kg"][1] and held["height_m"][0] >= train["height_m"][1]  # held out
+    assert held["tau_s"] == train["tau_s"]  # the device stays randomised as in training
+
+
+def test_two_eval_sets_give_two_blocks_and_per_set_aggregates(tmp_path, monkeypatch, capsys):
+    cfg, out = _config(tmp_path), tmp_path / "sweep"
+    specs = sweep.plan_trials(out, [], [("base", [])], [0, 1])
+    for s in specs:
+        _fake_run(pathlib.Path(s.run_dir), 128, 128, model=True)
+    returns = {"light": 10.0, "heavy": 20.0}
+    seen = []
+
+    def fake_evaluate(run_dir, episodes, seed, eval_sets):
+        seen.append(eval_sets)
+        k = float(run_dir.endswith("seed1"))
+        return {name: _fake_summary(returns[name] + k) for name, _ in eval_sets}
+
+    monkeypatch.setattr(sweep, "evaluate_trial", fake_evaluate)
+    rc = sweep.run(_args(cfg, out, resume=True, eval_envs=str(_eval_file(tmp_path, EVAL_SETS))))
+    assert rc == 0
+    assert seen == [list(EVAL_SETS.items())] * 2
+    s = json.loads((out / "summary.json").read_text())
+    assert s["eval_sets"] == [{"name": n, "overrides": o} for n, o in EVAL_SETS.items()]
+    agg = s["configurations"][0]["aggregate"]
+    assert list(agg) == ["light", "heavy"]
+    assert agg["light"]["return"]["iqm"] == pytest.approx(10.5) and agg["heavy"]["return"]["iqm"] == pytest.approx(20.5)
+    assert s["configurations"][0]["trials"][1]["values"]["heavy"]["return"] == 21.0
+    for name, overrides in EVAL_SETS.items():  # the controllers on each set's env, for real
+        ctls = s["controllers"][name]
+        assert [c["eval_set"] for c in ctls] == [name] * 3
+        assert all(c["env_kwargs"] == {**TINY.get("env_kwargs", {}), **overrides} for c in ctls)
+    assert s["controllers"]["light"][0]["values"]["return"] != s["controllers"]["heavy"][0]["values"]["return"]
+    table = capsys.readouterr().out
+    assert "evaluated on 2 eval set(s)" in table
+    light = table.index("eval set light: the trial's env with load_mass_range=[30.0, 35.0]")
+    heavy = table.index("eval set heavy: the trial's env with load_mass_range=[45.0, 50.0] "
+                        "drop_height_range=[0.1, 0.15]")
+    assert light < heavy and table.count("constant (classical)") == 2
+    assert "10.500 [10.000, 11.000]" in table[light:heavy] and "20.500 [20.000, 21.000]" in table[heavy:]
+
+    # a bad file is refused before anything runs
+    monkeypatch.setattr(sweep, "_run_on_ray", lambda *a, **kw: pytest.fail("trained with a bad --eval-envs"))
+    with pytest.raises(ConfigError, match=r"\[bad\].*unknown key 'nope'"):
+        sweep.run(_args(cfg, tmp_path / "other", eval_envs=str(_eval_file(tmp_path, {"bad": {"nope": 1}}, "b.yaml"))))
+    assert not (tmp_path / "other").exists()
+
+
+@pytest.mark.slow
+def test_eval_sets_match_a_hand_run_and_a_changed_file_reevaluates_on_resume(tmp_path, monkeypatch):
+    """One tiny trial trained for real (no Ray): its per-set numbers are run_episodes on the merged
+    env_kwargs with the same seeds; a changed eval file re-evaluates only the changed sets on
+    --resume, without retraining."""
+    from prosthesis_agents import config as cfgmod
+    from prosthesis_agents.baselines import make_baseline
+    from prosthesis_agents.evaluate import load_policy, run_episodes, summarize
+
+    cfg, out = _config(tmp_path), tmp_path / "sweep"
+    spec = sweep.plan_trials(out, [], [("base", [])], [0])[0]
+    assert sweep.run_trial(vars(spec), str(cfg), episodes=2, eval_seed=3)["status"] == "ok"  # the trial's own env
+    run_dir = pathlib.Path(spec.run_dir)
+    stamp = (run_dir / "model.zip").stat().st_mtime_ns
+    monkeypatch.setattr(sweep, "_run_on_ray", lambda *a, **kw: pytest.fail("a finished trial was retrained"))
+    calls = []
+    real = sweep._evaluate_policy
+    monkeypatch.setattr(sweep, "_evaluate_policy", lambda env_id, kw, policy, *a, **k: (
+        calls.append(kw) if policy is not None else None) or real(env_id, kw, policy, *a, **k))
+
+    def resume(sets):
+        calls.clear()
+        f = _eval_file(tmp_path, sets)
+        assert sweep.run(_args(cfg, out, seeds=1, resume=True, episodes=2, eval_seed=3, eval_envs=str(f))) == 0
+        return json.loads((out / "summary.json").read_text())
+
+    def by_hand(env_kwargs, controller=None):
+        env = cfgmod.make_env("ProsthesisDrop-v0", env_kwargs)
+        policy = make_baseline(controller, env) if controller else load_policy(run_dir).policy
+        try:
+            return sweep.trial_values(summarize(run_episodes(env, policy, 2, 3, deterministic=True)))
+        finally:
+            env.close()
+
+    s = resume({"train": {}, **EVAL_SETS})
+    assert calls == [EVAL_SETS["light"], EVAL_SETS["heavy"]]  # train: the trial's own evaluation, cached
+    values = s["configurations"][0]["trials"][0]["values"]
+    for name, overrides in {"train": {}, **EVAL_SETS}.items():
+        assert values[name] == pytest.approx(by_hand(overrides), nan_ok=True), name
+        ctl = next(c for c in s["controllers"][name] if c["controller"] == "constant")
+        assert ctl["values"] == pytest.approx(by_hand(overrides, "constant"), nan_ok=True), name
+    assert values["light"]["return"] != values["heavy"]["return"]
+
+    assert resume({"train": {}, **EVAL_SETS})["configurations"][0]["trials"][0]["values"] == values
+    assert calls == []  # nothing changed: all from the cache
+    heavier = {"load_mass_range": [48.0, 50.0]}
+    s = resume({"light": EVAL_SETS["light"], "heavy": heavier})
+    assert calls == [heavier]  # only the changed set
+    assert s["configurations"][0]["trials"][0]["values"]["heavy"] == pytest.approx(by_hand(heavier), nan_ok=True)
+    assert list(json.loads((run_dir / sweep.EVALUATION_FILE).read_text())["sets"]) == ["light", "heavy"]
+    assert (run_dir / "model.zip").stat().st_mtime_ns == stamp  # not retrained
+
+
 # ---- one trial, no Ray ---------------------------------------------------------------------------
 
 
@@ -119,6 +271,22 @@ def test_run_trial_resumes_an_unfinished_run(tmp_path, monkeypatch):
         "status": "failed", "error": "RuntimeError: prosthesis train exited with status 130"}
 
 
+def test_a_ray_trial_gets_the_eval_sets(tmp_path, monkeypatch):
+    """The Ray trainable's config as _run_on_ray builds it (Ray replaced): the eval sets arrive."""
+    import dataclasses
+    import types
+
+    reports, seen = [], []
+    fake_ray = types.ModuleType("ray")
+    fake_ray.tune = types.SimpleNamespace(report=reports.append)
+    monkeypatch.setitem(sys.modules, "ray", fake_ray)
+    monkeypatch.setattr(sweep, "run_trial", lambda *a: seen.append(a) or {"status": "ok", "error": ""})
+    spec = sweep.plan_trials(tmp_path, [], [("base", [])], [0])[0]
+    sets = [("default", {"randomize": None}), ("heavy", EVAL_SETS["heavy"])]
+    sweep._ray_trainable({"trial": dataclasses.asdict(spec), **sweep._shared_config("c.yaml", 3, 7, sets)})
+    assert seen == [(dataclasses.asdict(spec), "c.yaml", 3, 7, sets)] and reports == [{"status": "ok", "error": ""}]
+
+
 # ---- the driver, Ray replaced --------------------------------------------------------------------
 
 
@@ -143,7 +311,7 @@ def test_resume_skips_finished_trials_and_summarizes(tmp_path, monkeypatch, caps
 
     returns = {s.run_dir: float(i) for i, s in enumerate(specs)}
     monkeypatch.setattr(sweep, "_run_on_ray", fake_ray)
-    monkeypatch.setattr(sweep, "evaluate_trial", lambda run_dir, *a: _fake_summary(returns[run_dir]))
+    monkeypatch.setattr(sweep, "evaluate_trial", lambda run_dir, *a: {"train": _fake_summary(returns[run_dir])})
     with pytest.raises(ConfigError, match="--resume"):
         sweep.run(_args(cfg, out, grid=grid))
     rc = sweep.run(_args(cfg, out, grid=grid, resume=True))
@@ -156,16 +324,21 @@ def test_resume_skips_finished_trials_and_summarizes(tmp_path, monkeypatch, caps
     assert [c["label"] for c in s["configurations"]] == ["ppo.learning_rate=1e-4", "ppo.learning_rate=3e-4"]
     first, second = s["configurations"]
     assert (first["finished"], first["failed"], second["finished"], second["failed"]) == (2, 0, 1, 1)
-    assert first["aggregate"]["return"]["iqm"] == pytest.approx(iqm([0.0, 1.0]))
-    assert second["aggregate"]["peak_stump_decel_g"]["iqm"] == pytest.approx(0.2)
-    assert first["aggregate"]["step_length_si"] == {"iqm": None, "ci_low": None, "ci_high": None, "n": 0}
+    assert s["eval_sets"] == [{"name": "train", "overrides": {}}]  # no --eval-envs: the trials' own env
+    assert first["aggregate"]["train"]["return"]["iqm"] == pytest.approx(iqm([0.0, 1.0]))
+    assert second["aggregate"]["train"]["peak_stump_decel_g"]["iqm"] == pytest.approx(0.2)
+    assert first["aggregate"]["train"]["step_length_si"] == {"iqm": None, "ci_low": None, "ci_high": None, "n": 0}
+    assert first["aggregate"]["train"]["peak_stump_decel_stride_g"]["n"] == 0  # the drop env has no strides
     assert s["failed_trials"] == [{"trial": "ppo.learning_rate=3e-4/seed1", "error": "RuntimeError: boom"}]
-    assert {c["name"] for c in s["controllers"]} == {"constant", "fsm", "random"}  # the drop env's, evaluated for real
-    assert all(c["values"]["return"] is not None for c in s["controllers"])
+    ctls = s["controllers"]["train"]
+    assert {c["name"] for c in ctls} == {"constant", "fsm", "random"}  # the drop env's, evaluated for real
+    assert all(c["values"]["return"] is not None for c in ctls)
     assert (out / "training_curves.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     table = capsys.readouterr().out
     assert "FAILED trials (1):" in table and "ppo.learning_rate=3e-4/seed1: RuntimeError: boom" in table
     assert "constant (classical)" in table and "0.500 [0.000, 1.000]" in table  # IQM [CI] of returns 0, 1
+    assert "stride peak (g)" in table and table.count("eval set ") == 1
+    assert "eval set train: the trial's own training env" in table
 
 
 def test_an_unfinished_trial_says_why(tmp_path):
@@ -179,10 +352,10 @@ def test_an_unfinished_trial_says_why(tmp_path):
 
 
 def test_table_marks_the_controllers_of_each_env():
-    ctl = [{"name": "constant [env 1]", "controller": "constant", "configurations": ["a"], "values": {}},
-           {"name": "constant [env 2]", "controller": "constant", "configurations": ["b"], "values": {}}]
-    trials = [{"label": "a", "seed": 0, "status": "ok", "error": "", "values": {"return": 1.0}},
-              {"label": "b", "seed": 0, "status": "ok", "error": "", "values": {"return": 2.0}}]
+    ctl = {"train": [{"name": "constant [env 1]", "controller": "constant", "configurations": ["a"], "values": {}},
+                     {"name": "constant [env 2]", "controller": "constant", "configurations": ["b"], "values": {}}]}
+    trials = [{"label": "a", "seed": 0, "status": "ok", "error": "", "values": {"train": {"return": 1.0}}},
+              {"label": "b", "seed": 0, "status": "ok", "error": "", "values": {"train": {"return": 2.0}}}]
     table = sweep.format_sweep_table(sweep.summarize_sweep({"episodes": 1, "eval_seed": 0}, trials, ctl, reps=10))
     assert "constant [env 2]: on the env of b" in table and "FAILED" not in table
 
@@ -203,20 +376,23 @@ def test_sweep_on_local_ray(tmp_path):
     from prosthesis_agents.evaluate import load_policy
 
     cfg, out = _config(tmp_path), tmp_path / "sweep"
+    sets = _eval_file(tmp_path, {"train": {}, "heavy": EVAL_SETS["heavy"]})  # through Ray's param space
     cmd = [sys.executable, "-m", "prosthesis_env.cli", "sweep", "--config", str(cfg), "--seeds", "2",
            "--grid", "env_kwargs.action_mode=damping,bogus", "--set", "ppo.learning_rate=1e-4", "--out", str(out),
-           "--num-cpus", "2", "--episodes", "2", "--bootstrap-reps", "1000"]
+           "--num-cpus", "2", "--episodes", "2", "--bootstrap-reps", "1000", "--eval-envs", str(sets)]
     r = subprocess.run(cmd, capture_output=True, text=True, cwd=ROOT, timeout=600)
     assert r.returncode == 1, r.stdout + r.stderr  # the bogus trials failed, and said so
     s = json.loads((out / "summary.json").read_text())
     good, bad = s["configurations"]
     assert (good["finished"], bad["failed"]) == (2, 2)
     assert all(f["error"].startswith("ConfigError: env_kwargs.action_mode") for f in s["failed_trials"])
-    assert good["aggregate"]["return"]["n"] == 2 and good["aggregate"]["peak_stump_decel_g"]["iqm"] > 0
-    assert "FAILED trials (2)" in r.stdout and "fsm (classical)" in r.stdout
+    for name in ("train", "heavy"):
+        assert good["aggregate"][name]["return"]["n"] == 2 and good["aggregate"][name]["peak_stump_decel_g"]["iqm"] > 0
+    assert "FAILED trials (2)" in r.stdout and r.stdout.count("fsm (classical)") == 2
     runs = [pathlib.Path(t["run_dir"]) for t in good["trials"]]
     for run in runs:  # ordinary run folders: prosthesis evaluate loads them
         assert sweep.trial_state(run) == "finished"
+        assert list(json.loads((run / sweep.EVALUATION_FILE).read_text())["sets"]) == ["train", "heavy"]
         assert load_policy(run).config["ppo"]["learning_rate"] == 1e-4
     stamps = [(run / "model.zip").stat().st_mtime_ns for run in runs]
     r2 = subprocess.run(cmd + ["--resume"], capture_output=True, text=True, cwd=ROOT, timeout=600)
