@@ -595,6 +595,14 @@ from prosthesis_env import strict_json  # noqa: E402
 from prosthesis_env.atomic import atomic_write  # noqa: E402 (one place for atomic writes)
 
 
+def read_json(path):
+    """The JSON in ``path``, or None when it is missing or unreadable (a run folder's optional files)."""
+    try:
+        return json.loads(pathlib.Path(path).read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return None
+
+
 def atomic_write_text(path, text: str) -> None:
     with atomic_write(path, "w") as fh:
         fh.write(text)

@@ -61,6 +61,7 @@ __all__ = [
     "run_episodes",
     "summarize",
     "format_table",
+    "format_number",
     "plot_evaluation",
     "record_video",
     "add_cli",
@@ -218,7 +219,8 @@ def summarize(results: Sequence[EpisodeResult]) -> dict[str, Any]:
     }
 
 
-def _fmt(x: Optional[float]) -> str:
+def format_number(x: Optional[float]) -> str:
+    """A table cell's number: 1 decimal from 1000 up, else 3; None is '-'."""
     if x is None:
         return "-"
     return f"{x:.1f}" if abs(x) >= 1000 else f"{x:.3f}"
@@ -227,7 +229,7 @@ def _fmt(x: Optional[float]) -> str:
 def _cell(s: Mapping[str, Any]) -> str:
     if s.get("n", 1) == 0 or s.get("mean") is None:
         return "-"
-    return f"{_fmt(s['mean'])} ± {_fmt(s['sd'])}"
+    return f"{format_number(s['mean'])} ± {format_number(s['sd'])}"
 
 
 def format_table(summaries: Mapping[str, Mapping[str, Any]], title: str = "") -> str:

@@ -23,7 +23,6 @@ from __future__ import annotations
 
 import argparse
 import hashlib
-import json
 import pathlib
 import sys
 import textwrap
@@ -212,9 +211,8 @@ def _stored(paths: cfgmod.RunPaths, config: str, episodes: int, seed: int) -> di
     f = paths.root / "summary.json"
     if not f.is_file() or not paths.model.is_file():
         return None
-    try:
-        s = json.loads(f.read_text())
-    except (OSError, ValueError):
+    s = cfgmod.read_json(f)
+    if not isinstance(s, dict):
         return None
     cfg = pathlib.Path(config)
     same = (s.get("model_sha256") == _sha256(paths.model) and cfg.is_file()

@@ -64,9 +64,8 @@ from typing import Any, Optional
 from prosthesis_env.model.config import ConfigError, load_yaml, parse_assignments
 
 from . import config as cfgmod
-from .evaluate import _fmt  # the numbers as evaluate's table writes them
+from .evaluate import format_number  # the numbers as evaluate's table writes them
 from .stats import interval_estimate
-from .train import _read_json
 
 __all__ = [
     "SWEEP_METRICS",
@@ -211,7 +210,7 @@ def trial_state(run_dir: str | os.PathLike) -> str:
             total = int(load_yaml(paths.config).get("total_timesteps", 0))
         except (ConfigError, TypeError, ValueError):
             return "unfinished"
-        history = _read_json(paths.evaluations_json)
+        history = cfgmod.read_json(paths.evaluations_json)
         if isinstance(history, list) and history and int(history[-1].get("timesteps", -1)) >= total:
             return "finished"
     return "unfinished"
@@ -313,7 +312,7 @@ def evaluate_trial(run_dir: str | os.PathLike, episodes: int, seed: int,
     stat = paths.model.stat()
     base = {"episodes": episodes, "seed": seed, "model_mtime_ns": stat.st_mtime_ns, "model_size": stat.st_size}
     cache = paths.root / EVALUATION_FILE
-    cached = _read_json(cache)
+    cached = cfgmod.read_json(cache)
     cached = cached if isinstance(cached, dict) else {}
     old = cached.get("sets") if isinstance(cached.get("sets"), dict) else {}
     # a cache of the single-env sweep before eval sets ({"key", "summary"}): its run's own env
@@ -469,7 +468,7 @@ def trial_outcome(spec: TrialSpec, ray_errors: Mapping[str, str], episodes: int,
             return {"status": "ok", "error": ""}, evaluate_trial(spec.run_dir, episodes, eval_seed, eval_sets)
         except Exception as exc:  # noqa: BLE001
             return {"status": "failed", "error": f"evaluation: {type(exc).__name__}: {exc}"}, {}
-    said = _read_json(spec.outcome_file)
+    said = cfgmod.read_json(spec.outcome_file)
     if isinstance(said, dict) and said.get("status") == "failed":
         return {"status": "failed", "error": str(said.get("error"))}, {}
     if spec.name in ray_errors:
@@ -561,11 +560,12 @@ def format_sweep_table(summary: Mapping[str, Any]) -> str:
             for key, _, _ in SWEEP_METRICS:
                 a = c["aggregate"][name][key]
                 cells.append("-" if a["iqm"] is None else
-                             f"{_fmt(a['iqm'])} [{_fmt(a['ci_low'])}, {_fmt(a['ci_high'])}]")
+                             f"{format_number(a['iqm'])} [{format_number(a['ci_low'])}, {format_number(a['ci_high'])}]")
             rows.append(cells)
         ctls = summary["controllers"].get(name, [])
         for ctl in ctls:
-            rows.append([f"{ctl['name']} (classical)", "-"] + [_fmt(ctl["values"].get(k)) for k, _, _ in SWEEP_METRICS])
+            values = [format_number(ctl["values"].get(k)) for k, _, _ in SWEEP_METRICS]
+            rows.append([f"{ctl['name']} (classical)", "-"] + values)
         blocks.append((es, rows, ctls))
     widths = [max([len(h)] + [len(r[i]) for _, rows, _ in blocks for r in rows]) for i, h in enumerate(heads)]
     req = summary["request"]
@@ -757,7 +757,7 @@ def run(args: argparse.Namespace) -> int:
     for s in specs:
         outcome, evaluation = trial_outcome(s, ray_errors, args.episodes, args.eval_seed, eval_sets)
         values = {name: trial_values(summary) for name, summary in evaluation.items()}
-        history = _read_json(cfgmod.RunPaths(pathlib.Path(s.run_dir)).evaluations_json)
+        history = cfgmod.read_json(cfgmod.RunPaths(pathlib.Path(s.run_dir)).evaluations_json)
         curves.setdefault(s.label, []).append(history if outcome["status"] == "ok" and history else [])
         trials.append({"label": s.label, "overrides": list(s.overrides), "seed": s.seed, "run_dir": s.run_dir,
                        "status": outcome["status"], "error": outcome["error"], "values": values})

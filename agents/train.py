@@ -49,7 +49,6 @@ from __future__ import annotations
 import argparse
 import functools
 import importlib.util
-import json
 import multiprocessing
 import os
 import pathlib
@@ -76,6 +75,7 @@ from .config import (
     field_help,
     load_run_config,
     make_env,
+    read_json,
     refused_on_resume,
     validate_env,
 )
@@ -216,7 +216,7 @@ def _record(paths: RunPaths, cfg: RunConfig, notes: list[str], command: str, res
     previous = paths.command.read_text(encoding="utf-8") if paths.command.is_file() else ""
     atomic_write_text(paths.command, previous + command + "\n")
     manifest = paths.read_latest_checkpoint() if resume else None
-    history = _read_json(paths.history)
+    history = read_json(paths.history)
     entry = {"time": time.strftime("%Y-%m-%dT%H:%M:%S%z"), "command": command, "pid": os.getpid(),
              "host": socket.gethostname(), "resume": resume,
              "from_step": int(manifest["step"]) if manifest else 0,
@@ -387,13 +387,6 @@ def _progress_bar_available() -> bool:
     return all(importlib.util.find_spec(m) is not None for m in ("tqdm", "rich"))
 
 
-def _read_json(path: pathlib.Path):
-    try:
-        return json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, ValueError):
-        return None
-
-
 def _baseline_returns(cfg: RunConfig, paths: RunPaths, make_eval_env, episodes: int, seed: int) -> dict[str, float]:
     """Mean return of the paper's constant controller on the evaluation episodes (the reference line
     of ``training_curve.png``), cached in ``baselines.json`` for the same env and episodes."""
@@ -402,7 +395,7 @@ def _baseline_returns(cfg: RunConfig, paths: RunPaths, make_eval_env, episodes: 
 
     key = {"env_id": cfg.env_id, "env_kwargs": cfg.to_dict()["env_kwargs"], "episodes": episodes, "seed": seed}
     cache = paths.root / "baselines.json"
-    cached = _read_json(cache)
+    cached = read_json(cache)
     if isinstance(cached, dict) and cached.get("key") == key:
         return dict(cached.get("mean_return", {}))
     env = make_eval_env()
@@ -451,8 +444,8 @@ def train(cfg: RunConfig, paths: RunPaths, resume: bool = False) -> int:
     history: list[dict[str, Any]] = []
     best_mean: Optional[float] = None
     if resume:
-        history = [r for r in (_read_json(paths.evaluations_json) or []) if r.get("timesteps", 0) <= start]
-        best = _read_json(paths.best_info)
+        history = [r for r in (read_json(paths.evaluations_json) or []) if r.get("timesteps", 0) <= start]
+        best = read_json(paths.best_info)
         if best is not None and paths.best_model.is_file():
             best_mean = float(best["mean_return"])
 
