@@ -10,27 +10,40 @@ __version__ = "0.1.0"
 # --- environment registration (entry-point strings: nothing is imported until gymnasium.make) ---
 
 
-#: id -> (entry point, max_episode_steps, vector entry point).  Each env counts its steps to the
+#: ``ProsthesisWalk-v0``'s registered kwargs: the task the README reports (the quick start's,
+#: configs/envs/quickstart.yaml; a test keeps the two equal): damping and stiffness, the stump
+#: penalised above 0.5 g over the whole stride, the step asymmetry weighted 40.  The class's own
+#: defaults (``ProsthesisWalkEnv()``) are the milder ones of its docstring's table.
+WALK_TASK = {
+    "action_mode": "both",
+    "deceleration_weight": 20.0,
+    "comfort_decel_g": 0.5,
+    "deceleration_window_s": None,
+    "asymmetry_weight": 40.0,
+    "failure_penalty": 100.0,
+}
+
+#: id -> (entry point, max_episode_steps, vector entry point, kwargs).  Each env counts its steps to the
 #: registered limit itself (and refreshes its gait metrics there): Gymnasium refuses a vector entry
 #: point beside additional_wrappers (docs/vector.md).  The drop's and the knee's vector entry points
 #: are SyncVectorEnv fallbacks; the walk's is the native batched env.
 _ENVS = {
     "ProsthesisDrop-v0": ("prosthesis_env.envs.drop_env:ProsthesisDropEnv", 100,  # 1 s at 10 ms
-                          "prosthesis_env.envs.walk_vector:make_drop_vector_env"),
+                          "prosthesis_env.envs.walk_vector:make_drop_vector_env", {}),
     "ProsthesisWalk-v0": ("prosthesis_env.envs.walk_env:ProsthesisWalkEnv", 2000,  # 20 s at 10 ms
-                          "prosthesis_env.envs.walk_vector:ProsthesisWalkVectorEnv"),
+                          "prosthesis_env.envs.walk_vector:ProsthesisWalkVectorEnv", WALK_TASK),
     "ProsthesisKnee-v0": ("prosthesis_env.envs.knee_env:ProsthesisKneeEnv", 2000,
-                          "prosthesis_env.envs.walk_vector:make_knee_vector_env"),
+                          "prosthesis_env.envs.walk_vector:make_knee_vector_env", {}),
 }
 
 
 def _register_envs() -> None:
     from gymnasium.envs.registration import register, registry
 
-    for env_id, (entry_point, limit, vector_entry_point) in _ENVS.items():
+    for env_id, (entry_point, limit, vector_entry_point, kwargs) in _ENVS.items():
         if env_id not in registry:
             register(id=env_id, entry_point=entry_point, max_episode_steps=limit,
-                     vector_entry_point=vector_entry_point)
+                     vector_entry_point=vector_entry_point, kwargs=dict(kwargs))
 
 
 _register_envs()

@@ -41,7 +41,7 @@ def test_batched_vec_env_equals_dummy_vec_env():
     rng = np.random.default_rng(0)
     ends = 0
     for t in range(100):
-        a = rng.uniform(-1, 1, size=(n, 1)).astype(np.float32)
+        a = rng.uniform(-1, 1, size=(n,) + ours.action_space.shape).astype(np.float32)
         (o1, r1, d1, i1), (o2, r2, d2, i2) = ours.step(a), ref.step(a)
         assert np.array_equal(o1, o2) and np.array_equal(r1, r2) and np.array_equal(d1, d2), t
         assert r1.dtype == r2.dtype
@@ -54,7 +54,7 @@ def test_batched_vec_env_equals_dummy_vec_env():
                 assert i1[k]["gait_metrics"] == i2[k]["gait_metrics"]
         ends += int(d1.sum())
     assert ends >= n  # episode ends were compared
-    assert ours.get_attr("action_mode") == ["damping"] * n
+    assert ours.get_attr("action_mode") == ["both"] * n  # the registered default (prosthesis_env.WALK_TASK)
     assert len(ours.env_method("gait_metrics", indices=[0])) == 1
     ours.close()
     ref.close()

@@ -180,8 +180,8 @@ def test_zoo_file_has_the_keys_the_zoo_reads():
         assert re.fullmatch(r"lin_[0-9.e+-]+", str(entry["learning_rate"]))
         assert isinstance(entry["normalize"], (bool, str))
         gym.make(env_id, **entry.get("env_kwargs", {})).close()
-    # the walk entry is the README's result: the same reward weights as walk_result_sym.yaml
-    result = yaml.safe_load((ROOT / "configs" / "envs" / "walk_result_sym.yaml").read_text(encoding="utf-8"))
+    # the walk entry is the README's task: the quick start's reward (= the registered defaults)
+    result = yaml.safe_load((ROOT / "configs" / "envs" / "quickstart.yaml").read_text(encoding="utf-8"))
     assert data["ProsthesisWalk-v0"]["env_kwargs"] == result["env_kwargs"]
 
 

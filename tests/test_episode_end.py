@@ -24,7 +24,7 @@ def _terminate(env) -> None:
     if isinstance(u, ProsthesisWalkEnv):
         env.reset(seed=0)
         u.walker.cs[S_FELL] = 1.0
-        action = np.array([0.0], np.float32)
+        action = np.zeros(env.action_space.shape, np.float32)
     else:
         env.reset(seed=0, options={"drop_height": 0.15, "load_mass": 50.0})
         action = np.array([-1.0], np.float32)

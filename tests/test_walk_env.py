@@ -7,6 +7,7 @@ time, then loads from its cache).
 from __future__ import annotations
 
 import math
+import pathlib
 import pickle
 import subprocess
 import sys
@@ -77,8 +78,33 @@ def test_registered_light_and_makeable():
     e = gym.make(ENV_ID)
     assert isinstance(e.unwrapped, ProsthesisWalkEnv)
     assert e.observation_space.shape == (len(OBSERVATION_NAMES),) == (29,)
-    assert e.action_space.dtype == np.float32 and e.action_space.shape == (1,)
+    # the registered defaults are the README's task (damping and stiffness)
+    assert e.action_space.dtype == np.float32 and e.action_space.shape == (2,)
     e.close()
+
+
+def test_registered_defaults_are_the_readme_task():
+    """gym.make's defaults = prosthesis_env.WALK_TASK = the quick start's env_kwargs (the README's
+    table), and the kept quick-start policy runs on a plain gym.make env."""
+    import yaml
+
+    from prosthesis_env import WALK_TASK
+
+    root = pathlib.Path(__file__).resolve().parents[1]
+    quick = yaml.safe_load((root / "configs" / "envs" / "quickstart.yaml").read_text())
+    assert gym.spec("ProsthesisWalk-v0").kwargs == WALK_TASK == quick["env_kwargs"]
+    u = gym.make(ENV_ID).unwrapped
+    for key, value in WALK_TASK.items():
+        assert getattr(u, key) == value, key
+    vec = gym.make_vec(ENV_ID, num_envs=2, vectorization_mode="vector_entry_point")
+    assert vec.single_action_space.shape == (2,) and vec.unwrapped.envs[0].deceleration_window_s is None
+    vec.close()
+    pytest.importorskip("stable_baselines3")
+    from prosthesis_agents.evaluate import load_policy, run_episode
+
+    lp = load_policy(root / "docs" / "results" / "quickstart")
+    r = run_episode(gym.make(ENV_ID, max_episode_steps=300), lp.policy, seed=0)
+    assert r.length == 300 and not r.failed
 
 
 def test_backends_and_arguments():
@@ -213,7 +239,7 @@ def test_pickle_round_trip_mid_episode(env):
         assert s1[4]["time_s"] == s2[4]["time_s"]
     assert _same(env.gait_metrics(), clone.gait_metrics())
     # a made (wrapped) env pickles too
-    made = gym.make(ENV_ID)
+    made = gym.make(ENV_ID, action_mode="damping")
     made.reset(seed=0)
     made.step(DESIGN)
     again = pickle.loads(pickle.dumps(made))
@@ -298,9 +324,10 @@ def test_gait_metrics_at_the_time_limit(how):
         if "ProsthesisWalkShort-v0" not in gym.registry:
             gym.register("ProsthesisWalkShort-v0", entry_point="prosthesis_env.envs.walk_env:ProsthesisWalkEnv",
                          max_episode_steps=120)
-        e = gym.make("ProsthesisWalkShort-v0", metrics_every=10_000)
+        e = gym.make("ProsthesisWalkShort-v0", metrics_every=10_000)  # the class's defaults: damping
     else:  # a limit of the user's own: GaitMetricsAtEpisodeEnd outside it
-        e = GaitMetricsAtEpisodeEnd(gym.make(ENV_ID, max_episode_steps=120, metrics_every=10_000))
+        e = GaitMetricsAtEpisodeEnd(gym.make(ENV_ID, max_episode_steps=120, metrics_every=10_000,
+                                             action_mode="damping"))
     e.reset(seed=0)
     for _ in range(200):
         _, _, term, trunc, info = e.step(DESIGN)
@@ -315,7 +342,7 @@ def test_gait_metrics_at_the_time_limit(how):
 
 
 def test_vector_envs():
-    venv = gym.make_vec(ENV_ID, num_envs=2, vectorization_mode="async")
+    venv = gym.make_vec(ENV_ID, num_envs=2, vectorization_mode="async", action_mode="damping")
     try:
         obs, _ = venv.reset(seed=0)
         assert obs.shape == (2, 29)
@@ -327,7 +354,7 @@ def test_vector_envs():
     pytest.importorskip("stable_baselines3")
     from stable_baselines3.common.vec_env import SubprocVecEnv
 
-    sb = SubprocVecEnv([lambda: gym.make(ENV_ID) for _ in range(2)])
+    sb = SubprocVecEnv([lambda: gym.make(ENV_ID, action_mode="damping") for _ in range(2)])
     try:
         sb.seed(0)
         obs = sb.reset()
@@ -368,7 +395,8 @@ def test_record_video(tmp_path):
     pytest.importorskip("moviepy")
     from gymnasium.wrappers import RecordVideo
 
-    e = RecordVideo(gym.make(ENV_ID, render_mode="rgb_array", max_episode_steps=30), str(tmp_path),
+    e = RecordVideo(gym.make(ENV_ID, render_mode="rgb_array", max_episode_steps=30, action_mode="damping"),
+                    str(tmp_path),
                     episode_trigger=lambda i: True, disable_logger=True)
     e.reset(seed=0)
     for _ in range(40):

@@ -74,8 +74,8 @@ def _same_info(vec: dict, raw: dict, i: int, where=""):
 def test_batched_env_equals_sync_vector_env(mode, parallel):
     n, steps = 4, 300
     kw = {"randomize": RANDOMIZE, "metrics_every": 50, "reset_angle_noise": ANGLE_NOISE,
-          # the whole-stride deceleration term of the quick start on one of them (comfort low: it counts)
-          **({"deceleration_window_s": None, "comfort_decel_g": 0.3} if parallel else {})}
+          # the registered task (both, the whole stride) on one; damping in the loading window on the other
+          **({"deceleration_window_s": 0.2, "action_mode": "damping"} if parallel else {})}
     ref = _sync(n, mode, **kw)
     vec = gym.make_vec(ENV_ID, num_envs=n, vectorization_mode="vector_entry_point", max_episode_steps=LIMIT,
                        autoreset_mode=mode, parallel=parallel, **kw)
@@ -88,7 +88,7 @@ def test_batched_env_equals_sync_vector_env(mode, parallel):
         _same_info(info_v, ref.raw[i], i, "reset: ")
     ends = {"terminated": 0, "truncated": 0}
     for t in range(steps):
-        a = rng.uniform(-1.0, 1.0, size=(n, 1)).astype(np.float32)
+        a = rng.uniform(-1.0, 1.0, size=vec.action_space.shape).astype(np.float32)
         out_r, out_v = ref.step(a), vec.step(a)
         assert np.array_equal(out_r[0], out_v[0]), f"step {t}: observations differ"
         assert out_v[0].dtype == np.float32
@@ -112,7 +112,7 @@ def test_spaces_seeds_and_render():
     assert vec.single_observation_space == single.observation_space
     assert vec.single_action_space == single.action_space
     assert vec.observation_space.shape == (n, 29) and vec.observation_space.dtype == np.float32
-    assert vec.action_space.shape == (n, 1) and vec.action_space.dtype == np.float32
+    assert vec.action_space.shape == (n, 2) and vec.action_space.dtype == np.float32
     assert vec.metadata["autoreset_mode"] == AutoresetMode.NEXT_STEP
     o1, _ = vec.reset(seed=7)
     assert o1 in vec.observation_space

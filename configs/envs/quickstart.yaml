@@ -5,7 +5,7 @@
 # whole stride (deceleration_window_s: null).  A reward that counts only the 0-200 ms loading
 # window lets the policy move the stump's load out of it: walk_result_fast's policy cuts the
 # window's peak by 41 % while its stride peak rises 15 % above the constant device's, with no
-# stride peak left inside the window (docs/results/quickstart/README.md).
+# stride peak left inside the window (README, "The quick start's result").
 #
 #   prosthesis quickstart                                    # trains into runs/quickstart, compares
 #   prosthesis train --config configs/envs/quickstart.yaml --out runs/q2   # the training alone

@@ -11,6 +11,7 @@ env_kwargs:
   action_mode: both
   deceleration_weight: 20.0   # per g² above the comfort threshold, averaged over the sub-steps
   comfort_decel_g: 1.0
+  deceleration_window_s: null # every sub-step, as when this was trained (before the loading window)
   asymmetry_weight: 40.0      # per unit of |SI| (length + time) at each heel strike
   failure_penalty: 100.0
 

@@ -16,6 +16,7 @@ env_kwargs:
   action_mode: both
   deceleration_weight: 20.0   # per g² above the comfort threshold, averaged over the sub-steps
   comfort_decel_g: 0.5
+  deceleration_window_s: 0.2  # the 0-200 ms loading window (the registered default since the quick start: the whole stride)
   asymmetry_weight: 40.0      # per unit of |SI| (length + time) at each heel strike
   failure_penalty: 100.0
 

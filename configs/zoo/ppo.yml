@@ -18,14 +18,16 @@ common: &common
   vf_coef: 0.5
   max_grad_norm: 0.5
 
-# The README's result: configs/envs/walk_result_sym.yaml (1.2 M steps, 2 envs, VecNormalize;
-# the reward weights of that run in env_kwargs).
+# The README's task (configs/envs/quickstart.yaml's env_kwargs = the registered defaults,
+# prosthesis_env.WALK_TASK), with walk_result_sym's PPO settings for the zoo's own vec envs
+# (1.2 M steps, 2 envs, VecNormalize; the batched vector env is prosthesis train's).
 ProsthesisWalk-v0:
   <<: *common
   env_kwargs:
     action_mode: both
     deceleration_weight: 20.0
-    comfort_decel_g: 1.0
+    comfort_decel_g: 0.5
+    deceleration_window_s: null
     asymmetry_weight: 40.0
     failure_penalty: 100.0
   n_envs: 2
@@ -37,7 +39,7 @@ ProsthesisWalk-v0:
   gamma: 0.99
   policy_kwargs: "dict(log_std_init=-0.5, ortho_init=True, activation_fn=nn.Tanh, net_arch=[128, 128])"
 
-# The quick start: configs/envs/drop.yaml (60 000 steps, 2 envs, VecNormalize).
+# configs/envs/drop.yaml (60 000 steps, 2 envs, VecNormalize).
 ProsthesisDrop-v0:
   <<: *common
   n_envs: 2

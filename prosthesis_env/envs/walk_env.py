@@ -254,7 +254,11 @@ class ProsthesisWalkEnv(EpisodeContract, gym.Env):
 
     ## Arguments
 
-    ``gymnasium.make("prosthesis_env:ProsthesisWalk-v0", **kwargs)``:
+    ``gymnasium.make("prosthesis_env:ProsthesisWalk-v0", **kwargs)``.  The registration's kwargs
+    (``prosthesis_env.WALK_TASK``) are the README's task and override the defaults below under
+    ``gymnasium.make`` / ``make_vec``: ``action_mode="both"``, ``deceleration_weight=20``,
+    ``comfort_decel_g=0.5``, ``deceleration_window_s=None``, ``asymmetry_weight=40``,
+    ``failure_penalty=100``.  The table's defaults are the class's (``ProsthesisWalkEnv()``):
 
     | Parameter               | Type                | Default       | Description |
     |-------------------------|---------------------|---------------|-------------|

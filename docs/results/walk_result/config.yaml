@@ -2,8 +2,9 @@
 # run config: /work/main/configs/envs/walk_result.yaml
 # ppo: /work/main/configs/ppo.yaml [ProsthesisWalk-v0], then the run config's ppo: and --set ppo.*
 # Reproduce: prosthesis train --config THIS_FILE --out NEW_DIR
+# (deceleration_window_s: null added since: trained when the deceleration term counted every sub-step)
 env_id: ProsthesisWalk-v0
-env_kwargs: {action_mode: both, deceleration_weight: 20.0, comfort_decel_g: 1.0, asymmetry_weight: 5.0,
+env_kwargs: {action_mode: both, deceleration_weight: 20.0, comfort_decel_g: 1.0, deceleration_window_s: null, asymmetry_weight: 5.0,
   failure_penalty: 100.0}
 n_envs: 2
 total_timesteps: 1200000
