@@ -10,7 +10,7 @@ import sys
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 PKG = ROOT / "prosthesis_env"
-COMMANDS = ("stand", "bench", "drop", "walk", "train", "evaluate", "sweep")
+COMMANDS = ("stand", "bench", "drop", "walk", "train", "evaluate", "sweep", "quickstart")
 
 
 def _module_name(path: pathlib.Path) -> str:
@@ -78,3 +78,52 @@ def test_prosthesis_help_lists_every_command():
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert out.returncode == 0, out.stderr
     assert out.stdout.split() == list(COMMANDS)
+
+
+#: The floors of the house, lowest first (README, "What is inside"): a module imports only from its
+#: own room or a lower floor.  core: the one-file rooms every floor uses (errors, atomic writes,
+#: strict JSON, the stump-signal filter, the packaged configs).
+FLOORS = (
+    ("errors", "atomic", "strict_json", "signals", "resources"),  # core
+    ("devices",),
+    ("model",),
+    ("physics",),
+    ("controllers", "gait", "drop", "lcp"),  # lcp: the LCP solver's public face over physics/
+    ("envs", "plots"),  # plots: the figures of the gait and the drop
+    ("prosthesis_agents",),
+    ("commands", "cli"),
+)
+
+
+def _floor_of(room: str) -> int:
+    for i, rooms in enumerate(FLOORS):
+        if room in rooms:
+            return i
+    raise AssertionError(f"{room!r} has no floor in tests/test_layout.py FLOORS: give it one")
+
+
+def _room(module: str) -> str:
+    parts = module.split(".")
+    return parts[0] if parts[0] == "prosthesis_agents" else parts[1]
+
+
+def test_floors_import_one_way():
+    """core <- devices <- model <- physics <- {controllers, gait, drop, plots} <- envs <- agents
+    <- commands: no module imports a room of its own floor or above, except its own room."""
+    offenders = []
+    files = sorted(PKG.rglob("*.py")) + sorted((ROOT / "agents").rglob("*.py"))
+    for path in files:
+        mod = _module_name(path)
+        if mod == "prosthesis_env":  # the package's __init__: registration only (entry-point strings)
+            continue
+        room = _room(mod)
+        floor = _floor_of(room)
+        for name in _imports(path):
+            if not name.startswith(("prosthesis_env.", "prosthesis_agents")) or name == "prosthesis_env":
+                continue
+            if name in ("prosthesis_env.__version__", "prosthesis_env.WALK_TASK"):
+                continue
+            other = _room(name)
+            if other != room and _floor_of(other) >= floor:
+                offenders.append(f"{mod} imports {name} (floor {_floor_of(other)} >= {floor})")
+    assert not offenders, "\n".join(offenders)
