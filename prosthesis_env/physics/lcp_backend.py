@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 
 from . import dynamics as dyn
@@ -9,6 +11,21 @@ from .backend import PhysicsError, StepInfo, checked_state, joint_vector
 from .stepper import STATUS_NAMES, make_workspace, pack_model, step_n_kernel
 
 POSITION_UPDATES = ("semi-implicit", "explicit")
+
+
+class KernelArrays(NamedTuple):
+    """The arrays a compiled stepping loop takes from an :class:`LcpBackend` (no copies).
+
+    ``model_f``, ``model_i``: the packed model description (``stepper.pack_model``: float and int
+    parts; ``stepper.model_views`` unpacks them); ``work_f``, ``work_i``: the LCP solver's
+    workspace (``stepper.make_workspace``), which also carries its warm start from one step to the
+    next, so a run continues bit for bit only with the same workspace.
+    """
+
+    model_f: np.ndarray
+    model_i: np.ndarray
+    work_f: np.ndarray
+    work_i: np.ndarray
 
 
 class LcpBackend:
@@ -75,6 +92,23 @@ class LcpBackend:
 
     def get_state(self):
         return self.q.copy(), self.v.copy()
+
+    def kernel_arrays(self) -> KernelArrays:
+        """The packed model and the solver workspace, for compiled loops that step this backend's
+        state in place (``gait.walk_kernel.walk_kernel``, ``gait.walk_batch``): :class:`KernelArrays`,
+        the backend's own arrays (no copies)."""
+        return KernelArrays(self._mf, self._mi, self._wsf, self._wsi)
+
+    def bind_kernel_arrays(self, arrays: KernelArrays) -> None:
+        """Take ``arrays`` (same shapes and dtypes, e.g. views of one row of a batch's stacked
+        arrays, ``gait.walk_batch.WalkerBatch``) as this backend's :meth:`kernel_arrays` from now
+        on; their contents are the caller's to fill."""
+        arrays = KernelArrays(*arrays)
+        for name, new, cur in zip(KernelArrays._fields, arrays, self.kernel_arrays()):
+            if not isinstance(new, np.ndarray) or new.shape != cur.shape or new.dtype != cur.dtype:
+                raise ValueError(f"bind_kernel_arrays: {name} must be {cur.dtype}{cur.shape}, got "
+                                 f"{getattr(new, 'dtype', type(new).__name__)}{getattr(new, 'shape', '')}")
+        self._mf, self._mi, self._wsf, self._wsi = arrays
 
     # ---- stepping ------------------------------------------------------------------------
     def step(self, tau=None, stiffness=None, damping=None, q_ref=None, v_ref=None, nsteps: int = 1,

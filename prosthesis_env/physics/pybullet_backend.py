@@ -336,6 +336,11 @@ class PyBulletBackend:
             except Exception:  # noqa: BLE001 - already gone (interpreter shutdown)
                 pass
 
+    @property
+    def closed(self) -> bool:
+        """Whether :meth:`close` disconnected the client."""
+        return getattr(self, "_client", None) is None
+
     def __del__(self):
         self.close()
 
@@ -367,6 +372,24 @@ class PyBulletBackend:
 
     def get_state(self):
         return self.q.copy(), self.v.copy()
+
+    def snapshot(self) -> dict:
+        """What a run continues from, as plain data (picklable; a Bullet client is not): the joint
+        state, the time, the last sub-step's per-vertex impulses (they choose the next implicit
+        prediction's contact rows) and the contact links' frames cached with them."""
+        return {"q": self.q.copy(), "v": self.v.copy(), "time": float(self.time), "pn": self._pn.copy(),
+                "pt": self._pt.copy(), "frames": None if self._frames is None else dict(self._frames)}
+
+    def restore(self, snap: dict) -> None:
+        """Continue from :meth:`snapshot` ``snap`` (of a backend of the same model and options, e.g.
+        in another process).  The joints are set with ``resetJointState``; Bullet keeps no other
+        state that the next steps depend on here: a fresh backend restored from a snapshot steps
+        bit for bit like the original (measured over 5 s of walking from several start times,
+        ``tests/test_walk_backends.py``)."""
+        self.reset(snap["q"], snap["v"], snap["time"])
+        self._pn[:] = snap["pn"]
+        self._pt[:] = snap["pt"]
+        self._frames = None if snap["frames"] is None else dict(snap["frames"])
 
     class _At:
         """Context: Bullet's state temporarily set to (q, v), restored on exit."""
