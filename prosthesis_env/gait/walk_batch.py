@@ -53,9 +53,11 @@ def walk_batch(active, arrays: dict, nsteps, h, gap_tol, erp, max_pivots, lcp_to
            a["socket_local"], status, done)
 
 
+#: the stacks of the backend's kernel arrays (``LcpBackend.kernel_arrays``, bound through
+#: ``LcpBackend.bind_kernel_arrays``), in the order of its fields
+_KERNEL = ("mf", "mi", "wsf", "wsi")
 # (name in the stack, the object holding it: "w" walker or "sim" its backend, its attribute)
 _BOUND = (
-    ("mf", "sim", "_mf"), ("mi", "sim", "_mi"), ("wsf", "sim", "_wsf"), ("wsi", "sim", "_wsi"),
     ("q", "sim", "q"), ("v", "sim", "v"), ("gp", "w", "gp"), ("cs", "w", "cs"), ("dev", "w", "_dev"),
     ("filt", "w", "_filt"), ("fstate", "w", "_fstate"), ("sock", "w", "_sock"), ("events", "w", "_events"),
     ("pn", "w", "_pn"), ("pt", "w", "_pt"), ("pl", "w", "_pl"), ("tau", "w", "_tau"), ("K", "w", "_K"),
@@ -79,6 +81,9 @@ class WalkerBatch:
         """Row ``i`` takes ``w``'s state; ``w``'s arrays become views of that row from now on."""
         if self.walkers[i] is w:
             return
+        if w.backend != "lcp":
+            raise ValueError(f"WalkerBatch: walker {i} steps on backend {w.backend!r}; the batch runs the "
+                             "in-house compiled loop, backend 'lcp' only")
         sim = w.sim
         scalars = (w.substeps, w.h, sim.gap_tol, sim.erp, sim.max_pivots, sim.lcp_tol)
         if self.scalars is None:
@@ -87,19 +92,24 @@ class WalkerBatch:
             self.arrays["fall_height"] = np.zeros(self.n)
         elif scalars != self.scalars:
             raise ValueError(f"WalkerBatch: walker {i} steps with {scalars}, the batch with {self.scalars}")
+        rows = [self._row_of(i, name, val) for name, val in zip(_KERNEL, sim.kernel_arrays())]
+        sim.bind_kernel_arrays(rows)
         for name, owner, attr in _BOUND:
             obj = w if owner == "w" else sim
-            val = getattr(obj, attr)
-            stack = self.arrays.get(name)
-            if stack is None:
-                stack = self.arrays[name] = np.zeros((self.n, *val.shape), val.dtype)
-            if stack.shape[1:] != val.shape or stack.dtype != val.dtype:
-                raise ValueError(f"WalkerBatch: walker {i}'s {attr} is {val.dtype}{val.shape}, "
-                                 f"the batch's rows {stack.dtype}{stack.shape[1:]}")
-            stack[i] = val
-            setattr(obj, attr, stack[i])
+            setattr(obj, attr, self._row_of(i, name, getattr(obj, attr)))
         self.arrays["fall_height"][i] = w.fall_height
         self.walkers[i] = w
+
+    def _row_of(self, i: int, name: str, val: np.ndarray) -> np.ndarray:
+        """Row ``i`` of the stack ``name`` (made at the first bind), filled with ``val``."""
+        stack = self.arrays.get(name)
+        if stack is None:
+            stack = self.arrays[name] = np.zeros((self.n, *val.shape), val.dtype)
+        if stack.shape[1:] != val.shape or stack.dtype != val.dtype:
+            raise ValueError(f"WalkerBatch: walker {i}'s {name} is {val.dtype}{val.shape}, "
+                             f"the batch's rows {stack.dtype}{stack.shape[1:]}")
+        stack[i] = val
+        return stack[i]
 
     def step(self, active: np.ndarray, parallel: bool = False) -> None:
         """One control period of every active row (their ``_begin_period`` done); signals in

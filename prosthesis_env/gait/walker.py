@@ -172,13 +172,26 @@ class Walker:
 
     ``step(k, beta, rest=None)`` advances one control period with the prosthesis impedance;
     ``fell`` tells a fall; ``signals()``, ``events()`` give what was recorded.
+
+    What an env drives it through (the same on every backend: :func:`make_walker
+    <prosthesis_env.gait.walker_pybullet.make_walker>`): :meth:`reset`, :meth:`start_device`,
+    :meth:`step`; :attr:`sim` (the kinematic model and state q, v), :attr:`cs` (the gait
+    controller's state, ``gait.controller.S_*``), :attr:`last_signals`, :attr:`events_array` /
+    :attr:`n_events` / :meth:`events`, :meth:`signals`, :attr:`contact_impulses`,
+    :attr:`device_state`, :attr:`fell`, :attr:`time`, :meth:`observation`; :meth:`close`.  A walker
+    pickles (its config and state arrays; the model and the backend are rebuilt on load) and
+    continues bit for bit.
     """
+
+    #: the physics backend (``physics.backend.available_backends``) this walker steps on
+    backend = "lcp"
 
     def __init__(self, config: WalkConfig | None = None, record: bool = True, max_seconds: float = 120.0):
         """``record``: keep every sub-step's signals (``signals()``) for the first ``max_seconds``
         of simulated time (``NSIG`` floats a sub-step; later sub-steps are not recorded, see
         ``recording_full``); gait events are kept for as long."""
         self.config = cfg = config or WalkConfig()
+        self.max_seconds = float(max_seconds)
         self.model = cfg.biped.build()
         self.sim = LcpBackend(self.model, h=cfg.h)
         self.h = cfg.h
@@ -218,6 +231,7 @@ class Walker:
         self.status = "solved"
         self._dev = np.zeros(NDEV)
         self._dev_started = False
+        self._last_sig = None
 
     # ---- start ---------------------------------------------------------------------------
     def initial_state(self, rng: np.random.Generator | None = None, angle_noise: float = 0.0,
@@ -292,7 +306,7 @@ class Walker:
         self.status = "solved"
         self._dev[:] = 0.0
         self._dev_started = False
-        self.last_sig = None
+        self._last_sig = None
         # feet that start on the ground are in contact: no heel strike is logged for them at t = 0
         low = self.sim.vertex_positions(q)[:, 1]
         cs[S_CONTACT_R] = float(min(low[0], low[1]) < 1e-3)
@@ -360,7 +374,7 @@ class Walker:
         self.sim.time += done * self.h
         if recorded:
             self._nrec += done
-        self.last_sig = sig[:done]
+        self._last_sig = sig[:done]
         if st >= 3:
             self.status = STATUS_NAMES[int(st)]
             raise PhysicsError(f"walking step failed at t = {self.sim.time:.3f} s: {self.status}", self.status,
@@ -371,7 +385,8 @@ class Walker:
         """Run one control period's sub-steps; returns (stepper status, sub-steps done).  The
         in-house backend runs the whole period in the compiled loop; other backends override this."""
         sim = self.sim
-        return walk_kernel(sim._mf, sim._mi, sim._wsf, sim._wsi, sim.q, sim.v, self.gp, self.cs, dev,
+        mf, mi, wsf, wsi = sim.kernel_arrays()
+        return walk_kernel(mf, mi, wsf, wsi, sim.q, sim.v, self.gp, self.cs, dev,
                            self.substeps, self.h, sim.gap_tol, sim.erp, sim.max_pivots, sim.lcp_tol,
                            self.fall_height, self._filt, self._fstate, self._sock, sig, self._events,
                            self._pn, self._pt, self._pl, self._tau, self._K, self._B, self._qref,
@@ -384,8 +399,65 @@ class Walker:
 
     @property
     def device_state(self):
-        """(k, beta) of the prosthesis device now (after its lag)."""
+        """(k, beta) of the prosthesis device now (after its lag); (0, 0) until it has started
+        (:attr:`device_started`)."""
         return float(self._dev[0]), float(self._dev[2])
+
+    @property
+    def device_started(self) -> bool:
+        """Whether the device holds an impedance: after the first :meth:`step` or :meth:`start_device`
+        since :meth:`reset`."""
+        return bool(self._dev_started)
+
+    def start_device(self, k: float, beta: float) -> None:
+        """Start the device at stiffness ``k`` (N/m) and damping ``beta`` (N·s/m) now, after
+        :meth:`reset` and before the first :meth:`step`, so that the first command follows its lag
+        and rate limit from there like every later one (without it the device starts at the first
+        command)."""
+        k, beta = float(k), float(beta)
+        if not (np.isfinite(k) and np.isfinite(beta)) or k < 0 or beta < 0:
+            raise ValueError(f"prosthesis impedance must be finite and >= 0, got k={k!r}, beta={beta!r}")
+        dev = self._dev
+        dev[0] = dev[1] = k
+        dev[2] = dev[3] = beta
+        self._dev_started = True
+
+    @property
+    def last_signals(self) -> np.ndarray | None:
+        """The last control period's signals: one row per physics sub-step done, the columns of
+        ``walk_kernel.SIG`` (a view, valid until the next :meth:`step`; do not write to it); None
+        after :meth:`reset` until the first step."""
+        return self._last_sig
+
+    #: the older name of :attr:`last_signals`
+    last_sig = last_signals
+
+    @property
+    def events_array(self) -> np.ndarray:
+        """The gait-event log itself, no copy (do not write to it): rows ``[:n_events]`` are the
+        events so far, the columns of :meth:`events`.  For compiled per-period code
+        (``envs.walk_terms.period_terms``) that must not copy the log every step."""
+        return self._events
+
+    @property
+    def n_events(self) -> int:
+        """How many gait events are logged (the valid rows of :attr:`events_array`)."""
+        return int(self.cs[S_NEVENTS])
+
+    @property
+    def contact_impulses(self) -> tuple[np.ndarray, np.ndarray]:
+        """(normal, tangential) impulse (N·s) of each contact vertex in the last physics sub-step
+        (copies; zeros after :meth:`reset`)."""
+        return self._pn.copy(), self._pt.copy()
+
+    @property
+    def closed(self) -> bool:
+        """Whether :meth:`close` released the backend (never, for the in-house one)."""
+        return False
+
+    def close(self) -> None:
+        """Release what the backend holds (nothing here; PyBullet's client for
+        :class:`~prosthesis_env.gait.walker_pybullet.PyBulletWalker`); idempotent."""
 
     def run(self, seconds: float, prosthesis=None, knee=None) -> bool:
         """Walk ``seconds`` with a prosthesis controller (callable walker -> (k, beta)) or the design
@@ -425,7 +497,7 @@ class Walker:
         from .controller import S_CONTACT_L, S_CONTACT_R, S_T
 
         q, v = self.sim.q, self.sim.v
-        last = self.last_sig[-1] if getattr(self, "last_sig", None) is not None and len(self.last_sig) else None
+        last = self._last_sig[-1] if self._last_sig is not None and len(self._last_sig) else None
         ev = self._events[: int(self.cs[S_NEVENTS])]
         touches = ev[(ev[:, 1] == 0) & (ev[:, 2] == 0)]
         since = self.time - touches[-1, 0] if len(touches) else self.time
@@ -470,3 +542,54 @@ class Walker:
     def events(self) -> np.ndarray:
         """(m, 4): time (s), type (0 heel strike, 1 toe off), side (0 right, 1 left), x (m)."""
         return self._events[: int(self.cs[S_NEVENTS])].copy()
+
+    # ---- pickling: the config and the state arrays; the model and the backend are rebuilt on load
+
+    #: attributes rebuilt by the constructor, not pickled
+    _REBUILT = frozenset({"config", "model", "sim"})
+
+    def _init_kwargs(self) -> dict:
+        """The constructor's keyword arguments that rebuild this walker (before its state)."""
+        return {"config": self.config, "record": bool(self.record), "max_seconds": self.max_seconds}
+
+    def __getstate__(self):
+        return {"init": self._init_kwargs(), "walker": _grab(self, self._REBUILT),
+                "sim": _grab(self.sim, {"model", "arrays"})}
+
+    def __setstate__(self, state):
+        type(self).__init__(self, **state["init"])
+        _put(self, state["walker"])
+        _put(self.sim, state["sim"])
+
+
+def _grab(obj, skip) -> dict:
+    """Copies of ``obj``'s array and scalar attributes (not those in ``skip``); of a record buffer
+    only the recorded rows."""
+    out = {}
+    for name, val in vars(obj).items():
+        if name in skip:
+            continue
+        if isinstance(val, np.ndarray):
+            if name == "_sig" and isinstance(getattr(obj, "_nrec", None), (int, np.integer)):
+                val = val[: obj._nrec]  # only the recorded rows
+            out[name] = val.copy()
+        elif val is None or isinstance(val, (bool, int, float, str, np.generic)):
+            out[name] = val
+    return out
+
+
+def _put(obj, saved: dict) -> None:
+    """Put what :func:`_grab` took back into a freshly built ``obj``: into its own arrays in place
+    (views of them, e.g. the model views of a packed model, stay valid), else as attributes."""
+    for name, val in saved.items():
+        cur = getattr(obj, name, None)
+        if (isinstance(val, np.ndarray) and isinstance(cur, np.ndarray) and cur.base is None
+                and cur.dtype == val.dtype and cur.ndim == val.ndim
+                and (cur.shape == val.shape or (cur.ndim >= 1 and cur.shape[1:] == val.shape[1:]
+                                                and cur.shape[0] >= val.shape[0]))):
+            if cur.shape == val.shape:
+                cur[...] = val
+            else:
+                cur[: val.shape[0]] = val  # a record buffer kept only up to its recorded rows
+        else:
+            setattr(obj, name, val.copy() if isinstance(val, np.ndarray) else val)

@@ -44,6 +44,20 @@ steps with exactly the torques that were checked.  What differs from the in-hous
 ``counts``: [sub-steps, 0, 0, 0, 0, limit switches] (Bullet reports no fallbacks, regularised
 solves or pivots).
 
+A Bullet failure (a non-finite state, a joint speed at Bullet's cap) ends the period where it
+happens and is raised by :meth:`Walker.step` as on the in-house backend: a
+:class:`~prosthesis_env.physics.backend.PhysicsError` after the sub-steps done are booked
+(``time``, ``last_signals``).
+
+Pickling
+--------
+A Bullet client cannot be pickled, but the run can: a pickled :class:`PyBulletWalker` holds the
+walker's state arrays (as :class:`Walker` does) and the backend's
+:meth:`~prosthesis_env.physics.pybullet_backend.PyBulletBackend.snapshot`; loading builds a new
+Bullet world from the same model description and restores that state into it, and the copy walks
+on bit for bit like the original (``tests/test_walk_backends.py``).  So ``pickle``, ``copy.deepcopy``
+and ``ProsthesisWalk-v0(backend="pybullet")`` mid-episode work; each copy has its own client.
+
 Agreement and the one known difference
 --------------------------------------
 With the default gait config both backends walk 20 s at the same speed, cadence, step length,
@@ -67,11 +81,12 @@ from __future__ import annotations
 import numpy as np
 
 from ..physics.backend import PhysicsError, available_backends
-from ..physics.stepper import model_views
+from ..physics.stepper import FAILED, STATUS_NAMES, model_views
 from .walk_kernel import ACT, post_step, pre_step, torque_limits
 from .walker import WalkConfig, Walker
 
 _EXTRA_HINT = "pip install 'prosthesis_env[pybullet]'"
+_STATUS_CODE = {name: code for code, name in STATUS_NAMES.items()}
 
 
 def _import_pybullet_backend():
@@ -89,8 +104,11 @@ class PyBulletWalker(Walker):
 
     ``bullet_options``: keyword arguments for :class:`PyBulletBackend` (solver iterations, ERPs,
     impedance mode...; ``h`` is the walk's).  :attr:`bullet` is the backend; :meth:`close` (or
-    a ``with`` block) disconnects it.
+    a ``with`` block) disconnects it.  It pickles (module docstring, "Pickling").
     """
+
+    backend = "pybullet"
+    _REBUILT = Walker._REBUILT | {"bullet", "bullet_options"}
 
     def __init__(self, config: WalkConfig | None = None, record: bool = True, max_seconds: float = 600.0,
                  bullet_options: dict | None = None):
@@ -98,9 +116,11 @@ class PyBulletWalker(Walker):
         super().__init__(config, record, max_seconds)
         opts = dict(bullet_options or {})
         opts.pop("h", None)
+        self.bullet_options = opts
         self.bullet = pbb.PyBulletBackend(self.model, h=self.h, **opts)
         n = self.model.ndof
-        self._mv = model_views(self.sim._mf, self.sim._mi)
+        mf, mi, _, _ = self.sim.kernel_arrays()
+        self._mv = model_views(mf, mi)
         self._pos = np.zeros((n, 2))
         self._ang = np.zeros(n)
         self._Jx = np.zeros(n)
@@ -111,13 +131,33 @@ class PyBulletWalker(Walker):
         self._zn = np.zeros(n)
 
     def close(self):
+        """Disconnect the Bullet client (idempotent); the walker can no longer step."""
         self.bullet.close()
+
+    @property
+    def closed(self) -> bool:
+        return self.bullet.closed
 
     def __enter__(self):
         return self
 
     def __exit__(self, *exc):
         self.close()
+
+    def _init_kwargs(self) -> dict:
+        return {**super()._init_kwargs(), "bullet_options": dict(self.bullet_options)}
+
+    def __getstate__(self):
+        state = super().__getstate__()
+        state["bullet"] = self.bullet.snapshot()
+        if not (np.all(np.isfinite(state["bullet"]["q"])) and np.all(np.isfinite(state["bullet"]["v"]))):
+            # after a Bullet failure: the last valid state, which the kinematic model kept
+            state["bullet"].update(q=self.sim.q.copy(), v=self.sim.v.copy())
+        return state
+
+    def __setstate__(self, state):
+        super().__setstate__(state)
+        self.bullet.restore(state["bullet"])
 
     def reset(self, q=None, v=None, rng=None, angle_noise=0.0, speed_noise=0.0):
         q, v = super().reset(q, v, rng, angle_noise, speed_noise)
@@ -162,6 +202,8 @@ class PyBulletWalker(Walker):
         pos, ang, Jx, Jy = self._pos, self._ang, self._Jx, self._Jy
         tau, K, B, qref = self._tau, self._K, self._B, self._qref
         pn, zn = self._pn, self._zn
+        if self.closed:
+            raise RuntimeError("PyBulletWalker: closed (its Bullet client is disconnected); build a new walker")
         self._vref[:] = 0.0
         done = 0
         for s in range(self.substeps):
@@ -169,10 +211,9 @@ class PyBulletWalker(Walker):
             u = self._limited_torques(tau, K, B, qref)
             try:
                 bl.step(u, None, None, None, None, nsteps=1, include_passive=False)
-            except PhysicsError as exc:
-                t = sim.time + done * h
-                self.status = exc.status
-                raise PhysicsError(f"walking step failed at t = {t:.3f} s: {exc.status}", exc.status, t) from exc
+            except PhysicsError as exc:  # booked and raised by Walker._end_period, as in-house
+                bl.time = sim.time + done * h
+                return _STATUS_CODE.get(exc.status, FAILED), done
             q[:] = bl.q
             v[:] = bl.v
             pn[:], self._pt[:] = bl.last_impulses
@@ -191,6 +232,18 @@ class PyBulletWalker(Walker):
         return 0, done
 
 
+_WALKERS = {"lcp": Walker, "pybullet": PyBulletWalker}  # one per backend of physics.backend
+
+
+def check_walking_backend(backend: str) -> None:
+    """Raise ValueError for a backend name :func:`make_walker` does not know, and ImportError
+    (naming the extra to install) when its optional dependency is missing; else nothing."""
+    if backend not in available_backends() or backend not in _WALKERS:
+        raise ValueError(f"unknown walking backend {backend!r}; choose one of {list(available_backends())}")
+    if backend == "pybullet":
+        _import_pybullet_backend()
+
+
 def make_walker(config: WalkConfig | None = None, backend: str = "lcp", **kw) -> Walker:
     """The walking patient on ``backend``: "lcp" (in-house, compiled loop) or "pybullet".
 
@@ -198,7 +251,5 @@ def make_walker(config: WalkConfig | None = None, backend: str = "lcp", **kw) ->
     ``bullet_options``).  Raises ValueError for an unknown backend and ImportError (naming the
     extra to install) when pybullet is missing.
     """
-    walkers = {"lcp": Walker, "pybullet": PyBulletWalker}  # one per backend of physics.backend
-    if backend not in available_backends():
-        raise ValueError(f"unknown walking backend {backend!r}; choose one of {list(available_backends())}")
-    return walkers[backend](config, **kw)
+    check_walking_backend(backend)
+    return _WALKERS[backend](config, **kw)
