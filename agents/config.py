@@ -170,7 +170,8 @@ class RunConfig:
     n_envs: int = _doc(4, "parallel training envs (see vec_env)")
     vec_env: str = _doc("subproc", "how the n_envs envs run: batched (the env's native vector env, one compiled "
                                    "call for all; docs/vector.md), subproc (SubprocVecEnv; DummyVecEnv when 1), "
-                                   "dummy (DummyVecEnv), auto (batched where the env has one, else subproc)")
+                                   "dummy (DummyVecEnv), auto (batched where the env has one and runs on "
+                                   "backend lcp, else subproc)")
     total_timesteps: int = _doc(100_000, "training budget in env steps (all envs together)")
     seed: int = _doc(0, "seed of torch, numpy, the envs (env i gets seed + i) and the eval episodes")
     eval_freq: int = _doc(10_000, "evaluate every this many env steps (0: only at the end)")

@@ -336,7 +336,9 @@ def build_vec_env(cfg: RunConfig, seed: int):
 
     kind = cfg.vec_env
     if kind == "auto":
-        kind = "batched" if has_batched_env(cfg.env_id) else "subproc"
+        # the batched env steps the in-house walkers only (ProsthesisWalkVectorEnv refuses others)
+        lcp = cfg.env_kwargs.get("backend", "lcp") == "lcp"
+        kind = "batched" if lcp and has_batched_env(cfg.env_id) else "subproc"
     if kind == "batched":
         venv = make_batched_vec_env(cfg.env_id, cfg.env_kwargs, cfg.n_envs)
     elif cfg.n_envs == 1 or kind == "dummy":

@@ -108,10 +108,10 @@ def test_registered_defaults_are_the_readme_task():
 
 
 def test_backends_and_arguments():
-    with pytest.raises(NotImplementedError, match="lcp"):
-        ProsthesisWalkEnv(backend="pybullet")
-    with pytest.raises(ValueError, match="choose one of"):
-        ProsthesisWalkEnv(backend="mujoco")
+    # backend="pybullet" itself: tests/test_walk_backends.py (it needs the extra)
+    for bad in ("mujoco", "LCP", None, 3):
+        with pytest.raises(ValueError, match="backend.*choose one of"):
+            ProsthesisWalkEnv(backend=bad)
     with pytest.raises(ValueError, match="action_mode"):
         ProsthesisWalkEnv(action_mode="torque")
     with pytest.raises(ValueError, match="randomize"):
@@ -190,7 +190,7 @@ def test_deceleration_reward_only_inside_the_prosthetic_loading_window(window_s)
     for _ in range(150):
         _, _, term, _, info = e.step(DESIGN)
         w = e.walker
-        sig = w.last_sig
+        sig = w.last_signals
         ev = w.events()
         touches = ev[(ev[:, 1] == 0) & (ev[:, 2] == 0), 0]
         mask = (np.ones(len(sig), bool) if window_s is None

@@ -88,7 +88,9 @@ class ProsthesisKneeEnv(ProsthesisWalkEnv):
     ``config`` is always run with ``prosthesis.kind: semi_active``), plus ``action_mode`` (``"knee"``,
     ``"knee_pylon"``), ``knee_stability_weight`` (1.0), ``buckling_angle`` (0.35 rad: 20°, past the
     10–20° of a stance-flexion knee's yield), ``extension_impact_speed`` (2.0 rad/s) and
-    ``initial_knee_damping`` (1.5 N·m·s/rad: the prosthetic leg starts in swing).
+    ``initial_knee_damping`` (1.5 N·m·s/rad: the prosthetic leg starts in swing).  ``backend``:
+    ``"lcp"`` only — the semi-active knee is not validated on PyBullet (the fsm knee that walks
+    20 s in-house fell at 7.3 s there, seed 0), so ``backend="pybullet"`` raises NotImplementedError.
 
     ## Version History
 
@@ -101,6 +103,12 @@ class ProsthesisKneeEnv(ProsthesisWalkEnv):
     def __init__(self, action_mode: str = "knee", config: Any = None, knee_stability_weight: float = 1.0,
                  buckling_angle: float = 0.35, extension_impact_speed: float = 2.0,
                  initial_knee_damping: float = 1.5, **kwargs):
+        backend = kwargs.get("backend", "lcp")
+        if backend == "pybullet":
+            raise NotImplementedError(
+                "ProsthesisKnee-v0: backend='pybullet' is not supported yet: the semi-active knee is validated "
+                "on the in-house LCP stepper only (the fsm knee walks 20 s there and fell at 7.3 s on "
+                "Bullet, seed 0); use backend='lcp'")
         super().__init__(action_mode=action_mode, config=config, **kwargs)
         self.config = apply_overrides(self.config, {"biped.prosthesis.kind": "semi_active"})
         self.knee_stability_weight = nonnegative("knee_stability_weight", knee_stability_weight)
@@ -161,7 +169,7 @@ class ProsthesisKneeEnv(ProsthesisWalkEnv):
         base = super()._observation()
         w = self._walker
         b_now = w.knee_damping if w.knee_damping > 0.0 else self._knee_cmd  # 0: before the first period
-        sig = getattr(w, "last_sig", None) if self._steps > 0 else None
+        sig = w.last_signals if self._steps > 0 else None
         load = float(sig[-1, _SOCKET]) / self._body_weight() if sig is not None and len(sig) else 0.0
         extra = np.array([value_to_action(b_now, *self.knee_damping_range),
                           value_to_action(self._knee_cmd, *self.knee_damping_range), load], dtype=np.float32)
@@ -173,7 +181,7 @@ class ProsthesisKneeEnv(ProsthesisWalkEnv):
     def _knee_instability(self) -> float:
         """buckle + impact of the period just stepped (class docstring, Rewards)."""
         w = self._walker
-        sig = getattr(w, "last_sig", None)
+        sig = w.last_signals
         if sig is None or not len(sig):
             return 0.0
         q = sig[:, _KNEE_Q]

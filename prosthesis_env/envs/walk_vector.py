@@ -54,7 +54,9 @@ class ProsthesisWalkVectorEnv(VectorEnv):
     has more than one thread and N ≥ 8; ``NUMBA_NUM_THREADS=1`` turns it off: it pays on an idle
     machine and loses when other processes hold the cores, docs/vector.md);
     every other keyword is a ``ProsthesisWalk-v0`` argument, the same for every env
-    (``randomize`` draws each env's own patient).  ``render_mode`` ``"rgb_array"``: ``render()``
+    (``randomize`` draws each env's own patient), except ``backend``: only ``"lcp"`` batches (any
+    other is refused with a ValueError; ``vectorization_mode="sync"`` or ``"async"`` runs
+    ``backend="pybullet"`` envs).  ``render_mode`` ``"rgb_array"``: ``render()``
     gives one frame per env.
 
     Infos are Gymnasium's batched dicts (a key's array and its ``_key`` mask); the keys that may
@@ -71,6 +73,13 @@ class ProsthesisWalkVectorEnv(VectorEnv):
             raise ValueError(f"num_envs: expected an int >= 1, got {num_envs!r}")
         if render_mode not in (None, "rgb_array"):
             raise ValueError(f"render_mode: None or 'rgb_array' for the vector env, got {render_mode!r}")
+        backend = env_kwargs.get("backend", "lcp")
+        if backend != "lcp":
+            raise ValueError(
+                f"ProsthesisWalkVectorEnv: backend={backend!r} cannot be batched: this vector env steps its "
+                "walkers in one compiled call of the in-house LCP loop (backend='lcp' only); for "
+                f"backend={backend!r} use gymnasium.make_vec(..., vectorization_mode=\"sync\") or "
+                "vectorization_mode=\"async\" (one ProsthesisWalk-v0 env per patient)")
         self.autoreset_mode = AutoresetMode(autoreset_mode)
         if self.autoreset_mode not in _AUTORESET_MODES:
             raise ValueError(f"autoreset_mode: one of {[m.value for m in _AUTORESET_MODES]}, got {autoreset_mode!r}")
@@ -238,9 +247,9 @@ class ProsthesisWalkVectorEnv(VectorEnv):
                 except PhysicsError as exc:
                     err[i] = str(exc)
                 ns[i] = nd
-            elif w.last_sig is not None:  # a walker that had fallen: the single env reads its last period
-                ns[i] = len(w.last_sig)
-                sig[i, :ns[i]] = w.last_sig
+            elif w.last_signals is not None:  # a walker that had fallen: the single env reads its last period
+                ns[i] = len(w.last_signals)
+                sig[i, :ns[i]] = w.last_signals
             times[i] = w.sim.time
         errors = np.array(err, dtype=object)
         alive, time_s, nsig = np.array(live), np.array(times), np.array(ns, dtype=np.int64)
