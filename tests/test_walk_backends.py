@@ -3,7 +3,6 @@
 
 import copy
 import json
-import math
 import os
 import pickle
 import subprocess
@@ -14,6 +13,7 @@ from pathlib import Path
 import gymnasium as gym
 import numpy as np
 import pytest
+from _helpers import same as _same
 
 pytest.importorskip("pybullet")
 
@@ -331,14 +331,6 @@ def test_pybullet_same_seed_same_trajectory():
     assert not np.array_equal(o1[0], e2.reset(seed=12)[0])
     e1.close()
     e2.close()
-
-
-def _same(a, b) -> bool:
-    if isinstance(a, dict):
-        return a.keys() == b.keys() and all(_same(a[k], b[k]) for k in a)
-    if isinstance(a, float) and isinstance(b, float):
-        return (math.isnan(a) and math.isnan(b)) or a == b
-    return a == b
 
 
 def test_pybullet_env_pickles_mid_episode():

@@ -16,6 +16,7 @@ import warnings
 import gymnasium as gym
 import numpy as np
 import pytest
+from _helpers import same as _same
 
 import prosthesis_env  # noqa: F401  (registers the ids)
 from prosthesis_env.envs.walk_env import (
@@ -57,15 +58,6 @@ def _rollout(e, seed, actions):
         if term:
             break
     return np.array(out), np.array(rewards)
-
-
-def _same(a, b) -> bool:
-    """Equal, NaN == NaN, recursively over dicts."""
-    if isinstance(a, dict):
-        return a.keys() == b.keys() and all(_same(a[k], b[k]) for k in a)
-    if isinstance(a, float) and isinstance(b, float):
-        return (math.isnan(a) and math.isnan(b)) or a == b
-    return a == b
 
 
 def test_registered_light_and_makeable():
