@@ -398,3 +398,32 @@ def test_sweep_on_local_ray(tmp_path):
     r2 = subprocess.run(cmd + ["--resume"], capture_output=True, text=True, cwd=ROOT, timeout=600)
     assert r2.returncode == 1 and "2 finished (skipped)" in r2.stdout, r2.stdout + r2.stderr
     assert [(run / "model.zip").stat().st_mtime_ns for run in runs] == stamps  # not retrained
+
+
+@pytest.mark.slow
+def test_the_kept_headline_policy_reproduces_its_evaluation():
+    """docs/results/headline (the README's headline, seed 4 of the 5-seed sweep): its first
+    episodes on both eval sets, re-run, give the kept per-episode numbers; the sweep's summary
+    says 5/5 trials and no falls."""
+    from prosthesis_agents import config as cfgmod
+    from prosthesis_agents.evaluate import load_policy, run_episode
+    from prosthesis_agents.sweep import eval_env_kwargs, load_eval_sets
+
+    kept = ROOT / "docs" / "results" / "headline"
+    summary = json.loads((kept / "sweep_summary.json").read_text())
+    (conf,) = summary["configurations"]
+    assert conf["finished"] == 5 and conf["failed"] == 0
+    evaluation = json.loads((kept / "sweep_evaluation.json").read_text())["sets"]
+    sets = dict(load_eval_sets(ROOT / "configs" / "eval" / "heldout.yaml"))
+    assert set(evaluation) == set(sets) == {"default", "heldout"}
+    lp = load_policy(kept)
+    for name, overrides in sets.items():
+        kw = eval_env_kwargs(lp.config["env_kwargs"], overrides)
+        env = cfgmod.make_env(lp.config["env_id"], kw)
+        stored = evaluation[name]["summary"]["per_episode"][0]
+        r = run_episode(env, lp.policy, stored["seed"])
+        env.close()
+        assert not r.failed and r.episode_return == pytest.approx(stored["return"], rel=1e-9), name
+        assert r.metrics["peak_stump_decel_g_mean"] == pytest.approx(stored["metrics"]["peak_stump_decel_g_mean"],
+                                                                     rel=1e-9)
+        assert conf["aggregate"][name]["fall_rate"]["iqm"] == 0.0
