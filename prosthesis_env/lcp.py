@@ -5,11 +5,12 @@ Find z with ::
     w = M z + q,   z >= 0,   w >= 0,   z . w = 0        (M: n x n, q: n)
 
 ``solve(M, q)`` is a thin Python wrapper (input validation, buffers, result
-object) around the allocation-free numba kernels of
-:mod:`prosthesis_env.physics.lemke`, which the time-stepper calls directly
-(``solve_kernel``, ``lemke``, ``verify``, ``pgs_box_friction``).  Importing
-this module pulls in numpy and numba only; kernels compile (and are cached
-on disk) on first use.
+object) around the allocation-free numba kernels of :mod:`prosthesis_env.physics`,
+which the time-stepper calls directly: ``lemke`` (pivoting, ``workspace``,
+the statuses), ``lcp_verify`` (``verify``), ``lcp_ladder`` (``solve_kernel``:
+steps 1-4 below), ``lcp_warm`` (the stepper's warm start) and ``pgs``
+(``pgs_box_friction``).  Importing this module pulls in numpy and numba only;
+kernels compile (and are cached on disk) on first use.
 
 Algorithm
 ---------
@@ -75,6 +76,7 @@ from enum import IntEnum
 
 import numpy as np
 
+from .physics import lcp_ladder, lcp_verify
 from .physics import lemke as _k
 
 __all__ = ["solve", "verify", "LCPResult", "LCPStatus", "default_max_pivots"]
@@ -142,7 +144,7 @@ def solve(M, q, *, max_pivots=None, tol=1e-9) -> LCPResult:
     z = np.zeros(n)
     w = np.zeros(n)
     T, basis = _k.workspace(n)
-    status, pivots, reg, res = _k.solve_kernel(M, q, n, z, w, T, basis, int(max_pivots), tol)
+    status, pivots, reg, res = lcp_ladder.solve_kernel(M, q, n, z, w, T, basis, int(max_pivots), tol)
     return LCPResult(z, w, LCPStatus(int(status)), int(pivots), float(reg), float(res))
 
 
@@ -153,4 +155,4 @@ def verify(M, q, z) -> float:
     if z.shape != q.shape:
         raise ValueError(f"shape mismatch: z has shape {z.shape}, expected {q.shape}")
     w = np.zeros_like(q)
-    return float(_k.verify(M, q, q.shape[0], z, w, 1.0))
+    return float(lcp_verify.verify(M, q, q.shape[0], z, w, 1.0))

@@ -1,4 +1,5 @@
-"""Tests of the Lemke LCP solver (prosthesis_env.lcp, prosthesis_env.physics.lemke)."""
+"""Tests of the Lemke LCP solver (prosthesis_env.lcp; its kernels: prosthesis_env.physics.lemke,
+lcp_verify, lcp_ladder, pgs)."""
 
 import itertools
 
@@ -9,7 +10,10 @@ from hypothesis import strategies as st
 
 from prosthesis_env import lcp
 from prosthesis_env.lcp import LCPResult, LCPStatus, solve
+from prosthesis_env.physics import lcp_ladder as L
+from prosthesis_env.physics import lcp_verify as V
 from prosthesis_env.physics import lemke as K
+from prosthesis_env.physics import pgs
 
 TOL = 1e-9
 HYP = settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
@@ -274,7 +278,7 @@ def test_kernels_use_leading_block_of_bigger_buffers():
     T, basis = K.workspace(nmax)
     z = np.full(nmax, 7.0)
     w = np.full(nmax, 7.0)
-    status, piv, reg, resid = K.solve_kernel(Mb, qb, n, z, w, T, basis, 60, TOL)
+    status, piv, reg, resid = L.solve_kernel(Mb, qb, n, z, w, T, basis, 60, TOL)
     assert status == K.SOLVED and resid <= TOL and reg == 0.0
     (ref,) = brute_force(M, q)
     np.testing.assert_allclose(z[:n], ref, atol=1e-12 * (1 + np.abs(ref).max()))
@@ -283,7 +287,7 @@ def test_kernels_use_leading_block_of_bigger_buffers():
     np.testing.assert_array_equal(w[n:], 7.0)
     st2, piv2 = K.lemke(Mb, qb, n, z, w, T, basis, 60, 0.0)
     assert st2 == K.SOLVED and piv2 == piv
-    assert K.verify(Mb, qb, n, z, w, TOL) <= TOL
+    assert V.verify(Mb, qb, n, z, w, TOL) <= TOL
 
 
 @pytest.mark.parametrize("where", ["M", "q"])
@@ -299,7 +303,7 @@ def test_kernel_nonfinite_data_fails_cleanly(where):
     T, basis = K.workspace(n)
     z = np.zeros(n)
     w = np.zeros(n)
-    status, piv, reg, resid = K.solve_kernel(M, q, n, z, w, T, basis, 50, TOL)
+    status, piv, reg, resid = L.solve_kernel(M, q, n, z, w, T, basis, 50, TOL)
     assert status == K.FAILED and resid == np.inf
     np.testing.assert_array_equal(z, 0.0)
     np.testing.assert_array_equal(w, q)
@@ -313,10 +317,10 @@ def test_workspace_reuse_with_trivial_problem():
     z = np.zeros(n)
     w = np.zeros(n)
     M = spd(rng, n)
-    st1 = K.solve_kernel(M, -np.ones(n), n, z, w, T, basis, 80, TOL)
+    st1 = L.solve_kernel(M, -np.ones(n), n, z, w, T, basis, 80, TOL)
     assert st1[0] == K.SOLVED and z.max() > 0
     q = np.abs(rng.standard_normal(n))
-    status, piv, reg, resid = K.solve_kernel(M, q, n, z, w, T, basis, 80, TOL)
+    status, piv, reg, resid = L.solve_kernel(M, q, n, z, w, T, basis, 80, TOL)
     assert (status, piv, reg, resid) == (K.SOLVED, 0, 0.0, 0.0)
     np.testing.assert_array_equal(z, 0.0)
     np.testing.assert_array_equal(w, q)
@@ -345,12 +349,12 @@ def test_verify_kernel_flags_bad_and_nonfinite():
     q = np.array([-5.0, -6.0])
     w = np.zeros(2)
     good = np.array([4.0 / 3.0, 7.0 / 3.0])
-    assert K.verify(M, q, 2, good.copy(), w, TOL) <= 1e-15
+    assert V.verify(M, q, 2, good.copy(), w, TOL) <= 1e-15
     np.testing.assert_allclose(w, M @ good + q)
-    assert K.verify(M, q, 2, np.array([1.0, 2.0]), w, TOL) > 1e-3       # w < 0
-    assert K.verify(M, q, 2, np.array([-1.0, 4.0]), w, TOL) > 1e-3      # z < 0
-    assert K.verify(M, q, 2, np.array([3.0, 3.0]), w, TOL) > 1e-3       # z.w > 0
-    assert K.verify(M, q, 2, np.array([np.nan, 0.0]), w, TOL) == np.inf
+    assert V.verify(M, q, 2, np.array([1.0, 2.0]), w, TOL) > 1e-3       # w < 0
+    assert V.verify(M, q, 2, np.array([-1.0, 4.0]), w, TOL) > 1e-3      # z < 0
+    assert V.verify(M, q, 2, np.array([3.0, 3.0]), w, TOL) > 1e-3       # z.w > 0
+    assert V.verify(M, q, 2, np.array([np.nan, 0.0]), w, TOL) == np.inf
     # a huge, cancelling fake "solution" of an infeasible problem does not pass
     Mi = np.array([[1.0, -1.0], [-1.0, 1.0]])
     qi = np.array([-1.0, -1.0])
@@ -366,7 +370,7 @@ def test_regularized_rung_verifies_on_original_matrix():
         n = len(q)
         T, basis = K.workspace(n)
         z = np.zeros(n)
-        acc, piv, resid = K._try_regularized(M, q, n, z, T, basis, 10 * n + 20, TOL, 1e-5 * K._scale(M, n))
+        acc, piv, resid = L._try_regularized(M, q, n, z, T, basis, 10 * n + 20, TOL, 1e-5 * V._scale(M, n))
         if acc:
             n_acc += 1
             assert resid <= TOL
@@ -487,7 +491,7 @@ def test_contact_lcp_batch_exact_duplicates():
 
 def _pgs(W, b, nn, nc, mu, iters=500, tol=1e-14, p0=None):
     p = np.zeros(nn + nc) if p0 is None else p0.copy()
-    it, r = K.pgs_box_friction(np.ascontiguousarray(W), np.asarray(b, float), nn, nc,
+    it, r = pgs.pgs_box_friction(np.ascontiguousarray(W), np.asarray(b, float), nn, nc,
                                np.asarray(mu, float), p, iters, tol)
     return p, it, r
 

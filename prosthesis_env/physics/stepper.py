@@ -24,10 +24,10 @@ c vn⁺) as a regularised complementarity (ODE's CFM/ERP, MuJoCo's solref):
     0 ≤ pn ⟂ Jn v⁺ + pn / (h (h k + c)) + (h k / (h k + c)) φ/h ≥ 0        (φ ≤ 0; φ/h while φ > 0)
 
 and no restitution (the element's damping is its dissipation; docs/physics.md).  It is solved by
-Lemke (``physics.lemke``) with a
-verified answer and a regularised retry; if that fails, a box-friction projected Gauss–Seidel on
-the same contact problem is the fallback and the step's status says so.  A non-finite state ends
-the step with status ``NONFINITE``; nothing is silently clipped.
+Lemke (``physics.lemke``, warm-started by ``physics.lcp_warm``) with a verified answer and a
+regularised retry (``physics.lcp_ladder``); if that fails, a box-friction projected Gauss–Seidel
+(``physics.pgs``) on the same contact problem is the fallback and the step's status says so.  A
+non-finite state ends the step with status ``NONFINITE``; nothing is silently clipped.
 
 Everything writes into a preallocated workspace (:func:`make_workspace`): no allocation per step.
 """
@@ -38,7 +38,9 @@ import numpy as np
 from numba import njit
 
 from .dynamics import forward_kinematics, mass_matrix_and_bias, vertex_state
-from .lemke import FAILED, FALLBACK, SOLVED, SOLVED_REGULARIZED, pgs_box_friction, solve_kernel_warm
+from .lcp_warm import solve_kernel_warm
+from .lemke import FAILED, FALLBACK, SOLVED, SOLVED_REGULARIZED
+from .pgs import pgs_box_friction
 
 NONFINITE = 4
 NOT_SPD = 5
