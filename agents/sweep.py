@@ -104,6 +104,11 @@ SWEEP_METRICS: tuple[tuple[str, str, tuple[str, ...]], ...] = (
     ("step_time_si", "step-time SI", ("metrics", "step_time_si")),
 )
 
+#: The stump measures whose reduction against the constant device, 1 − policy / constant per
+#: seed, each configuration reports with its IQM and interval (summary.json's
+#: ``reduction_vs_constant``, a line under each table block).
+REDUCTION_METRICS = ("peak_stump_decel_g", "peak_stump_decel_stride_g")
+
 EVALUATION_FILE = "sweep_evaluation.json"
 #: The one eval set of a sweep without ``--eval-envs``: the trial's own training env.
 TRAIN_SET = "train"
@@ -490,6 +495,27 @@ def trial_values(summary: Mapping[str, Any]) -> dict[str, Optional[float]]:
     return out
 
 
+def _constant_row(rows: Sequence[Mapping[str, Any]], label: str) -> Optional[Mapping[str, Any]]:
+    """The constant device's row of an eval set on configuration ``label``'s env, if any."""
+    for c in rows:
+        if c.get("controller") == "constant" and label in c.get("configurations", [label]):
+            return c
+    return None
+
+
+def _reductions(ok: Sequence[Mapping[str, Any]], name: str, ref: Optional[Mapping[str, Any]],
+                reps: int) -> dict[str, Any]:
+    """Per :data:`REDUCTION_METRICS` key, the IQM and CI over seeds of 1 − trial / constant."""
+    out: dict[str, Any] = {}
+    for key in REDUCTION_METRICS:
+        k = (ref or {}).get("values", {}).get(key)
+        if not k:
+            continue
+        vals = [(t["values"].get(name) or {}).get(key) for t in ok]
+        out[key] = interval_estimate([None if v is None else 1.0 - v / k for v in vals], reps=reps)
+    return out
+
+
 def summarize_sweep(request: Mapping[str, Any], trials: Sequence[Mapping[str, Any]],
                     controllers: Mapping[str, Sequence[Mapping[str, Any]]], reps: int = 50_000,
                     eval_sets: Optional[Sequence[tuple[str, Mapping[str, Any]]]] = None) -> dict[str, Any]:
@@ -514,6 +540,9 @@ def summarize_sweep(request: Mapping[str, Any], trials: Sequence[Mapping[str, An
             "aggregate": {name: {key: interval_estimate([(t["values"].get(name) or {}).get(key) for t in ok], reps=reps)
                                  for key, _, _ in SWEEP_METRICS}
                           for name, _ in eval_sets},
+            "reduction_vs_constant": {name: _reductions(ok, name, _constant_row(controllers.get(name, []), label),
+                                                        reps)
+                                      for name, _ in eval_sets},
             "trials": [dict(t) for t in ts],
         })
     return {
@@ -577,6 +606,12 @@ def format_sweep_table(summary: Mapping[str, Any]) -> str:
                   "  ".join(h.ljust(w) for h, w in zip(heads, widths)),
                   "  ".join("-" * w for w in widths)]
         lines += ["  ".join(c.ljust(w) for c, w in zip(r, widths)) for r in rows]
+        for c in summary["configurations"]:
+            red = (c.get("reduction_vs_constant") or {}).get(es["name"]) or {}
+            parts = [f"{heading} {-100 * a['iqm']:+.1f} % [{-100 * a['ci_high']:+.1f}, {-100 * a['ci_low']:+.1f}]"
+                     for key, heading, _ in SWEEP_METRICS if (a := red.get(key)) and a["iqm"] is not None]
+            if parts:
+                lines.append(f"  {c['label']} against the constant device (IQM [CI] over seeds): " + "; ".join(parts))
         for ctl in ctls:
             if ctl["name"] != ctl["controller"]:  # several envs (a grid over env_kwargs): which is which
                 lines.append(f"  {ctl['name']}: on the env of {', '.join(ctl['configurations'])}")

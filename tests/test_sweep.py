@@ -427,3 +427,20 @@ def test_the_kept_headline_policy_reproduces_its_evaluation():
         assert r.metrics["peak_stump_decel_g_mean"] == pytest.approx(stored["metrics"]["peak_stump_decel_g_mean"],
                                                                      rel=1e-9)
         assert conf["aggregate"][name]["fall_rate"]["iqm"] == 0.0
+
+
+def test_the_reduction_against_the_constant_device_is_per_seed():
+    ctl = {"train": [{"name": "constant", "controller": "constant", "configurations": ["a"],
+                      "values": {"peak_stump_decel_g": 2.0, "peak_stump_decel_stride_g": 4.0}}]}
+    trials = [{"label": "a", "seed": k, "status": "ok", "error": "",
+               "values": {"train": {"peak_stump_decel_g": g, "peak_stump_decel_stride_g": 2.0}}}
+              for k, g in enumerate((1.0, 1.5, 1.0, 1.5))]
+    s = sweep.summarize_sweep({"episodes": 1, "eval_seed": 0}, trials, ctl, reps=200)
+    red = s["configurations"][0]["reduction_vs_constant"]["train"]
+    assert red["peak_stump_decel_g"]["iqm"] == pytest.approx(iqm([0.5, 0.25, 0.5, 0.25]))
+    assert red["peak_stump_decel_stride_g"]["iqm"] == pytest.approx(0.5)
+    assert 0.25 <= red["peak_stump_decel_g"]["ci_low"] <= red["peak_stump_decel_g"]["ci_high"] <= 0.5
+    assert "a against the constant device" in sweep.format_sweep_table(s)
+    # no constant device on the set (the drop's grid without it, or a failed controller): no line
+    assert sweep.summarize_sweep({"episodes": 1, "eval_seed": 0}, trials, {"train": []},
+                                 reps=10)["configurations"][0]["reduction_vs_constant"] == {"train": {}}
