@@ -31,7 +31,8 @@ from typing import Any, Optional
 from stable_baselines3.common.callbacks import BaseCallback
 
 from .config import RunConfig, RunPaths, atomic_save, atomic_write_json, atomic_write_text
-from .evaluate import ObsNormalizer, SB3Policy, run_episodes, summarize
+from .episodes import run_episodes, summarize
+from .policies import ObsNormalizer, SB3Policy
 
 __all__ = ["RunCallback", "save_checkpoint", "write_evaluations", "plot_training_curve"]
 

@@ -37,7 +37,8 @@ from prosthesis_env.model.config import ConfigError
 
 from . import config as cfgmod
 from .baselines import make_baseline
-from .evaluate import load_policy, run_episode, summarize
+from .episodes import run_episode, summarize
+from .policies import load_policy
 
 __all__ = ["add_cli", "run", "evaluate_quickstart", "format_quickstart", "ROWS"]
 

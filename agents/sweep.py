@@ -64,7 +64,7 @@ from typing import Any, Optional
 from prosthesis_env.model.config import ConfigError, load_yaml, parse_assignments
 
 from . import config as cfgmod
-from .evaluate import format_number  # the numbers as evaluate's table writes them
+from .episodes import format_number  # the numbers as evaluate's table writes them
 from .stats import interval_estimate
 
 __all__ = [
@@ -328,7 +328,7 @@ def evaluate_trial(run_dir: str | os.PathLike, episodes: int, seed: int,
             summary = legacy
         else:
             if loaded is None:
-                from .evaluate import load_policy
+                from .policies import load_policy
 
                 loaded = load_policy(paths.root, "final")
             cfg = loaded.config or {}
@@ -344,7 +344,7 @@ def _evaluate_policy(env_id: str, env_kwargs: Mapping[str, Any], policy, episode
                      controller: Optional[str] = None) -> dict[str, Any]:
     """``summarize(run_episodes(...))`` on a fresh env (``controller``: the classical one instead)."""
     from .baselines import make_baseline
-    from .evaluate import run_episodes, summarize
+    from .episodes import run_episodes, summarize
 
     env = cfgmod.make_env(env_id, env_kwargs)
     try:

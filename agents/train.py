@@ -159,7 +159,7 @@ def _check_resume(cfg: RunConfig, paths: RunPaths, stored: Optional[dict[str, An
     (``{key: (old, new)}``); raises ConfigError naming every difference that is refused."""
     from stable_baselines3.common.save_util import load_from_zip_file
 
-    from .evaluate import load_vecnormalize
+    from .policies import load_vecnormalize
 
     changes = config_changes(stored, cfg.to_dict()) if stored is not None else {}
     refused = refused_on_resume(changes)
@@ -393,7 +393,7 @@ def _baseline_returns(cfg: RunConfig, paths: RunPaths, make_eval_env, episodes: 
     """Mean return of the paper's constant controller on the evaluation episodes (the reference line
     of ``training_curve.png``), cached in ``baselines.json`` for the same env and episodes."""
     from .baselines import available_baselines, make_baseline
-    from .evaluate import run_episodes, summarize
+    from .episodes import run_episodes, summarize
 
     key = {"env_id": cfg.env_id, "env_kwargs": cfg.to_dict()["env_kwargs"], "episodes": episodes, "seed": seed}
     cache = paths.root / "baselines.json"
@@ -465,7 +465,7 @@ def train(cfg: RunConfig, paths: RunPaths, resume: bool = False) -> int:
                                 clip_obs=vn_cfg.clip_obs, clip_reward=vn_cfg.clip_reward,
                                 gamma=cfg.ppo.gamma, epsilon=vn_cfg.epsilon)
     if manifest:
-        from .evaluate import load_model
+        from .policies import load_model
 
         kw = ppo_kwargs(cfg)  # the optimiser's schedule of the config (a resume may change it)
         model = load_model(paths.checkpoints / manifest["model"], env=venv, device=cfg.device,

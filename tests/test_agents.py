@@ -260,6 +260,7 @@ class _FakeRender(gym.Env):
 
 def test_video_streams_the_rendered_frames(tmp_path, monkeypatch):
     import prosthesis_agents.evaluate as ev
+    import prosthesis_agents.media as media
 
     if "AgentsTestRender-v0" not in gym.registry:
         gym.register("AgentsTestRender-v0", entry_point=_FakeRender)
@@ -269,7 +270,7 @@ def test_video_streams_the_rendered_frames(tmp_path, monkeypatch):
         assert fps == 25 and pathlib.Path(path).parent == tmp_path
         return frames.append, lambda: (pathlib.Path(path).write_bytes(b"mp4"), closed.append(True))
 
-    monkeypatch.setattr(ev, "_mp4_writer", lambda: fake_writer)
+    monkeypatch.setattr(media, "_mp4_writer", lambda: fake_writer)  # record_video's room
     const = type("C", (), {"predict": lambda self, o, deterministic=True: (np.zeros(1, np.float32), None)})()
     assert ev.record_video("AgentsTestRender-v0", {}, const, 0, tmp_path / "v.mp4") is None
     assert [int(f[0, 0, 0]) for f in frames] == [0, 1, 2, 3, 4] and closed == [True]
