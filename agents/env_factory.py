@@ -15,8 +15,6 @@ from typing import Any, Optional
 
 from prosthesis_env.model.config import ConfigError, apply_mapping
 
-__all__ = ["env_constructor_kwargs", "make_env", "validate_env"]
-
 
 def _entry_point(env_id: str):
     import gymnasium as gym

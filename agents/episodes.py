@@ -24,18 +24,6 @@ from typing import Any, Optional
 
 import numpy as np
 
-__all__ = [
-    "EPISODE_END_KEYS",
-    "METRIC_DICT_KEYS",
-    "EpisodeResult",
-    "episode_end_metrics",
-    "run_episode",
-    "run_episodes",
-    "summarize",
-    "format_table",
-    "format_number",
-]
-
 #: Scalars of the final ``info`` reported per episode when present.
 EPISODE_END_KEYS = ("peak_stump_decel_g", "max_compression_fraction")
 #: Dicts of numeric episode metrics an env may put in the final ``info``.

@@ -14,8 +14,6 @@ from prosthesis_env.atomic import atomic_path
 from .env_factory import make_env
 from .episodes import EpisodeResult
 
-__all__ = ["PLOT_SIGNALS", "plot_evaluation", "record_video"]
-
 #: Per-step ``info`` signals the trajectory plot prefers (the first one present is drawn).
 PLOT_SIGNALS = ("stump_decel_g", "stump_accel_axial_g", "stump_accel_g", "compression_fraction")
 

@@ -21,15 +21,6 @@ from prosthesis_env.model.config import ConfigError, load_yaml
 
 from .run_files import RunPaths
 
-__all__ = [
-    "ObsNormalizer",
-    "SB3Policy",
-    "LoadedPolicy",
-    "load_policy",
-    "load_model",
-    "load_vecnormalize",
-]
-
 
 class ObsNormalizer:
     """The observation half of a VecNormalize, frozen (``training=False``): exactly

@@ -36,24 +36,6 @@ from prosthesis_env.model.config import (
     to_dict,
 )
 
-__all__ = [
-    "PPOConfig",
-    "VecNormalizeConfig",
-    "RunConfig",
-    "REPO_CONFIGS",
-    "load_run_config",
-    "RESUMABLE_KEYS",
-    "RESUMABLE_PPO",
-    "config_changes",
-    "refused_on_resume",
-    "resolve_ppo",
-    "field_help",
-    "deep_merge",
-    "nest_dotted",
-    "plain_data",
-    "yaml_numbers",
-]
-
 #: ``configs/`` of this checkout (used when a run config does not name its hyperparameter file).
 REPO_CONFIGS = pathlib.Path(__file__).resolve().parents[1] / "configs"
 

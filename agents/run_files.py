@@ -18,17 +18,6 @@ import yaml
 from prosthesis_env import strict_json
 from prosthesis_env.atomic import atomic_write  # one place for atomic writes
 
-__all__ = [
-    "RunPaths",
-    "read_json",
-    "atomic_write",
-    "atomic_save",
-    "atomic_write_text",
-    "atomic_write_json",
-    "atomic_write_yaml",
-    "json_default",
-]
-
 
 @dataclass(frozen=True)
 class RunPaths:
