@@ -1,6 +1,6 @@
 # PPO hyperparameters keyed by environment id, rl-baselines3-zoo style (hyperparams/ppo.yml).
 # `prosthesis train` takes the entry of the run's env_id, else `default`; the run config's `ppo:`
-# mapping and `--set ppo.NAME=VALUE` go on top.  Names and meanings: agents/config.py PPOConfig
+# mapping and `--set ppo.NAME=VALUE` go on top.  Names and meanings: agents/run_config.py PPOConfig
 # (stable-baselines3's PPO arguments; net_arch / activation_fn / log_std_init / ortho_init go to
 # policy_kwargs; lr_schedule: constant or linear).
 

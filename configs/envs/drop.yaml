@@ -4,7 +4,7 @@
 #   prosthesis train --config configs/envs/drop.yaml --out runs/quickstart
 #   prosthesis evaluate runs/quickstart --controller constant
 #
-# Every key is documented in `prosthesis train --help` (agents/config.py RunConfig).  PPO
+# Every key is documented in `prosthesis train --help` (agents/run_config.py RunConfig).  PPO
 # hyperparameters come from configs/ppo.yaml [ProsthesisDrop-v0]; the `ppo:` mapping below and
 # `--set ppo.NAME=VALUE` go on top.  Budget: a few minutes on a 2-core machine.
 
