@@ -1,10 +1,13 @@
-"""``ProsthesisWalk-v0``: set the MR damper of an above-knee prosthesis while the patient walks."""
+"""``ProsthesisWalk-v0``: set the MR damper of an above-knee prosthesis while the patient walks.
+
+The env is here; its episode setup (config, randomisation, the reset's draw) is in
+:mod:`~prosthesis_env.envs.walk_setup` and its gait-metrics infos and wrapper in
+:mod:`~prosthesis_env.envs.walk_info`, whose public names this module re-exports."""
 
 from __future__ import annotations
 
 import dataclasses
 import math
-import os
 from collections.abc import Mapping
 from typing import Any, Optional
 
@@ -14,25 +17,31 @@ from gymnasium import spaces
 
 from prosthesis_env.devices.mr_damper import MRDamperParams, action_to_value, value_to_action
 from prosthesis_env.gait.controller import S_VCOM
-from prosthesis_env.gait.metrics import (
-    METRIC_SIGNALS,
-    STUMP_WINDOW_S,
-    GaitEvents,
-    clean_events,
-    gait_metrics,
-    step_table,
-    symmetry_index,
-)
+from prosthesis_env.gait.metrics import STUMP_WINDOW_S, GaitEvents, clean_events, step_table, symmetry_index
 from prosthesis_env.gait.walk_kernel import SIG
 from prosthesis_env.gait.walker import WalkConfig, Walker
 from prosthesis_env.gait.walker_pybullet import check_walking_backend, make_walker
-from prosthesis_env.model.biped import FRICTION_RANGE, HEIGHT_RANGE_M, MASS_RANGE_KG
-from prosthesis_env.model.config import ConfigError, apply_overrides, check_range, load_yaml
 from prosthesis_env.physics.backend import PhysicsError, available_backends
-from prosthesis_env.resources import default_walk_config_path
 
 from .checks import check_action, finite, nonnegative, numpy_info, positive, value_range
 from .episode import EpisodeContract
+from .walk_info import (
+    GAIT_METRIC_KEYS,
+    GaitMetricsAtEpisodeEnd,
+    _copy_metrics,
+    _empty_metrics,
+    _walker_metrics,
+    stump_window_mask,
+)
+from .walk_setup import (
+    DEVICE_KEYS,
+    PATIENT_KEYS,
+    PATIENT_RANGES,
+    RANDOMIZE_KEYS,
+    _load_config,
+    _randomize_ranges,
+    draw_episode,
+)
 from .walk_terms import (
     JOINTS,
     REWARD_KEYS,
@@ -49,7 +58,11 @@ __all__ = [
     "ACTION_MODES",
     "OBSERVATION_NAMES",
     "RANDOMIZE_KEYS",
+    "PATIENT_KEYS",
+    "PATIENT_RANGES",
+    "DEVICE_KEYS",
     "GAIT_METRIC_KEYS",
+    "REWARD_KEYS",
     "stump_window_mask",
 ]
 
@@ -65,26 +78,13 @@ OBSERVATION_NAMES = (
        "beta", "beta_command", "k", "k_command")
 )
 
-#: Domain-randomisation keys: patient keys rebuild the walker, device keys only re-size the damper.
-PATIENT_KEYS = {
-    "mass_kg": "biped.patient.mass_kg",
-    "height_m": "biped.patient.height_m",
-    "friction": "biped.contact.mu",
-}
-#: The ranges the patient keys may take: the ones the walker holds (docs/walking.md, "Patient ranges")
-PATIENT_RANGES = {"mass_kg": (MASS_RANGE_KG, "kg"), "height_m": (HEIGHT_RANGE_M, "m"), "friction": (FRICTION_RANGE, "")}
-DEVICE_KEYS = ("beta_scale", "tau_s")
-RANDOMIZE_KEYS = tuple(PATIENT_KEYS) + DEVICE_KEYS
-
-#: Keys of ``info["gait_metrics"]`` that are always present (None until they can be computed).
-GAIT_METRIC_KEYS = ("distance_m", "speed_m_s", "peak_stump_decel_g_mean", "step_length_si", "step_time_si")
-
 _G = 9.81
 _COL = {name: i for i, name in enumerate(SIG)}
 _DEFAULT_RECORD_S = 60.0
 _SI_CLIP = 2.0  # |SI| of positive quantities never exceeds 2
 #: s: a contact registered this early is the stance foot standing at reset, not a heel strike
 _START_CONTACT_S = 0.05
+_NO_SIG = np.zeros((0, len(SIG)))
 
 
 class ProsthesisWalkEnv(EpisodeContract, gym.Env):
@@ -448,19 +448,7 @@ class ProsthesisWalkEnv(EpisodeContract, gym.Env):
     def reset(self, *, seed: Optional[int] = None, options: Optional[dict] = None):
         self._reset_begins()
         super().reset(seed=seed)
-        options = dict(options or {})
-        unknown = set(options) - set(RANDOMIZE_KEYS)
-        if unknown:
-            raise ValueError(f"reset options: unknown {sorted(unknown)} (known: {', '.join(RANDOMIZE_KEYS)})")
-        draw = {key: float(self.np_random.uniform(*self.randomize[key]))
-                for key in RANDOMIZE_KEYS if key in self.randomize}
-        for key, value in options.items():
-            draw[key] = finite(key, value)
-            if key in PATIENT_RANGES:
-                (lo, hi), unit = PATIENT_RANGES[key]
-                check_range(f"reset options: {key}", draw[key], lo, hi, unit)
-        patient = {PATIENT_KEYS[k]: v for k, v in draw.items() if k in PATIENT_KEYS}
-        cfg = apply_overrides(self.config, patient) if patient else self.config
+        cfg, draw = draw_episode(self.config, self.randomize, options, self.np_random)
         record_s = self._record_seconds()
         w = self._walker
         if w is None or w.closed or w.config != cfg or self._walker_record_s != record_s:
@@ -752,14 +740,7 @@ class ProsthesisWalkEnv(EpisodeContract, gym.Env):
     def _refresh_metrics(self) -> None:
         w = self._walker
         cfg = self._episode_config
-        m = _empty_metrics()
-        if w.time > 0.0:
-            m.update(_none_for_nan(gait_metrics(w.signals(METRIC_SIGNALS), w.events(), cfg.biped.patient.mass_kg,
-                                                t_start=self.metrics_warmup_s)))
-        m["seconds"] = float(w.time)
-        m["fell"] = bool(w.fell)
-        m["_nested"] = tuple(k for k, v in m.items() if isinstance(v, dict))
-        self._metrics = m
+        self._metrics = _walker_metrics(w, cfg.biped.patient.mass_kg, self.metrics_warmup_s)
         self._metrics_time = float(w.time)
 
     def _frame(self) -> np.ndarray:
@@ -796,103 +777,3 @@ class ProsthesisWalkEnv(EpisodeContract, gym.Env):
         state["_viewer"] = None
         state["_canvas"] = None
         return state
-
-
-class GaitMetricsAtEpisodeEnd(gym.Wrapper, gym.utils.RecordConstructorArgs):
-    """Puts fresh gait metrics in the ``info`` of an episode's last step when a wrapper inside
-    this one (a ``TimeLimit``) truncates it, so evaluators read final figures whatever
-    ``max_episode_steps`` is: ``GaitMetricsAtEpisodeEnd(gymnasium.make(id, max_episode_steps=M))``.
-    The env refreshes them itself on termination and on the registration's last step."""
-
-    def __init__(self, env: gym.Env):
-        gym.utils.RecordConstructorArgs.__init__(self)
-        gym.Wrapper.__init__(self, env)
-
-    def step(self, action):
-        obs, reward, terminated, truncated, info = self.env.step(action)
-        if truncated and not terminated and isinstance(info, dict) and "gait_metrics" in info:
-            compute = getattr(self.env.unwrapped, "gait_metrics", None)
-            if callable(compute):
-                info["gait_metrics"] = compute()
-                info["gait_metrics_time_s"] = info.get("time_s")
-        return obs, reward, terminated, truncated, info
-
-
-# ---- module helpers ------------------------------------------------------------------------------
-
-_NO_SIG = np.zeros((0, len(SIG)))
-
-
-def stump_window_mask(times: np.ndarray, touch_times: np.ndarray, window_s: float = STUMP_WINDOW_S) -> np.ndarray:
-    """True for the sub-steps at ``times`` that lie in [HS, HS + window_s) of the most recent
-    prosthetic touchdown at or before them (``touch_times`` ascending, as the walker logs them)."""
-    times = np.asarray(times, float)
-    if not len(touch_times):
-        return np.zeros(len(times), bool)
-    i = np.searchsorted(touch_times, times, side="right") - 1
-    since = times - np.asarray(touch_times, float)[np.maximum(i, 0)]
-    return (i >= 0) & (since < window_s)
-
-
-def _empty_metrics() -> dict:
-    """The metrics before any is computed: every documented key (``GAIT_METRIC_KEYS``, ``seconds``,
-    ``fell``) is there from the reset on, so an episode that a time limit of the user's own cuts
-    before the first refresh still has them."""
-    return {**{key: None for key in GAIT_METRIC_KEYS}, "seconds": 0.0, "fell": False}
-
-
-def _none_for_nan(m: dict) -> dict:
-    """NaN (undefined) metrics as None, recursively (so equal infos compare equal)."""
-    out = {}
-    for k, v in m.items():
-        if isinstance(v, dict):
-            out[k] = _none_for_nan(v)
-        elif isinstance(v, (float, np.floating)) and not math.isfinite(v):
-            out[k] = None
-        else:
-            out[k] = v
-    return out
-
-
-def _copy_metrics(m: dict) -> dict:
-    """A copy that shares no mutable object with ``m`` (infos of successive steps must not)."""
-    c = dict(m)
-    for k in m.get("_nested", ()):
-        c[k] = dict(m[k])
-    c.pop("_nested", None)
-    return c
-
-
-def _load_config(config) -> tuple[WalkConfig, Mapping[str, Any]]:
-    """(WalkConfig, randomize mapping from the config or {}) from None, a path, a mapping or a WalkConfig."""
-    if isinstance(config, WalkConfig):
-        return config, {}
-    if config is None or isinstance(config, Mapping):
-        data = dict(config or {})
-        randomize = data.pop("randomize", None) or {}
-        return apply_overrides(WalkConfig.load(default_walk_config_path()), data), randomize
-    if isinstance(config, (str, os.PathLike)):
-        data = load_yaml(config)
-        randomize = data.pop("randomize", None) or {}
-        return apply_overrides(WalkConfig(), data), randomize
-    raise ConfigError(f"config: expected a YAML path, a mapping or a WalkConfig, got {type(config).__name__}")
-
-
-def _randomize_ranges(spec) -> dict[str, tuple[float, float]]:
-    if spec is None:
-        return {}
-    if not isinstance(spec, Mapping):
-        raise ValueError(f"randomize: expected a mapping of key -> [low, high], got {spec!r}")
-    out = {}
-    for key, rng in spec.items():
-        if key not in RANDOMIZE_KEYS:
-            raise ValueError(f"randomize: unknown key {key!r} (known: {', '.join(RANDOMIZE_KEYS)})")
-        lo, hi = value_range(f"randomize.{key}", rng, lower=0.0 if key != "beta_scale" else 1e-12)
-        if key in PATIENT_RANGES:  # refused here, not at a reset deep in a training run
-            (low, high), unit = PATIENT_RANGES[key]
-            if lo < low or hi > high:
-                raise ConfigError(f"randomize.{key}: [{lo:g}, {hi:g}] reaches outside [{low:g}, {high:g}]"
-                                  f"{' ' + unit if unit else ''}, the range the walker holds (docs/walking.md, "
-                                  "\"Patient ranges\")")
-        out[key] = (lo, hi)
-    return out
