@@ -37,6 +37,10 @@ _ENVS = {
 }
 
 
+#: The ids this package registers (a test or a user may register more on the same entry points).
+ENV_IDS = tuple(_ENVS)
+
+
 def _register_envs() -> None:
     from gymnasium.envs.registration import register, registry
 

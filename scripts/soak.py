@@ -37,13 +37,10 @@ _EXTREMES = np.array([-1.0, 1.0, 0.0, -10.0, 10.0, -1e6, 1e6])
 
 
 def env_ids() -> list[str]:
-    """Every id registered by the package (its entry points in prosthesis_env)."""
-    import gymnasium as gym
+    """Every id the package registers (not the ids others register on its entry points)."""
+    import prosthesis_env
 
-    import prosthesis_env  # noqa: F401  (registers the ids)
-
-    return sorted(i for i, s in gym.registry.items()
-                  if isinstance(s.entry_point, str) and s.entry_point.startswith("prosthesis_env."))
+    return sorted(prosthesis_env.ENV_IDS)
 
 
 def action_modes(env_id: str) -> tuple[str, ...]:

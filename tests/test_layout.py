@@ -121,7 +121,7 @@ def test_floors_import_one_way():
         for name in _imports(path):
             if not name.startswith(("prosthesis_env.", "prosthesis_agents")) or name == "prosthesis_env":
                 continue
-            if name in ("prosthesis_env.__version__", "prosthesis_env.WALK_TASK"):
+            if name in ("prosthesis_env.__version__", "prosthesis_env.WALK_TASK", "prosthesis_env.ENV_IDS"):
                 continue
             other = _room(name)
             if other != room and _floor_of(other) >= floor:
