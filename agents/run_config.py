@@ -344,11 +344,14 @@ RESUMABLE_KEYS = ("total_timesteps", "eval_freq", "eval_episodes", "checkpoint_f
 _UNSET = "(unset)"
 
 
-def _leaves(value: Any, prefix: str = "") -> dict[str, Any]:
-    if isinstance(value, Mapping):  # an empty mapping has no leaves: {} and {a: 1} differ in "a" only
+def dotted_leaves(value: Any, keep_empty: bool = False, prefix: str = "") -> dict[str, Any]:
+    """``{dotted key: value}`` of every leaf of nested mappings, in order.  An empty mapping has no
+    leaves ({} and {a: 1} differ in "a" only), unless ``keep_empty``: then it is a leaf ``{}``
+    (an override that replaces a mapping with an empty one)."""
+    if isinstance(value, Mapping) and (value or not keep_empty or not prefix):
         out: dict[str, Any] = {}
         for k, v in value.items():
-            out.update(_leaves(v, f"{prefix}{k}."))
+            out.update(dotted_leaves(v, keep_empty, f"{prefix}{k}."))
         return out
     return {prefix[:-1]: value}
 
@@ -357,10 +360,10 @@ def config_changes(stored: Mapping[str, Any], new: Mapping[str, Any]) -> dict[st
     """``{dotted key: (stored value, new value)}`` for every leaf of two resolved run configs that
     differs.  ``ppo_hyperparams`` is left out: a run's ``config.yaml`` stores null there, its
     ``ppo:`` being complete; a field the stored config lacks counts as its default."""
-    a = _leaves(plain_data({k: v for k, v in stored.items() if k != "ppo_hyperparams"}))
-    b = _leaves(plain_data({k: v for k, v in new.items() if k != "ppo_hyperparams"}))
+    a = dotted_leaves(plain_data({k: v for k, v in stored.items() if k != "ppo_hyperparams"}))
+    b = dotted_leaves(plain_data({k: v for k, v in new.items() if k != "ppo_hyperparams"}))
     # a field added since the stored config was written held its default then: not a change
-    defaults = _leaves(RunConfig().to_dict())
+    defaults = dotted_leaves(RunConfig().to_dict())
     return {k: (a.get(k, _UNSET), b.get(k, _UNSET)) for k in sorted(set(a) | set(b))
             if a.get(k, defaults.get(k, _UNSET)) != b.get(k, _UNSET)}
 

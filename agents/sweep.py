@@ -559,21 +559,11 @@ def summarize_sweep(request: Mapping[str, Any], trials: Sequence[Mapping[str, An
     }
 
 
-def _leaves(value: Mapping[str, Any], prefix: str = "") -> list[tuple[str, Any]]:
-    out: list[tuple[str, Any]] = []
-    for k, v in value.items():
-        if isinstance(v, Mapping) and v:
-            out += _leaves(v, f"{prefix}{k}.")
-        else:
-            out.append((f"{prefix}{k}", v))
-    return out
-
-
 def describe_eval_set(name: str, overrides: Mapping[str, Any]) -> str:
     """The table's heading of an eval set: its name and its overrides as ``--set`` assignments."""
     if not overrides:
         return f"eval set {name}: the trial's own training env"
-    text = " ".join(f"{k}={json.dumps(v)}" for k, v in _leaves(overrides))
+    text = " ".join(f"{k}={json.dumps(v)}" for k, v in cfgmod.dotted_leaves(overrides, keep_empty=True).items())
     return f"eval set {name}: the trial's env with {text}"
 
 

@@ -98,25 +98,22 @@ def period_terms(sig, n, events, cs, comfort_g, window_s):
             peak = a
         speed += sig[s, _VX]
     decel = 0.0
-    if window_s == np.inf:  # the whole stride
+    whole = window_s == np.inf  # the whole stride: every sub-step counts
+    # most periods lie wholly after the loading window of the latest prosthetic touchdown
+    if whole or cs[S_TOUCH_R] >= sig[0, _T] - window_s:
+        nev = int(cs[S_NEVENTS])
         for s in range(n):
+            if not whole:
+                t = sig[s, _T]
+                touch = -np.inf  # the latest prosthetic heel strike at or before t
+                for e in range(nev):
+                    if events[e, 1] == 0 and events[e, 2] == 0 and events[e, 0] <= t:
+                        touch = events[e, 0]
+                if t - touch >= window_s:
+                    continue
             x = sig[s, _ACC] * inv_g - comfort_g
             if x > 0.0:
                 decel += x * x
-        decel /= n
-    # most periods lie wholly after the loading window of the latest prosthetic touchdown
-    elif cs[S_TOUCH_R] >= sig[0, _T] - window_s:
-        nev = int(cs[S_NEVENTS])
-        for s in range(n):
-            t = sig[s, _T]
-            touch = -np.inf  # the latest prosthetic heel strike at or before t
-            for e in range(nev):
-                if events[e, 1] == 0 and events[e, 2] == 0 and events[e, 0] <= t:
-                    touch = events[e, 0]
-            if t - touch < window_s:
-                x = sig[s, _ACC] * inv_g - comfort_g
-                if x > 0.0:
-                    decel += x * x
         decel /= n
     return decel, speed / n, peak
 
