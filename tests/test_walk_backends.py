@@ -489,3 +489,11 @@ def test_pybullet_env_factories_in_sync_async_and_subproc_vector_envs():
         assert obs.shape == (2, 29) and len(infos) == 2 and not done.any()
     finally:
         sb.close()
+
+
+def test_bench_measures_the_walk_env_on_pybullet_beside_lcp():
+    from prosthesis_env.commands.bench import PEERS, bench_pybullet_walk_env
+
+    assert PEERS["pybullet_walk_env"] is bench_pybullet_walk_env
+    r = bench_pybullet_walk_env(seconds=0.2, repeats=1)
+    assert {"sim_s_per_wall_s", "steps_per_s", "ratio"} <= set(r) and r["steps_per_s"] > 0 and r["ratio"] > 0

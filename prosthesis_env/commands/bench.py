@@ -25,7 +25,8 @@ Scenarios (each: best of ``repeats`` timed runs after a warm-up, on one core):
   ``prosthesis train`` sees; docs/vector.md).  Not one core: all the machine's.
 
 Peers, measured in the same run when their packages are installed (``pip install -e .[bench]``,
-``.[pybullet]``; see ``PEERS``): PyBullet standing the same biped, Gymnasium's ``Walker2d-v5``.
+``.[pybullet]``; see ``PEERS``): PyBullet standing the same biped, ``ProsthesisWalk-v0`` on
+PyBullet (``pybullet_walk_env``, its ``ratio`` to the lcp env), Gymnasium's ``Walker2d-v5``.
 
 Every benchmark of the project lives in this module (the one room for them).
 """
@@ -190,7 +191,7 @@ def bench_knee_env(seconds: float = 10.0, repeats: int = 3, compare: bool = True
     return _walker2d_ratio(out, seconds, repeats) if compare else out
 
 
-def bench_walk_env(seconds: float = 10.0, repeats: int = 3, compare: bool = True) -> dict:
+def bench_walk_env(seconds: float = 10.0, repeats: int = 3, compare: bool = True, backend: str = "lcp") -> dict:
     """Simulated seconds per wall second of ``ProsthesisWalk-v0`` (through ``gymnasium.make``, its
     wrappers included) under a constant action (the design damping), resetting on episode end.
 
@@ -201,7 +202,7 @@ def bench_walk_env(seconds: float = 10.0, repeats: int = 3, compare: bool = True
 
     import prosthesis_env  # noqa: F401  (registers the ids)
 
-    env = gym.make("prosthesis_env:ProsthesisWalk-v0")
+    env = gym.make("prosthesis_env:ProsthesisWalk-v0", backend=backend)
     try:
         dt = env.unwrapped.control_period_s
         env.reset(seed=0)
@@ -210,6 +211,16 @@ def bench_walk_env(seconds: float = 10.0, repeats: int = 3, compare: bool = True
     finally:
         env.close()
     return _walker2d_ratio(out, seconds, repeats) if compare else out
+
+
+def bench_pybullet_walk_env(seconds: float = 2.0, repeats: int = 1) -> dict:
+    """``walk_env_constant`` on ``backend="pybullet"``, and ``ratio`` = its sim s per wall s / the
+    lcp env's, measured in the same call.  ImportError without pybullet."""
+    import pybullet  # noqa: F401  (ImportError: the peer is skipped)
+
+    out = bench_walk_env(seconds, repeats, compare=False, backend="pybullet")
+    out["ratio"] = out["sim_s_per_wall_s"] / bench_walk_env(seconds, repeats, compare=False)["sim_s_per_wall_s"]
+    return out
 
 
 def _env_steps_per_s(venv, acts: np.ndarray, repeats: int) -> float:
@@ -336,6 +347,7 @@ SCENARIOS = {
 # name -> peer measurement; each returns a dict or raises ImportError (its package not installed)
 PEERS = {
     "pybullet_stand_4contacts": bench_pybullet_stand,
+    "pybullet_walk_env": bench_pybullet_walk_env,  # ratio: to the lcp walk env in the same call
     "mujoco_walker2d_v5": bench_mujoco_walker2d,
 }
 
