@@ -16,7 +16,8 @@ YAML, ready for ``prosthesis_env/configs/gait/default.yaml``.
 ``--heelrise`` adds the heel rise (``heelrise_*``) and ``prosthetic_preswing_scale`` to the space.
 Besides the patients, ``--scenarios`` may name ``tall_light`` (55 kg, 1.90 m), ``stiff_damper`` /
 ``soft_damper`` (the pylon's β near its ends), ``fsm_device`` (the pylon under the finite-state
-impedance controller) and ``semi_active`` (the MR knee under its fsm controller).
+impedance controller), ``semi_active`` (the MR knee under its fsm controller) and ``default_20s`` (the
+default patient over the tests' 20-s walk, whatever ``--seconds``).
 
     python scripts/tune_gait.py --budget 600 --workers 2 --out configs/gait/tuned.yaml
     python scripts/tune_gait.py --prosthesis semi_active --out configs/gait/semi_active.yaml
@@ -86,6 +87,8 @@ SCENARIOS = {
     "fsm_device": {"_device": "fsm"},
     # the semi-active knee under its fsm controller (the gait is the patient's, whatever the knee)
     "semi_active": {"biped.prosthesis.kind": "semi_active"},
+    # the 20-s walk of the tests (a gait scored on 60-s walks alone was still settling at 20 s)
+    "default_20s": {"_seconds": 20.0},
     "soft_damper": {"biped.prosthesis.damping_n_s_m": 300.0},
     "stiff_damper": {"biped.prosthesis.damping_n_s_m": 2500.0},
 }
@@ -122,6 +125,7 @@ def score_walk(gait: dict, overrides: dict, seconds: float, seed: int | None = N
 
     overrides = dict(overrides)
     device = overrides.pop("_device", None)
+    seconds = overrides.pop("_seconds", seconds)
     cfg = WalkConfig()
     cfg = apply_mapping(cfg, {"gait": gait})
     cfg = apply_overrides(cfg, overrides)

@@ -30,12 +30,16 @@ def test_heel_rise_window_is_always_one_gait_params_accepts(tune_gait):
         GaitParams(**c)  # raises ConfigError on a window it refuses
 
 
-def test_scenarios_run_their_device_and_prosthesis(tune_gait):
-    gait = dataclasses.asdict(GaitParams())
+def default_gait():
+    """The package's default gait as the tuner's dict."""
     from prosthesis_env.commands.walk import default_walk_config_path
     from prosthesis_env.model.config import load_yaml
 
-    gait.update(load_yaml(default_walk_config_path())["gait"])
+    return {**dataclasses.asdict(GaitParams()), **load_yaml(default_walk_config_path())["gait"]}
+
+
+def test_scenarios_run_their_device_and_prosthesis(tune_gait):
+    gait = default_gait()
     model = {"biped.prosthesis.kind": "powered"}
     scores = {}
     for name in ("default", "fsm_device", "semi_active"):
@@ -44,3 +48,12 @@ def test_scenarios_run_their_device_and_prosthesis(tune_gait):
         scores[name] = (pen, m["step_length_si"])
     # each scenario walks a different walk: the pylon's fsm controller and the MR knee are really used
     assert len({s for s in scores.values()}) == 3
+
+
+def test_default_20s_scenario_walks_the_tests_20_s_whatever_the_search_seconds(tune_gait):
+    gait = default_gait()
+    model = {"biped.prosthesis.kind": "powered"}
+    pen20, m20 = tune_gait.score_walk(gait, {**model, **tune_gait.SCENARIOS["default_20s"]}, 6.0)
+    pen, m = tune_gait.score_walk(gait, model, 20.0)
+    assert "fell_at" not in m20 and pen20 == pen and m20["strides"] == m["strides"]
+    assert tune_gait.score_walk(gait, model, 6.0)[1]["strides"] < m20["strides"]
