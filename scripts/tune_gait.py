@@ -65,6 +65,7 @@ SPACE = {
     "prosthetic_hip_scale": (0.4, 1.5), "prosthetic_knee_scale": (0.3, 2.0), "prosthetic_ankle_scale": (0.3, 2.0),
     "prosthetic_pushoff_scale": (0.2, 1.5), "prosthetic_place_offset": (-0.15, 0.15),
     "place_reach": (0.95, 0.999), "prosthetic_length_comp": (0.0, 1.5),
+    "sound_preswing_ankle_gain": (0.02, 1.0), "sound_preswing_pushoff": (0.0, 1.0),
 }
 # --heelrise: also the heel rise of terminal stance (off at 0 moment) and the prosthetic pre-swing
 HEELRISE_SPACE = {

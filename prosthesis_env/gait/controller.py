@@ -24,7 +24,8 @@ One leg *holds the trunk* (``S_STANCE``); a step runs through three phases (docs
   foot carries ``handover_fraction`` of the load (the stance role follows the load transfer, not the
   first contact), or after ``max_loading_time``.
 * **pre-swing** (``PH_PRESWING``): the trailing leg keeps pushing (its ankle plantarflexing toward
-  ``pushoff_ankle``), its hip
+  ``pushoff_ankle``; a sound ankle with its loop × ``sound_preswing_ankle_gain`` and its push-off ×
+  ``sound_preswing_pushoff``), its hip
   pulls toward ``preswing_thigh`` and its knee flexes toward ``preswing_knee``; its toe-off (or
   ``max_preswing_time``) starts its swing.
 
@@ -68,6 +69,7 @@ PARAM_NAMES = (
     "prosthetic_place_offset", "place_com", "place_reach", "prosthetic_length_comp",
     "heelrise_moment", "heelrise_start", "heelrise_peak", "heelrise_end", "heelrise_release",
     "heelrise_pushoff", "prosthetic_heelrise_scale", "prosthetic_preswing_scale",
+    "sound_preswing_ankle_gain", "sound_preswing_pushoff",
     "gravity", "ankle_height", "leg_length", "spring_nominal",
     "semi_active", "knee_assist", "foot_stiffness", "foot_damping",
 )
@@ -92,6 +94,7 @@ NPARAM = len(PARAM_NAMES)
  I_PROSTHETIC_PLACE_OFFSET, I_PLACE_COM, I_PLACE_REACH, I_PROSTHETIC_LENGTH_COMP,
  I_HEELRISE_MOMENT, I_HEELRISE_START, I_HEELRISE_PEAK, I_HEELRISE_END, I_HEELRISE_RELEASE,
  I_HEELRISE_PUSHOFF, I_PROSTHETIC_HEELRISE_SCALE, I_PROSTHETIC_PRESWING_SCALE,
+ I_SOUND_PRESWING_ANKLE_GAIN, I_SOUND_PRESWING_PUSHOFF,
  I_GRAVITY, I_ANKLE_HEIGHT, I_LEG_LENGTH, I_SPRING_NOMINAL,
  I_SEMI_ACTIVE, I_KNEE_ASSIST, I_FOOT_STIFFNESS, I_FOOT_DAMPING) = range(NPARAM)
 
@@ -359,6 +362,12 @@ def gait_control(p, cs, q, v, pos, ang, mass, com, com_x, com_vx, h, tau, K, B, 
         # the unloading foot plantarflexes toward ``pushoff_ankle`` (heel rise to toe-off)
         push = _push(p, com_x - pos[o_foot, 0], 10.0, v_err, wa)
         push, rel = heel_rise(p, cs[S_T] + cs[S_TRAIL_T], wa, push)
+        if wa != ANK_R:
+            # the sound ankle no longer holds the trunk: its stance loop released (× the gain) and
+            # what is left of its push-off plantarflex it as the foot unloads (a person's ankle
+            # reaches −15…−20° at toe-off with a falling moment); the prosthetic ankle keeps its loop
+            push *= p[I_SOUND_PRESWING_PUSHOFF]
+            rel *= p[I_SOUND_PRESWING_ANKLE_GAIN]
         _pd_joint(wa, p[I_PUSHOFF_ANKLE], rel * oas * p[I_KP_STANCE_ANKLE], rel * oas * p[I_KD_STANCE_ANKLE],
                   ankle_lim, q, v, tau, K, B, qref, h, -push)
 

@@ -115,6 +115,11 @@ class GaitParams:
     # the prosthetic trailing leg's longest pre-swing, × max_preswing_time (its foot, unloading on the
     # extending pylon spring, stays on the ground until then; gait.controller.preswing_time)
     prosthetic_preswing_scale: float = 1.0
+    # the sound trailing ankle in pre-swing (it no longer holds the trunk): its stance PD gains × the
+    # gain, its push-off × the share; 1, 1: as in stance.  Released, the unloading foot plantarflexes
+    # to toe-off as a person's does (docs/walking.md); the prosthetic ankle keeps its loop
+    sound_preswing_ankle_gain: float = 1.0
+    sound_preswing_pushoff: float = 1.0
 
     def __post_init__(self):
         for name in ("step_time", "swing_time", "hip_torque_limit", "knee_torque_limit", "ankle_torque_limit",
@@ -137,6 +142,9 @@ class GaitParams:
                               f"{self.heelrise_start!r}, {self.heelrise_peak!r}, {self.heelrise_end!r}")
         if not 0.0 <= self.heelrise_release <= 1.0:
             raise ConfigError(f"heelrise_release: must be in [0, 1], got {self.heelrise_release!r}")
+        for name in ("sound_preswing_ankle_gain", "sound_preswing_pushoff"):
+            if not 0.0 <= getattr(self, name) <= 1.0:
+                raise ConfigError(f"{name}: must be in [0, 1], got {getattr(self, name)!r}")
         if self.heelrise_pushoff < 0.0:
             raise ConfigError(f"heelrise_pushoff: must be >= 0, got {self.heelrise_pushoff!r}")
         if self.prosthetic_heelrise_scale < 0.0:
