@@ -48,3 +48,50 @@ def test_prosthetic_foot_leaves_at_the_timeout_and_the_scale_moves_it():
 def test_bad_scale_is_refused(value):
     with pytest.raises(ConfigError, match="prosthetic_preswing_scale"):
         GaitParams(prosthetic_preswing_scale=value)
+
+
+def _sound_toe_off_deg(overrides, seconds=10.0):
+    from prosthesis_env.gait.cycle import gait_cycle
+
+    w = Walker(WalkConfig.load(default_walk_config_path(), overrides), max_seconds=seconds + 1)
+    w.reset()
+    assert w.run(seconds)
+    return gait_cycle(w.signals(), w.model.total_mass * w.config.biped.gravity, w.h, t_start=3.0).figures
+
+
+def test_released_sound_ankle_plantarflexes_to_toe_off():
+    # held by its stance loop the sound ankle leaves the ground near neutral; released in pre-swing
+    # (gain 0.1, a third of its push-off) the unloading foot plantarflexes as a person's does
+    held = _sound_toe_off_deg({})
+    released = _sound_toe_off_deg({"gait.sound_preswing_ankle_gain": 0.1, "gait.sound_preswing_pushoff": 0.3})
+    assert held["ankle_toe_off_deg_l"] > -4.0
+    assert released["ankle_toe_off_deg_l"] < -10.0
+
+
+@pytest.mark.parametrize("trailing", [0, 1])
+def test_sound_preswing_settings_act_on_the_sound_trailing_ankle_only(trailing):
+    rng = np.random.default_rng(trailing)
+    args = dict(q=rng.normal(0, 0.2, 10), v=rng.normal(0, 1, 10), pos=rng.normal(0, 0.5, (10, 2)),
+                ang=rng.normal(0, 0.3, 10), mass=rng.uniform(1, 10, 10), com=rng.normal(0, 0.1, (10, 2)))
+    out = {}
+    for gain in (1.0, 0.1):
+        p = GaitParams(sound_preswing_ankle_gain=gain, sound_preswing_pushoff=gain).vector(
+            75.0, 1.75, 9.81, 0.08, 0.9, 0.1)
+        cs = np.zeros(gc.NSTATE)
+        cs[gc.S_STANCE] = 1 - trailing  # in pre-swing the trunk is on the leading leg
+        cs[gc.S_PHASE] = gc.PH_PRESWING
+        cs[gc.S_TPH] = 0.05
+        tau, K, B, qref = (np.zeros(10) for _ in range(4))
+        gc.gait_control(p, cs, args["q"], args["v"], args["pos"], args["ang"], args["mass"], args["com"],
+                        0.3, 1.2, 1e-3, tau, K, B, qref)
+        out[gain] = np.stack([tau, K, B, qref])
+    ankle = gc.ANK_R if trailing == 0 else gc.ANK_L
+    changed = ~np.all(out[1.0] == out[0.1], axis=0)
+    assert list(np.flatnonzero(changed)) == ([] if trailing == 0 else [ankle])
+
+
+@pytest.mark.parametrize("name", ["sound_preswing_ankle_gain", "sound_preswing_pushoff"])
+@pytest.mark.parametrize("value", [-0.1, 1.5, float("nan")])
+def test_bad_sound_preswing_setting_is_refused(name, value):
+    with pytest.raises(ConfigError, match=name):
+        GaitParams(**{name: value})
