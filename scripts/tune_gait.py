@@ -119,8 +119,22 @@ def cycle_penalty(c: dict, toe_off_weight: float = 3.0) -> float:
     return pen
 
 
+def bars_penalty(m: dict) -> float:
+    """The default walk's test bars (tests/test_walking.py, the issue's targets), a little inside
+    them and steep: 0 when every one holds (the cycle penalty's ranges are wider and gentle)."""
+    pen = band(m["cadence_steps_min"], 91, 124, 0.5) + band(abs(m["step_length_si"]), 0, 0.045, 0.003)
+    pen += band(abs(m["step_time_si"]), 0, 0.045, 0.003) + band(m["speed_m_s"], 1.12, 1.28, 0.01)
+    pen += band(m["double_support_pct"], 15, 25, 0.5) + band(m["ankle_toe_off_deg_l"], -40, -7, 0.5)
+    pen += band(m["corr_ankle_l"], 0.62, 1, 0.01) + band(m["stump_peak_in_window_fraction"], 0.92, 1, 0.01)
+    for sd in ("r", "l"):
+        pen += band(m[f"stance_pct_{sd}"], 56, 65, 0.5) + band(m[f"grf_first_peak_bw_{sd}"], 0.98, 1.37, 0.01)
+        pen += band(m[f"grf_valley_bw_{sd}"], 0.53, 0.92, 0.01) + band(m[f"loading_rate_bw_s_{sd}"], 0, 28.5, 0.3)
+        pen += band(m[f"grf_time_to_first_peak_ms_{sd}"], 60, 240, 5) + band(m[f"raw_grf_peak_bw_{sd}"], 0, 2.4, 0.02)
+    return pen
+
+
 def score_walk(gait: dict, overrides: dict, seconds: float, seed: int | None = None, cycle: bool = False,
-               toe_off_weight: float = 3.0):
+               toe_off_weight: float = 3.0, bar_weight: float = 0.0):
     """(penalty, metrics) of one walk; lower is better."""
     from prosthesis_env.model.config import apply_overrides
 
@@ -165,15 +179,17 @@ def score_walk(gait: dict, overrides: dict, seconds: float, seed: int | None = N
         c = gait_cycle(w.signals(), w.model.total_mass * cfg.biped.gravity, w.h, t_start=t0).figures
         pen += cycle_penalty(c, toe_off_weight) + 3 * band(m.get("stump_peak_in_window_fraction"), 0.9, 1.0, 0.1)
         m.update(c)
+        if bar_weight:
+            pen += bar_weight * bars_penalty(m)
     return pen, m
 
 
 def evaluate(args):
-    gait, seconds, scen, model_ov, toe_off_weight = args
+    gait, seconds, scen, model_ov, toe_off_weight, bar_weight = args
     total = 0.0
     details = {}
     for name, (ov, seed, cycle) in scen.items():
-        p, m = score_walk(gait, {**model_ov, **ov}, seconds, seed, cycle, toe_off_weight)
+        p, m = score_walk(gait, {**model_ov, **ov}, seconds, seed, cycle, toe_off_weight, bar_weight)
         total += p
         details[name] = round(p, 2)
     return total / len(scen), details
@@ -211,6 +227,8 @@ def main(argv=None):
     ap.add_argument("--sigma", type=float, default=0.08, help="initial step, fraction of each range")
     ap.add_argument("--toe-off-weight", type=float, default=3.0,
                     help="weight of the sound ankle's toe-off angle (<= -8 deg); lower it to search the rest")
+    ap.add_argument("--bar-weight", type=float, default=0.0,
+                    help="weight of the default walk's test bars on the --cycle scenarios (0: off)")
     ap.add_argument("--heelrise", action="store_true",
                     help="also search the heel rise (heelrise_*) and prosthetic_preswing_scale")
     a = ap.parse_args(argv)
@@ -228,7 +246,8 @@ def main(argv=None):
     best = {k: base[k] for k in base}
     t0 = time.time()
     with ProcessPoolExecutor(a.workers) as pool:
-        best_score, det = pool.submit(evaluate, (best, a.seconds, scen, model_ov, a.toe_off_weight)).result()
+        job = (a.seconds, scen, model_ov, a.toe_off_weight, a.bar_weight)
+        best_score, det = pool.submit(evaluate, (best, *job)).result()
         print(f"start score {best_score:.2f} {det}", flush=True)
         sigma = a.sigma
         it = 0
@@ -241,7 +260,7 @@ def main(argv=None):
                     lo, hi = space[k]
                     c[k] = float(np.clip(c[k] + rng.normal(0, sigma * (hi - lo)), lo, hi))
                 cands.append(ordered_heelrise(c))
-            results = list(pool.map(evaluate, [(c, a.seconds, scen, model_ov, a.toe_off_weight) for c in cands]))
+            results = list(pool.map(evaluate, [(c, *job) for c in cands]))
             it += 1
             i = int(np.argmin([r[0] for r in results]))
             if results[i][0] < best_score:
