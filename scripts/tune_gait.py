@@ -38,7 +38,7 @@ from concurrent.futures import ProcessPoolExecutor
 import numpy as np
 import yaml
 
-from prosthesis_env.commands.walk import walk_controllers
+from prosthesis_env.commands.walk import metrics_start, walk_controllers
 from prosthesis_env.gait.cycle import gait_cycle
 from prosthesis_env.gait.metrics import gait_metrics
 from prosthesis_env.gait.walker import GaitParams, WalkConfig, Walker
@@ -157,7 +157,7 @@ def score_walk(gait: dict, overrides: dict, seconds: float, seed: int | None = N
     if w.fell or w.time < seconds - 0.5 * cfg.control_dt:
         return 1000.0 + 100.0 * (seconds - w.time), {"fell_at": w.time}
     mass = cfg.biped.patient.mass_kg
-    t0 = min(4.0, seconds / 2)
+    t0 = metrics_start(seconds)  # the window `prosthesis walk` and the tests measure
     m = gait_metrics(w.signals(), w.events(), mass, t_start=t0)
     H = cfg.biped.patient.height_m
     v_t = cfg.gait.v_target

@@ -13,6 +13,12 @@ from ..resources import default_walk_config_path  # noqa: F401  (the package's t
 GAIT_CONFIG = default_walk_config_path()
 
 
+def metrics_start(seconds: float) -> float:
+    """When a walk's measurement starts (s): after the start's first steps, 3 s (a quarter of a short
+    walk); the walk's figures, plot and the tuner's scores (scripts/tune_gait.py) all use it."""
+    return min(3.0, 0.25 * seconds)
+
+
 def walk_controllers(w, controller="constant", controller_config=None):
     """(pylon, knee) controllers of walker ``w``'s walk: on a semi-active prosthesis ``controller`` is
     the knee's (:mod:`prosthesis_env.controllers.knee`, fitted to the patient, reset) and the pylon
@@ -73,7 +79,7 @@ def run_walk(seconds=20.0, controller="constant", overrides=None, config=None, c
         error = str(exc)
     wall = time.perf_counter() - t0
     mass = cfg.biped.patient.mass_kg
-    t_start = min(3.0, 0.25 * seconds)
+    t_start = metrics_start(seconds)
     sig = w.signals()
     m = gait_metrics(sig, w.events(), mass, t_start=t_start)
     cycle = gait_cycle(sig, w.model.total_mass * cfg.biped.gravity, h=cfg.h, t_start=t_start)
@@ -174,7 +180,7 @@ def _run(args) -> int:
     if args.plot:
         from ..plots import plot_walk
 
-        plot_walk(w, frames, args.plot, t_start=min(3.0, 0.25 * args.seconds))
+        plot_walk(w, frames, args.plot, t_start=metrics_start(args.seconds))
         out["plot"] = args.plot
     if args.series:
         from ..gait.series import write_series_csv
