@@ -95,3 +95,16 @@ def test_sound_preswing_settings_act_on_the_sound_trailing_ankle_only(trailing):
 def test_bad_sound_preswing_setting_is_refused(name, value):
     with pytest.raises(ConfigError, match=name):
         GaitParams(**{name: value})
+
+
+def test_candidate_toe_off_gait_walks_as_its_header_says():
+    """configs/gait/candidate_toe_off.yaml (not the default; its header lists what it misses):
+    the released sound ankle's toe-off with symmetric step times over the tests' 20-s walk."""
+    import pathlib
+
+    from prosthesis_env.commands.walk import run_walk
+
+    path = pathlib.Path(__file__).resolve().parents[1] / "configs" / "gait" / "candidate_toe_off.yaml"
+    out, *_ = run_walk(20.0, "constant", config=str(path))
+    assert not out["fell"] and out["ankle_toe_off_deg_l"] <= -15.0
+    assert abs(out["step_time_si"]) <= 0.03 and abs(out["speed_m_s"] - 1.2) <= 0.1
