@@ -174,15 +174,17 @@ def test_default_walk_has_a_human_gait_cycle(walk20):
 
 
 @pytest.mark.xfail(strict=True, reason="known miss of the gait-cycle issue: the sound foot leaves the ground "
-                                       "about neutral (-1 deg measured), the powered push-off plantarflexing "
-                                       "it to <= -6 deg destabilised the gait (docs/walking.md)")
+                                       "about neutral (-1 deg measured) on the default gait; released in pre-swing "
+                                       "it reaches -19 deg (configs/gait/candidate_toe_off.yaml), a gait that "
+                                       "misses other targets (docs/walking.md)")
 def test_sound_ankle_plantarflexed_at_toe_off(walk20):
     out, _ = walk20
     assert out["ankle_toe_off_deg_l"] <= -6
 
 
 @pytest.mark.xfail(strict=True, reason="known miss of the gait-cycle issue: step-time SI +10 % measured "
-                                       "(the prosthetic step is longer in time), target |SI| <= 5 %")
+                                       "(the prosthetic step is longer in time), target |SI| <= 5 %; the "
+                                       "candidate gaits of configs/gait/ reach it and miss others (docs/walking.md)")
 def test_step_time_symmetric(walk20):
     out, _ = walk20
     assert abs(out["step_time_si"]) <= 0.05

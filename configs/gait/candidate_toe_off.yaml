@@ -12,7 +12,8 @@
 #         sound valley 0.47 BW (>= 0.5)
 #   robustness: 29/29 walk 60 s; step-length SI at 1.70 m -8 ... -17 % (default gait -16 ... -40 %),
 #         beta_min -15 %, beta_max -11 % (default -12, -22 %)
-#   pylon fsm controller, 10 s: 87 steps/min (>= 90: miss); semi-active fsm knee, 20 s: 1.13 m/s, knee r 0.92
+#   pylon fsm controller, 10 s: 87 steps/min (>= 90: miss); semi-active fsm knee, 20 s: 1.13 m/s, knee r 0.92;
+#   50 kg / 1.70 m (the smallest patient the walker holds, outside the robustness table) falls at 15.2 s
 gait:
   v_target: 1.2
   step_time: 0.61529
