@@ -120,12 +120,15 @@ def cycle_penalty(c: dict, toe_off_weight: float = 3.0) -> float:
 
 
 def bars_penalty(m: dict) -> float:
-    """The default walk's test bars (tests/test_walking.py, the issue's targets), a little inside
-    them and steep: 0 when every one holds (the cycle penalty's ranges are wider and gentle)."""
+    """The default walk's test bars that its searches missed (tests/test_walking.py, the issue's
+    targets; a hand copy of their numbers), a little inside them and steep: 0 when these hold.  The
+    others (hip and knee r, stance knee flexion, flight, touchdowns, step length) are the cycle
+    penalty's and the walk score's, wider and gentler.  Its toe-off band is not
+    ``--toe-off-weight``'s."""
     pen = band(m["cadence_steps_min"], 91, 124, 0.5) + band(abs(m["step_length_si"]), 0, 0.045, 0.003)
     pen += band(abs(m["step_time_si"]), 0, 0.045, 0.003) + band(m["speed_m_s"], 1.12, 1.28, 0.01)
     pen += band(m["double_support_pct"], 15, 25, 0.5) + band(m["ankle_toe_off_deg_l"], -40, -7, 0.5)
-    pen += band(m["corr_ankle_l"], 0.62, 1, 0.01) + band(m["stump_peak_in_window_fraction"], 0.92, 1, 0.01)
+    pen += band(m["corr_ankle_l"], 0.62, 1, 0.01) + band(m.get("stump_peak_in_window_fraction"), 0.92, 1, 0.01)
     for sd in ("r", "l"):
         pen += band(m[f"stance_pct_{sd}"], 56, 65, 0.5) + band(m[f"grf_first_peak_bw_{sd}"], 0.98, 1.37, 0.01)
         pen += band(m[f"grf_valley_bw_{sd}"], 0.53, 0.92, 0.01) + band(m[f"loading_rate_bw_s_{sd}"], 0, 28.5, 0.3)
@@ -228,7 +231,8 @@ def main(argv=None):
     ap.add_argument("--toe-off-weight", type=float, default=3.0,
                     help="weight of the sound ankle's toe-off angle (<= -8 deg); lower it to search the rest")
     ap.add_argument("--bar-weight", type=float, default=0.0,
-                    help="weight of the default walk's test bars on the --cycle scenarios (0: off)")
+                    help="weight of the default walk's test bars (bars_penalty, its own toe-off band too) on the "
+                         "--cycle scenarios (0: off)")
     ap.add_argument("--heelrise", action="store_true",
                     help="also search the heel rise (heelrise_*) and prosthetic_preswing_scale")
     a = ap.parse_args(argv)

@@ -50,7 +50,7 @@ def test_bad_scale_is_refused(value):
         GaitParams(prosthetic_preswing_scale=value)
 
 
-def _sound_toe_off_deg(overrides, seconds=10.0):
+def _cycle_figures(overrides, seconds=10.0):
     from prosthesis_env.gait.cycle import gait_cycle
 
     w = Walker(WalkConfig.load(default_walk_config_path(), overrides), max_seconds=seconds + 1)
@@ -62,32 +62,41 @@ def _sound_toe_off_deg(overrides, seconds=10.0):
 def test_released_sound_ankle_plantarflexes_to_toe_off():
     # held by its stance loop the sound ankle leaves the ground near neutral; released in pre-swing
     # (gain 0.1, a third of its push-off) the unloading foot plantarflexes as a person's does
-    held = _sound_toe_off_deg({})
-    released = _sound_toe_off_deg({"gait.sound_preswing_ankle_gain": 0.1, "gait.sound_preswing_pushoff": 0.3})
+    held = _cycle_figures({})
+    released = _cycle_figures({"gait.sound_preswing_ankle_gain": 0.1, "gait.sound_preswing_pushoff": 0.3})
     assert held["ankle_toe_off_deg_l"] > -4.0
     assert released["ankle_toe_off_deg_l"] < -10.0
 
 
+def _preswing_inputs(trailing, gain=1.0, push=1.0):
+    """The controller's (tau, K, B, qref) rows in pre-swing, ``trailing`` the trailing leg (0
+    prosthetic, 1 sound), from a fixed quiet state with the centre of mass ahead of the feet (so the
+    push-off is on and the ankle loops are not saturated)."""
+    rng = np.random.default_rng(0)
+    q, v = rng.normal(0, 0.05, 10), rng.normal(0, 0.05, 10)
+    pos, ang = np.zeros((10, 2)), np.zeros(10)
+    pos[:, 1] = np.linspace(1.0, 0.1, 10)
+    p = GaitParams(sound_preswing_ankle_gain=gain, sound_preswing_pushoff=push).vector(75.0, 1.75, 9.81, 0.08, 0.9, 0.1)
+    cs = np.zeros(gc.NSTATE)
+    cs[gc.S_STANCE] = 1 - trailing  # in pre-swing the trunk is on the leading leg
+    cs[gc.S_PHASE] = gc.PH_PRESWING
+    cs[gc.S_TPH] = 0.05
+    tau, K, B, qref = (np.zeros(10) for _ in range(4))
+    gc.gait_control(p, cs, q, v, pos, ang, np.full(10, 5.0), np.zeros((10, 2)), 0.5, 1.2, 1e-3, tau, K, B, qref)
+    return np.stack([tau, K, B, qref])
+
+
 @pytest.mark.parametrize("trailing", [0, 1])
 def test_sound_preswing_settings_act_on_the_sound_trailing_ankle_only(trailing):
-    rng = np.random.default_rng(trailing)
-    args = dict(q=rng.normal(0, 0.2, 10), v=rng.normal(0, 1, 10), pos=rng.normal(0, 0.5, (10, 2)),
-                ang=rng.normal(0, 0.3, 10), mass=rng.uniform(1, 10, 10), com=rng.normal(0, 0.1, (10, 2)))
-    out = {}
-    for gain in (1.0, 0.1):
-        p = GaitParams(sound_preswing_ankle_gain=gain, sound_preswing_pushoff=gain).vector(
-            75.0, 1.75, 9.81, 0.08, 0.9, 0.1)
-        cs = np.zeros(gc.NSTATE)
-        cs[gc.S_STANCE] = 1 - trailing  # in pre-swing the trunk is on the leading leg
-        cs[gc.S_PHASE] = gc.PH_PRESWING
-        cs[gc.S_TPH] = 0.05
-        tau, K, B, qref = (np.zeros(10) for _ in range(4))
-        gc.gait_control(p, cs, args["q"], args["v"], args["pos"], args["ang"], args["mass"], args["com"],
-                        0.3, 1.2, 1e-3, tau, K, B, qref)
-        out[gain] = np.stack([tau, K, B, qref])
-    ankle = gc.ANK_R if trailing == 0 else gc.ANK_L
-    changed = ~np.all(out[1.0] == out[0.1], axis=0)
-    assert list(np.flatnonzero(changed)) == ([] if trailing == 0 else [ankle])
+    base = _preswing_inputs(trailing)
+    ankle = gc.ANK_L if trailing == 1 else None
+    # the gain scales the sound ankle's loop (stiffness, damping), the share its push-off torque
+    for kwargs, rows in (({"gain": 0.1}, [1, 2]), ({"push": 0.1}, [0])):
+        changed = np.argwhere(_preswing_inputs(trailing, **kwargs) != base)
+        if ankle is None:  # the prosthetic trailing ankle (a device) keeps its loop
+            assert changed.size == 0, kwargs
+        else:
+            assert sorted(set(changed[:, 1])) == [ankle] and sorted(set(changed[:, 0])) == rows, kwargs
 
 
 @pytest.mark.parametrize("name", ["sound_preswing_ankle_gain", "sound_preswing_pushoff"])
@@ -98,8 +107,9 @@ def test_bad_sound_preswing_setting_is_refused(name, value):
 
 
 def test_candidate_toe_off_gait_walks_as_its_header_says():
-    """configs/gait/candidate_toe_off.yaml (not the default; its header lists what it misses):
-    the released sound ankle's toe-off with symmetric step times over the tests' 20-s walk."""
+    """configs/gait/candidate_toe_off.yaml (not the default; its header gives its 60-s figures and
+    what it misses): the released sound ankle's toe-off and symmetric step times hold over the
+    tests' 20-s walk too (−20°, +1.1 % measured)."""
     import pathlib
 
     from prosthesis_env.commands.walk import run_walk
