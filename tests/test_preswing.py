@@ -50,20 +50,15 @@ def test_bad_scale_is_refused(value):
         GaitParams(prosthetic_preswing_scale=value)
 
 
-def _cycle_figures(overrides, seconds=10.0):
-    from prosthesis_env.gait.cycle import gait_cycle
-
-    w = Walker(WalkConfig.load(default_walk_config_path(), overrides), max_seconds=seconds + 1)
-    w.reset()
-    assert w.run(seconds)
-    return gait_cycle(w.signals(), w.model.total_mass * w.config.biped.gravity, w.h, t_start=3.0).figures
-
-
 def test_released_sound_ankle_plantarflexes_to_toe_off():
     # held by its stance loop the sound ankle leaves the ground near neutral; released in pre-swing
     # (gain 0.1, a third of its push-off) the unloading foot plantarflexes as a person's does
-    held = _cycle_figures({})
-    released = _cycle_figures({"gait.sound_preswing_ankle_gain": 0.1, "gait.sound_preswing_pushoff": 0.3})
+    from prosthesis_env.commands.walk import run_walk
+
+    held, *_ = run_walk(10.0, "constant")
+    released, *_ = run_walk(10.0, "constant",
+                            {"gait.sound_preswing_ankle_gain": 0.1, "gait.sound_preswing_pushoff": 0.3})
+    assert not held["fell"] and not released["fell"]
     assert held["ankle_toe_off_deg_l"] > -4.0
     assert released["ankle_toe_off_deg_l"] < -10.0
 
