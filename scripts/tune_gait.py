@@ -16,7 +16,8 @@ YAML, ready for ``prosthesis_env/configs/gait/default.yaml``.
 ``--heelrise`` adds the heel rise (``heelrise_*``) and ``prosthetic_preswing_scale`` to the space.
 Besides the patients, ``--scenarios`` may name ``tall_light`` (55 kg, 1.90 m), ``stiff_damper`` /
 ``soft_damper`` (the pylon's β near its ends), ``fsm_device`` (the pylon under the finite-state
-impedance controller), ``semi_active`` (the MR knee under its fsm controller) and ``default_20s`` (the
+impedance controller; ``fsm_10s`` the same over the tests' 10-s walk), ``semi_active`` (the MR knee under
+its fsm controller, scored on its knee curve too) and ``default_20s`` (the
 default patient over the tests' 20-s walk, whatever ``--seconds``).
 
     python scripts/tune_gait.py --budget 600 --workers 2 --out configs/gait/tuned.yaml
@@ -87,9 +88,13 @@ SCENARIOS = {
     # on a semi-active prosthesis the knee's fsm controller runs and the pylon stays constant)
     "fsm_device": {"_device": "fsm"},
     # the semi-active knee under its fsm controller (the gait is the patient's, whatever the knee)
-    "semi_active": {"biped.prosthesis.kind": "semi_active"},
+    # its step-length SI (+30 %: the MR knee's longer prosthetic step, docs/ROADMAP.md) is not a target of
+    # its tests: weighed at x0.3, not x3, so that it does not rule the search
+    "semi_active": {"biped.prosthesis.kind": "semi_active", "_si_weight": 0.3},
     # the 20-s walk of the tests (a gait scored on 60-s walks alone was still settling at 20 s)
     "default_20s": {"_seconds": 20.0},
+    # the pylon's fsm controller over the tests' 10-s walk (its cadence there is a test bar)
+    "fsm_10s": {"_device": "fsm", "_seconds": 10.0},
     "soft_damper": {"biped.prosthesis.damping_n_s_m": 300.0},
     "stiff_damper": {"biped.prosthesis.damping_n_s_m": 2500.0},
 }
@@ -136,6 +141,24 @@ def bars_penalty(m: dict) -> float:
     return pen
 
 
+def semi_active_penalty(c: dict) -> float:
+    """The MR knee's swing as tests/test_semi_active.py holds it (knee r >= 0.85, ROM 50-80 deg), a
+    little inside: a search that did not score it broke the knee's curve (r 0.28)."""
+    return 3 * band(c["corr_knee_r"], 0.88, 1, 0.02) + band(c["rom_knee_deg_r"], 53, 77, 2)
+
+
+def aggregate(penalties, how: str = "mean") -> float:
+    """The candidate's score over its scenarios.  ``mean``: their mean, which the worst one rules (a
+    scenario at ~600 drowned the default walk's bars).  ``log``: the mean of log(1 + penalty), so a
+    bad walk weighs its factor, not its size (each walk's term < 7); a fall (score_walk: 1000 + 100
+    per second lost) costs 30 + its seconds lost, so that better walks elsewhere hardly pay for it."""
+    p = np.asarray(list(penalties), dtype=float)
+    if how != "log":
+        return float(np.mean(p))
+    fell = p >= 1000.0
+    return float(np.mean(np.where(fell, 30.0 + (p - 1000.0) / 100.0, np.log1p(np.minimum(p, 999.0)))))
+
+
 def score_walk(gait: dict, overrides: dict, seconds: float, seed: int | None = None, cycle: bool = False,
                toe_off_weight: float = 3.0, bar_weight: float = 0.0):
     """(penalty, metrics) of one walk; lower is better."""
@@ -144,6 +167,7 @@ def score_walk(gait: dict, overrides: dict, seconds: float, seed: int | None = N
     overrides = dict(overrides)
     device = overrides.pop("_device", None)
     seconds = overrides.pop("_seconds", seconds)
+    si_weight = overrides.pop("_si_weight", 3.0)
     cfg = WalkConfig()
     cfg = apply_mapping(cfg, {"gait": gait})
     cfg = apply_overrides(cfg, overrides)
@@ -176,10 +200,14 @@ def score_walk(gait: dict, overrides: dict, seconds: float, seed: int | None = N
         b = BOUNDS[j.split("_")[0]]
         pen += (max(0.0, peak / b - 0.85) / 0.1) ** 2
     # x3: the SIs are the walk's targets (|SI| <= 5 %) and the reward's; at x1 the searches traded them
-    pen += 3 * (band(abs(m["step_length_si"]), 0, 0.03, 0.02) + band(abs(m["step_time_si"]), 0, 0.03, 0.02))
+    pen += si_weight * (band(abs(m["step_length_si"]), 0, 0.03, 0.02) + band(abs(m["step_time_si"]), 0, 0.03, 0.02))
     pen += 3.0 * m["scuffs"]
-    if cycle:
+    if cycle or w.semi_active:
         c = gait_cycle(w.signals(), w.model.total_mass * cfg.biped.gravity, w.h, t_start=t0).figures
+    if w.semi_active:
+        pen += semi_active_penalty(c)
+        m.update(c)
+    if cycle:
         pen += cycle_penalty(c, toe_off_weight) + 3 * band(m.get("stump_peak_in_window_fraction"), 0.9, 1.0, 0.1)
         m.update(c)
         if bar_weight:
@@ -188,14 +216,12 @@ def score_walk(gait: dict, overrides: dict, seconds: float, seed: int | None = N
 
 
 def evaluate(args):
-    gait, seconds, scen, model_ov, toe_off_weight, bar_weight = args
-    total = 0.0
+    gait, seconds, scen, model_ov, toe_off_weight, bar_weight, how = args
     details = {}
     for name, (ov, seed, cycle) in scen.items():
         p, m = score_walk(gait, {**model_ov, **ov}, seconds, seed, cycle, toe_off_weight, bar_weight)
-        total += p
         details[name] = round(p, 2)
-    return total / len(scen), details
+    return aggregate(details.values(), how), details
 
 
 def ordered_heelrise(c: dict) -> dict:
@@ -233,6 +259,9 @@ def main(argv=None):
     ap.add_argument("--bar-weight", type=float, default=0.0,
                     help="weight of the default walk's test bars (bars_penalty, its own toe-off band too) on the "
                          "--cycle scenarios (0: off)")
+    ap.add_argument("--aggregate", choices=("mean", "log"), default="mean",
+                    help="how the scenarios' penalties make the score (aggregate(): log keeps one bad "
+                         "scenario from drowning the rest)")
     ap.add_argument("--heelrise", action="store_true",
                     help="also search the heel rise (heelrise_*) and prosthetic_preswing_scale")
     a = ap.parse_args(argv)
@@ -250,7 +279,7 @@ def main(argv=None):
     best = {k: base[k] for k in base}
     t0 = time.time()
     with ProcessPoolExecutor(a.workers) as pool:
-        job = (a.seconds, scen, model_ov, a.toe_off_weight, a.bar_weight)
+        job = (a.seconds, scen, model_ov, a.toe_off_weight, a.bar_weight, a.aggregate)
         best_score, det = pool.submit(evaluate, (best, *job)).result()
         print(f"start score {best_score:.2f} {det}", flush=True)
         sigma = a.sigma
@@ -271,8 +300,10 @@ def main(argv=None):
                 best, best_score = cands[i], results[i][0]
                 sigma = min(0.3, sigma * 1.3)
                 print(f"[{time.time() - t0:6.0f}s it {it}] best {best_score:.2f} {results[i][1]}", flush=True)
+                # unrounded (YAML writes a float's repr, which reads back exact): rounded to 5 digits, a
+                # candidate made a patient fall that its search had walked
                 write_yaml_atomic(
-                    a.out, {"gait": {k: round(v, 5) if isinstance(v, float) else v for k, v in best.items()}},
+                    a.out, {"gait": dict(best)},
                     header=f"# written by scripts/tune_gait.py: score {best_score:.3f} on {sorted(scen)}\n"
                            f"# {results[i][1]}\n")
             else:

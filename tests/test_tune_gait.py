@@ -57,3 +57,36 @@ def test_default_20s_scenario_walks_the_tests_20_s_whatever_the_search_seconds(t
     pen, m = tune_gait.score_walk(gait, model, 20.0)
     assert "fell_at" not in m20 and pen20 == pen and m20["strides"] == m["strides"]
     assert tune_gait.score_walk(gait, model, 6.0)[1]["strides"] < m20["strides"]
+
+
+def test_log_aggregate_weighs_a_bad_scenario_by_its_factor_not_its_size(tune_gait):
+    # mean: one scenario at 600 rules the score (halving a good one's penalty is invisible);
+    # log: halving any scenario's penalty counts alike; a fall costs more than two bad walks
+    a, b = [10.0, 600.0], [5.0, 600.0]
+    assert tune_gait.aggregate(b, "mean") / tune_gait.aggregate(a, "mean") > 0.99
+    assert tune_gait.aggregate(a, "log") - tune_gait.aggregate(b, "log") > 0.25
+    assert tune_gait.aggregate([0.0, 1100.0], "log") > tune_gait.aggregate([500.0, 500.0], "log")
+    assert tune_gait.aggregate([0.0, 1500.0], "log") > tune_gait.aggregate([0.0, 1100.0], "log")  # later is better
+    assert tune_gait.aggregate([1.0, 3.0]) == 2.0
+
+
+def test_semi_active_scenario_scores_its_knee_curve_and_fsm_10s_its_test_walk(tune_gait):
+    gait = default_gait()
+    model = {"biped.prosthesis.kind": "powered"}
+    pen, m = tune_gait.score_walk(gait, {**model, **tune_gait.SCENARIOS["semi_active"]}, 8.0)
+    assert "corr_knee_r" in m and "rom_knee_deg_r" in m
+    # a curve off its bar costs; inside it, nothing
+    good, bad = dict(m, corr_knee_r=0.95, rom_knee_deg_r=65.0), dict(m, corr_knee_r=0.3, rom_knee_deg_r=65.0)
+    assert tune_gait.semi_active_penalty(good) == 0.0 and tune_gait.semi_active_penalty(bad) > 100
+    _, m10 = tune_gait.score_walk(gait, {**model, **tune_gait.SCENARIOS["fsm_10s"]}, 60.0)
+    _, m_fsm = tune_gait.score_walk(gait, {**model, **tune_gait.SCENARIOS["fsm_device"]}, 10.0)
+    assert m10["strides"] == m_fsm["strides"] and m10["cadence_steps_min"] == m_fsm["cadence_steps_min"]
+
+
+def test_written_params_read_back_exactly(tune_gait, tmp_path):
+    from prosthesis_env.model.config import load_yaml
+
+    g = {k: v for k, v in default_gait().items() if isinstance(v, float)}
+    g["step_time"] = 0.1 + 0.2  # 0.30000000000000004: 5 digits would lose it
+    tune_gait.write_yaml_atomic(str(tmp_path / "g.yaml"), {"gait": g})
+    assert load_yaml(tmp_path / "g.yaml")["gait"] == g
