@@ -147,16 +147,17 @@ def semi_active_penalty(c: dict) -> float:
     return 3 * band(c["corr_knee_r"], 0.88, 1, 0.02) + band(c["rom_knee_deg_r"], 53, 77, 2)
 
 
-def aggregate(penalties, how: str = "mean") -> float:
+def aggregate(penalties, how: str = "mean", weights=None) -> float:
     """The candidate's score over its scenarios.  ``mean``: their mean, which the worst one rules (a
     scenario at ~600 drowned the default walk's bars).  ``log``: the mean of log(1 + penalty), so a
     bad walk weighs its factor, not its size (each walk's term < 7); a fall (score_walk: 1000 + 100
-    per second lost) costs 30 + its seconds lost, so that better walks elsewhere hardly pay for it."""
+    per second lost) costs 30 + its seconds lost, so that better walks elsewhere hardly pay for it.
+    ``weights``: one per penalty (a weighted mean; None: equal)."""
     p = np.asarray(list(penalties), dtype=float)
-    if how != "log":
-        return float(np.mean(p))
-    fell = p >= 1000.0
-    return float(np.mean(np.where(fell, 30.0 + (p - 1000.0) / 100.0, np.log1p(np.minimum(p, 999.0)))))
+    if how == "log":
+        fell = p >= 1000.0
+        p = np.where(fell, 30.0 + (p - 1000.0) / 100.0, np.log1p(np.minimum(p, 999.0)))
+    return float(np.average(p, weights=None if weights is None else list(weights)))
 
 
 def score_walk(gait: dict, overrides: dict, seconds: float, seed: int | None = None, cycle: bool = False,
@@ -216,12 +217,28 @@ def score_walk(gait: dict, overrides: dict, seconds: float, seed: int | None = N
 
 
 def evaluate(args):
-    gait, seconds, scen, model_ov, toe_off_weight, bar_weight, how = args
+    gait, seconds, scen, model_ov, toe_off_weight, bar_weight, how, weights = args
     details = {}
     for name, (ov, seed, cycle) in scen.items():
         p, m = score_walk(gait, {**model_ov, **ov}, seconds, seed, cycle, toe_off_weight, bar_weight)
         details[name] = round(p, 2)
-    return aggregate(details.values(), how), details
+    return aggregate(details.values(), how, [weights.get(n, 1.0) for n in details]), details
+
+
+def parse_weights(text: str, names) -> dict:
+    """``NAME=W,...`` -> {NAME: W}; an unknown scenario or a weight that is not > 0 is refused."""
+    out = {}
+    for item in filter(None, (text or "").split(",")):
+        name, _, w = item.partition("=")
+        if name not in names:
+            raise SystemExit(f"--weights: unknown scenario {name!r} (scored: {', '.join(names)})")
+        try:
+            out[name] = float(w)
+        except ValueError:
+            raise SystemExit(f"--weights: {item!r} is not NAME=W") from None
+        if not out[name] > 0:
+            raise SystemExit(f"--weights: {name}'s weight must be > 0, got {w}")
+    return out
 
 
 def ordered_heelrise(c: dict) -> dict:
@@ -262,6 +279,8 @@ def main(argv=None):
     ap.add_argument("--aggregate", choices=("mean", "log"), default="mean",
                     help="how the scenarios' penalties make the score (aggregate(): log keeps one bad "
                          "scenario from drowning the rest)")
+    ap.add_argument("--weights", default="",
+                    help="NAME=W,... the scenarios' weights in the score (others 1), e.g. default_20s=4")
     ap.add_argument("--heelrise", action="store_true",
                     help="also search the heel rise (heelrise_*) and prosthetic_preswing_scale")
     a = ap.parse_args(argv)
@@ -272,6 +291,7 @@ def main(argv=None):
     model_ov = {"biped.prosthesis.kind": a.prosthesis}
     for k in range(a.perturbed):
         scen[f"perturbed{k}"] = ({}, 1000 + k, False)
+    weights = parse_weights(a.weights, list(scen))
     base = dataclasses.asdict(GaitParams())
     if a.start:
         start = load_yaml(a.start)
@@ -279,7 +299,7 @@ def main(argv=None):
     best = {k: base[k] for k in base}
     t0 = time.time()
     with ProcessPoolExecutor(a.workers) as pool:
-        job = (a.seconds, scen, model_ov, a.toe_off_weight, a.bar_weight, a.aggregate)
+        job = (a.seconds, scen, model_ov, a.toe_off_weight, a.bar_weight, a.aggregate, weights)
         best_score, det = pool.submit(evaluate, (best, *job)).result()
         print(f"start score {best_score:.2f} {det}", flush=True)
         sigma = a.sigma

@@ -90,3 +90,12 @@ def test_written_params_read_back_exactly(tune_gait, tmp_path):
     g["step_time"] = 0.1 + 0.2  # 0.30000000000000004: 5 digits would lose it
     tune_gait.write_yaml_atomic(str(tmp_path / "g.yaml"), {"gait": g})
     assert load_yaml(tmp_path / "g.yaml")["gait"] == g
+
+
+def test_scenario_weights_weigh_the_score_and_bad_ones_are_refused(tune_gait):
+    assert tune_gait.aggregate([1.0, 4.0], "mean", [3.0, 1.0]) == pytest.approx(1.75)
+    assert tune_gait.parse_weights("default_20s=4,small=0.5", ["default_20s", "small"]) == {
+        "default_20s": 4.0, "small": 0.5}
+    for bad in ("nonsense=2", "small=0", "small=x"):
+        with pytest.raises(SystemExit, match="--weights"):
+            tune_gait.parse_weights(bad, ["default_20s", "small"])
