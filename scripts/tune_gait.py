@@ -129,8 +129,9 @@ def bars_penalty(m: dict) -> float:
     targets; a hand copy of their numbers), a little inside them and steep: 0 when these hold.  The
     others (hip and knee r, stance knee flexion, flight, touchdowns, step length) are the cycle
     penalty's and the walk score's, wider and gentler.  Its toe-off band is not
-    ``--toe-off-weight``'s."""
-    pen = band(m["cadence_steps_min"], 91, 124, 0.5) + band(abs(m["step_length_si"]), 0, 0.045, 0.003)
+    ``--toe-off-weight``'s.  A scuff costs 10 (the 20-s walk must have none; the walk score's 3 per
+    scuff let a search keep one for a lower first peak)."""
+    pen = 10.0 * m["scuffs"] + band(m["cadence_steps_min"], 91, 124, 0.5) + band(abs(m["step_length_si"]), 0, 0.045, 0.003)
     pen += band(abs(m["step_time_si"]), 0, 0.045, 0.003) + band(m["speed_m_s"], 1.12, 1.28, 0.01)
     pen += band(m["double_support_pct"], 15, 25, 0.5) + band(m["ankle_toe_off_deg_l"], -40, -7, 0.5)
     pen += band(m["corr_ankle_l"], 0.62, 1, 0.01) + band(m.get("stump_peak_in_window_fraction"), 0.92, 1, 0.01)
