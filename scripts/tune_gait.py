@@ -139,6 +139,7 @@ def bars_penalty(m: dict) -> float:
         pen += band(m[f"stance_pct_{sd}"], 56, 65, 0.5) + band(m[f"grf_first_peak_bw_{sd}"], 0.98, 1.37, 0.01)
         pen += band(m[f"grf_valley_bw_{sd}"], 0.53, 0.92, 0.01) + band(m[f"loading_rate_bw_s_{sd}"], 0, 28.5, 0.3)
         pen += band(m[f"grf_time_to_first_peak_ms_{sd}"], 60, 240, 5) + band(m[f"raw_grf_peak_bw_{sd}"], 0, 2.4, 0.02)
+        pen += band(m[f"touchdowns_per_stride_{sd}"], 1, 1, 0.01)  # the test wants exactly one
     return pen
 
 
