@@ -131,7 +131,8 @@ def bars_penalty(m: dict) -> float:
     penalty's and the walk score's, wider and gentler.  Its toe-off band is not
     ``--toe-off-weight``'s.  A scuff costs 10 (the 20-s walk must have none; the walk score's 3 per
     scuff let a search keep one for a lower first peak)."""
-    pen = 10.0 * m["scuffs"] + band(m["cadence_steps_min"], 91, 124, 0.5) + band(abs(m["step_length_si"]), 0, 0.045, 0.003)
+    pen = 10.0 * m["scuffs"] + band(m["cadence_steps_min"], 91, 124, 0.5)
+    pen += band(abs(m["step_length_si"]), 0, 0.045, 0.003)
     pen += band(abs(m["step_time_si"]), 0, 0.045, 0.003) + band(m["speed_m_s"], 1.12, 1.28, 0.01)
     pen += band(m["double_support_pct"], 15, 25, 0.5) + band(m["ankle_toe_off_deg_l"], -40, -7, 0.5)
     pen += band(m["corr_ankle_l"], 0.62, 1, 0.01) + band(m.get("stump_peak_in_window_fraction"), 0.92, 1, 0.01)
@@ -269,6 +270,8 @@ def main(argv=None):
     ap.add_argument("--scenarios", default="default,small,large,slippery,soft_damper,stiff_damper")
     ap.add_argument("--cycle", default="default", help="scenarios also scored on the gait-cycle figures")
     ap.add_argument("--perturbed", type=int, default=1, help="extra perturbed-start scenarios (seeds)")
+    ap.add_argument("--perturbed-seconds", type=float, default=None,
+                    help="walk the perturbed starts this long (default --seconds): a start that fails, fails early")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--prosthesis", choices=("powered", "semi_active"), default="powered",
                     help="semi_active: tune the gait on the MR-damper knee under its fsm controller")
@@ -292,7 +295,8 @@ def main(argv=None):
     scen = {n: (SCENARIOS[n], None, n in cyc) for n in a.scenarios.split(",")}
     model_ov = {"biped.prosthesis.kind": a.prosthesis}
     for k in range(a.perturbed):
-        scen[f"perturbed{k}"] = ({}, 1000 + k, False)
+        scen[f"perturbed{k}"] = ({} if a.perturbed_seconds is None else {"_seconds": a.perturbed_seconds}, 1000 + k,
+                                 False)
     weights = parse_weights(a.weights, list(scen))
     base = dataclasses.asdict(GaitParams())
     if a.start:
