@@ -175,8 +175,8 @@ def test_default_walk_has_a_human_gait_cycle(walk20):
 
 @pytest.mark.xfail(strict=True, reason="known miss of the gait-cycle issue: the sound foot leaves the ground "
                                        "about neutral (-1 deg measured) on the default gait; released in pre-swing "
-                                       "it reaches -19 deg (configs/gait/candidate_toe_off.yaml), a gait that "
-                                       "misses other targets (docs/walking.md)")
+                                       "and re-tuned it reaches -19 deg (configs/gait/candidate_bars.yaml), a gait "
+                                       "that fails a robustness start (docs/walking.md)")
 def test_sound_ankle_plantarflexed_at_toe_off(walk20):
     out, _ = walk20
     assert out["ankle_toe_off_deg_l"] <= -6
