@@ -17,7 +17,8 @@ YAML, ready for ``prosthesis_env/configs/gait/default.yaml``.
 Besides the patients, ``--scenarios`` may name ``tall_light`` (55 kg, 1.90 m), ``stiff_damper`` /
 ``soft_damper`` (the pylon's β near its ends), ``fsm_device`` (the pylon under the finite-state
 impedance controller; ``fsm_10s`` the same over the tests' 10-s walk), ``semi_active`` (the MR knee under
-its fsm controller, scored on its knee curve too) and ``default_20s`` (the
+its fsm controller, scored on its knee curve too), ``start_slow`` / ``start_fast`` (the default patient
+started at 0.9 / 1.1 m/s) and ``default_20s`` (the
 default patient over the tests' 20-s walk, whatever ``--seconds``).
 
     python scripts/tune_gait.py --budget 600 --workers 2 --out configs/gait/tuned.yaml
@@ -95,6 +96,10 @@ SCENARIOS = {
     "default_20s": {"_seconds": 20.0},
     # the pylon's fsm controller over the tests' 10-s walk (its cadence there is a test bar)
     "fsm_10s": {"_device": "fsm", "_seconds": 10.0},
+    # the default patient from a slower / faster start (WalkConfig.start_speed 1.0 m/s): a gait whose
+    # figures jump with its start (candidate_bars.yaml: 12 scuffs at 1.02 m/s, none at 1.1) is marginal
+    "start_slow": {"start_speed": 0.9},
+    "start_fast": {"start_speed": 1.1},
     "soft_damper": {"biped.prosthesis.damping_n_s_m": 300.0},
     "stiff_damper": {"biped.prosthesis.damping_n_s_m": 2500.0},
 }

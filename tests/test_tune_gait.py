@@ -99,3 +99,14 @@ def test_scenario_weights_weigh_the_score_and_bad_ones_are_refused(tune_gait):
     for bad in ("nonsense=2", "small=0", "small=x"):
         with pytest.raises(SystemExit, match="--weights"):
             tune_gait.parse_weights(bad, ["default_20s", "small"])
+
+
+def test_start_scenarios_start_the_walk_at_their_speed(tune_gait):
+    from prosthesis_env.gait.walker import WalkConfig, Walker
+    from prosthesis_env.model.config import apply_overrides
+
+    for name, speed in (("start_slow", 0.9), ("start_fast", 1.1)):
+        cfg = apply_overrides(WalkConfig(), {k: v for k, v in tune_gait.SCENARIOS[name].items()})
+        w = Walker(cfg, max_seconds=1)
+        _, v = w.reset()
+        assert v[0] == pytest.approx(speed), name
