@@ -115,24 +115,19 @@ def test_candidate_toe_off_gait_walks_as_its_header_says():
     assert abs(out["step_time_si"]) <= 0.03 and abs(out["speed_m_s"] - 1.2) <= 0.1
 
 
-def test_candidate_bars_gait_misses_only_a_start_up_scuff_over_the_test_walk():
-    """configs/gait/candidate_bars.yaml (not the default; its header gives its figures): over the
-    tests' 20-s walk it holds the bars of tests/test_walking.py the default gait misses (toe-off,
-    step-time SI) and the others, but for one scuff -- the prosthetic foot's touch in the first step
-    from the initial posture, not in the gait cycle."""
+def test_candidate_bars_gait_holds_the_test_walks_bars():
+    """configs/gait/candidate_bars.yaml (not the default; its header gives its figures and the
+    robustness start it fails): over the tests' 20-s walk it holds the bars of tests/test_walking.py
+    that the default gait misses (toe-off, step-time SI) and the others."""
     import pathlib
 
     from prosthesis_env.commands.walk import run_walk
 
     path = pathlib.Path(__file__).resolve().parents[1] / "configs" / "gait" / "candidate_bars.yaml"
-    out, w, *_ = run_walk(20.0, "constant", config=str(path))
-    assert not out["fell"] and out["ankle_toe_off_deg_l"] <= -15.0
+    out, *_ = run_walk(20.0, "constant", config=str(path))
+    assert not out["fell"] and out["scuffs"] == 0 and out["ankle_toe_off_deg_l"] <= -15.0
     assert abs(out["step_time_si"]) <= 0.05 and abs(out["step_length_si"]) <= 0.05
+    assert 14 <= out["double_support_pct"] <= 26
     for sd in ("r", "l"):
-        assert out[f"grf_first_peak_bw_{sd}"] <= 1.4 and out[f"touchdowns_per_stride_{sd}"] == pytest.approx(1.0)
-    ev = w.events()
-    touches = ev[ev[:, 1] == 0]
-    lifts = ev[ev[:, 1] == 1]
-    short = [t for t, side in touches[:, [0, 2]]
-             if (later := lifts[(lifts[:, 2] == side) & (lifts[:, 0] > t), 0]).size and later[0] - t < 0.1]
-    assert out["scuffs"] == 1 and len(short) == 1 and short[0] < 1.0
+        assert 0.95 <= out[f"grf_first_peak_bw_{sd}"] <= 1.4 and 0.5 <= out[f"grf_valley_bw_{sd}"] <= 0.95
+        assert out[f"touchdowns_per_stride_{sd}"] == pytest.approx(1.0) and out[f"loading_rate_bw_s_{sd}"] <= 30
