@@ -97,7 +97,7 @@ SCENARIOS = {
     # the pylon's fsm controller over the tests' 10-s walk (its cadence there is a test bar)
     "fsm_10s": {"_device": "fsm", "_seconds": 10.0},
     # the default patient from a slower / faster start (WalkConfig.start_speed 1.0 m/s): a gait whose
-    # figures jump with its start (candidate_bars.yaml: 12 scuffs at 1.02 m/s, none at 1.1) is marginal
+    # figures jump with its start (candidate_bars.yaml as of 295c08b: 12 scuffs at 1.02 m/s) is marginal
     "start_slow": {"start_speed": 0.9},
     "start_fast": {"start_speed": 1.1},
     "soft_damper": {"biped.prosthesis.damping_n_s_m": 300.0},
@@ -132,8 +132,8 @@ def cycle_penalty(c: dict, toe_off_weight: float = 3.0) -> float:
 def bars_penalty(m: dict) -> float:
     """The default walk's test bars that its searches missed (tests/test_walking.py, the issue's
     targets; a hand copy of their numbers), a little inside them and steep: 0 when these hold.  The
-    others (hip and knee r, stance knee flexion, flight, touchdowns, step length) are the cycle
-    penalty's and the walk score's, wider and gentler.  Its toe-off band is not
+    others (hip and knee r, stance knee flexion, flight, step length) are the cycle penalty's and the
+    walk score's, wider and gentler.  Its toe-off band is not
     ``--toe-off-weight``'s.  A scuff costs 10 (the 20-s walk must have none; the walk score's 3 per
     scuff let a search keep one for a lower first peak)."""
     pen = 10.0 * m["scuffs"] + band(m["cadence_steps_min"], 91, 124, 0.5)
@@ -213,12 +213,11 @@ def score_walk(gait: dict, overrides: dict, seconds: float, seed: int | None = N
     pen += 3.0 * m["scuffs"]
     if cycle or w.semi_active:
         c = gait_cycle(w.signals(), w.model.total_mass * cfg.biped.gravity, w.h, t_start=t0).figures
+        m.update(c)
     if w.semi_active:
         pen += semi_active_penalty(c)
-        m.update(c)
     if cycle:
         pen += cycle_penalty(c, toe_off_weight) + 3 * band(m.get("stump_peak_in_window_fraction"), 0.9, 1.0, 0.1)
-        m.update(c)
         if bar_weight:
             pen += bar_weight * bars_penalty(m)
     return pen, m

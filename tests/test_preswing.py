@@ -101,16 +101,22 @@ def test_bad_sound_preswing_setting_is_refused(name, value):
         GaitParams(**{name: value})
 
 
-def test_candidate_toe_off_gait_walks_as_its_header_says():
-    """configs/gait/candidate_toe_off.yaml (not the default; its header gives its 60-s figures and
-    what it misses): the released sound ankle's toe-off and symmetric step times hold over the
-    tests' 20-s walk too (−20°, +1.1 % measured)."""
+def _walk_candidate(name):
+    """The tests' 20-s walk's figures on the candidate gait configs/gait/NAME (constant impedance)."""
     import pathlib
 
     from prosthesis_env.commands.walk import run_walk
 
-    path = pathlib.Path(__file__).resolve().parents[1] / "configs" / "gait" / "candidate_toe_off.yaml"
+    path = pathlib.Path(__file__).resolve().parents[1] / "configs" / "gait" / name
     out, *_ = run_walk(20.0, "constant", config=str(path))
+    return out
+
+
+def test_candidate_toe_off_gait_walks_as_its_header_says():
+    """configs/gait/candidate_toe_off.yaml (not the default; its header gives its 60-s figures and
+    what it misses): the released sound ankle's toe-off and symmetric step times hold over the
+    tests' 20-s walk too (−20°, +1.1 % measured)."""
+    out = _walk_candidate("candidate_toe_off.yaml")
     assert not out["fell"] and out["ankle_toe_off_deg_l"] <= -15.0
     assert abs(out["step_time_si"]) <= 0.03 and abs(out["speed_m_s"] - 1.2) <= 0.1
 
@@ -119,12 +125,7 @@ def test_candidate_bars_gait_holds_the_test_walks_bars():
     """configs/gait/candidate_bars.yaml (not the default; its header gives its figures and the
     robustness start it fails): over the tests' 20-s walk it holds the bars of tests/test_walking.py
     that the default gait misses (toe-off, step-time SI) and the others."""
-    import pathlib
-
-    from prosthesis_env.commands.walk import run_walk
-
-    path = pathlib.Path(__file__).resolve().parents[1] / "configs" / "gait" / "candidate_bars.yaml"
-    out, *_ = run_walk(20.0, "constant", config=str(path))
+    out = _walk_candidate("candidate_bars.yaml")
     assert not out["fell"] and out["scuffs"] == 0 and out["ankle_toe_off_deg_l"] <= -15.0
     assert abs(out["step_time_si"]) <= 0.05 and abs(out["step_length_si"]) <= 0.05
     assert 14 <= out["double_support_pct"] <= 26

@@ -106,7 +106,7 @@ def test_start_scenarios_start_the_walk_at_their_speed(tune_gait):
     from prosthesis_env.model.config import apply_overrides
 
     for name, speed in (("start_slow", 0.9), ("start_fast", 1.1)):
-        cfg = apply_overrides(WalkConfig(), {k: v for k, v in tune_gait.SCENARIOS[name].items()})
+        cfg = apply_overrides(WalkConfig(), tune_gait.SCENARIOS[name])
         w = Walker(cfg, max_seconds=1)
         _, v = w.reset()
         assert v[0] == pytest.approx(speed), name

@@ -17,9 +17,9 @@
 #   60 s: step-time SI +3.5 %, step-length SI -1.8 %, toe-off -18.1 deg, one touchdown per stride, loading rates
 #         18.1 / 28.9 BW/s, first peaks 1.381 / 1.390 BW, no scuff
 #   h = 1 -> 0.5 ms (20 s): raw vGRF peaks 1.388 / 1.413 -> 1.399 / 1.413 BW, stump 1.077 -> 1.085 g (a scuff in the start at 0.5 ms)
-#   from other start speeds (start_speed 0.8 ... 1.3 m/s, default 1.0): 60 s one touchdown per stride and
+#   from other start speeds (`--set start_speed=V`, V = 0.8 ... 1.3 m/s, default 1.0): 60 s one touchdown per stride and
 #         step-length SI -4.8 ... +0.6 % at every one; over 20 s 0-3 scuffs and SI -10.6 ... +8.0 % (transients)
-#   robustness: 28/29 -- the perturbed start of seed 6 falls at 4.2 s (every re-tuned candidate so far falls
+#   robustness: 28/29 -- the perturbed start of seed 6 falls at 4.2 s (`prosthesis walk --seconds 10 --seed 6`; every re-tuned candidate so far falls
 #         there); step-length SI at 1.70 m -19 ... -62 % (default gait -16 ... -40 %), prosthetic stance 43-51 %
 #   pylon fsm controller, 10 s: 92.5 steps/min; semi-active fsm knee, 20 s: 1.20 m/s, knee r 0.854, ROM 68 deg
 gait:
