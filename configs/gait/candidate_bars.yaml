@@ -21,6 +21,7 @@
 #         step-length SI -4.8 ... +0.6 % at every one; over 20 s 0-3 scuffs and SI -10.6 ... +8.0 % (transients)
 #   robustness: 28/29 -- the perturbed start of seed 6 falls at 4.2 s (`prosthesis walk --seconds 10 --seed 6`; every re-tuned candidate so far falls
 #         there); step-length SI at 1.70 m -19 ... -62 % (default gait -16 ... -40 %), prosthetic stance 43-51 %
+#   its figure (--plot): the sound vGRF dips to ~0.1 BW at ~17 % of stance (as the default gait's), swing knee ~80 deg
 #   pylon fsm controller, 10 s: 92.5 steps/min; semi-active fsm knee, 20 s: 1.20 m/s, knee r 0.854, ROM 68 deg
 gait:
   v_target: 1.2
