@@ -14,12 +14,17 @@ a (1+λ) local search with an adaptive step size; the best parameters are writte
 YAML, ready for ``prosthesis_env/configs/gait/default.yaml``.
 
 ``--heelrise`` adds the heel rise (``heelrise_*``) and ``prosthetic_preswing_scale`` to the space.
-Besides the patients, ``--scenarios`` may name ``tall_light`` (55 kg, 1.90 m), ``stiff_damper`` /
+Besides the patients, ``--scenarios`` may name ``tall_light`` (55 kg, 1.90 m), ``short_heavy``
+(100 kg, 1.70 m), ``stiff_damper`` /
 ``soft_damper`` (the pylon's β near its ends), ``fsm_device`` (the pylon under the finite-state
 impedance controller; ``fsm_10s`` the same over the tests' 10-s walk), ``semi_active`` (the MR knee under
 its fsm controller, scored on its knee curve too), ``start_slow`` / ``start_fast`` (the default patient
 started at 0.9 / 1.1 m/s) and ``default_20s`` (the
-default patient over the tests' 20-s walk, whatever ``--seconds``).
+default patient over the tests' 20-s walk, whatever ``--seconds``).  ``--perturbed N`` adds N perturbed
+starts (seeds 1000…; ±0.05 rad, ±5 % speed, as the robustness table's); with
+``--perturbed-falls-only`` they cost only a fall (a re-tuned gait fell in 3 of 200 such starts where
+the default gait fell in none: a rare fall needs many short starts, e.g. ``--perturbed 60
+--perturbed-seconds 8 --perturbed-weight 0.5``).
 
     python scripts/tune_gait.py --budget 600 --workers 2 --out configs/gait/tuned.yaml
     python scripts/tune_gait.py --prosthesis semi_active --out configs/gait/semi_active.yaml
@@ -84,6 +89,9 @@ SCENARIOS = {
     "large": {"biped.patient.mass_kg": 100.0, "biped.patient.height_m": 1.90},
     # tall and light: a search on small and large alone lost it (cadence 57, step-length SI -18 %)
     "tall_light": {"biped.patient.mass_kg": MASS_RANGE_KG[0], "biped.patient.height_m": 1.90},
+    # short and heavy: the robustness table's 1.70-m rows were the re-tuned gaits' worst (step-length SI
+    # -19...-62 % on candidate_bars.yaml) and no scenario held one
+    "short_heavy": {"biped.patient.mass_kg": 100.0, "biped.patient.height_m": HEIGHT_RANGE_M[0]},
     "slippery": {"biped.contact.mu": FRICTION_RANGE[0]},
     # the pylon under the finite-state impedance controller (the others: its constant design values;
     # on a semi-active prosthesis the knee's fsm controller runs and the pylon stays constant)
@@ -177,6 +185,7 @@ def score_walk(gait: dict, overrides: dict, seconds: float, seed: int | None = N
     device = overrides.pop("_device", None)
     seconds = overrides.pop("_seconds", seconds)
     si_weight = overrides.pop("_si_weight", 3.0)
+    falls_only = overrides.pop("_falls_only", False)
     cfg = WalkConfig()
     cfg = apply_mapping(cfg, {"gait": gait})
     cfg = apply_overrides(cfg, overrides)
@@ -192,6 +201,8 @@ def score_walk(gait: dict, overrides: dict, seconds: float, seed: int | None = N
         pass
     if w.fell or w.time < seconds - 0.5 * cfg.control_dt:
         return 1000.0 + 100.0 * (seconds - w.time), {"fell_at": w.time}
+    if falls_only:  # a robustness check: whether it walks, not how
+        return 0.0, {}
     mass = cfg.biped.patient.mass_kg
     t0 = metrics_start(seconds)  # the window `prosthesis walk` and the tests measure
     m = gait_metrics(w.signals(), w.events(), mass, t_start=t0)
@@ -276,6 +287,10 @@ def main(argv=None):
     ap.add_argument("--perturbed", type=int, default=1, help="extra perturbed-start scenarios (seeds)")
     ap.add_argument("--perturbed-seconds", type=float, default=None,
                     help="walk the perturbed starts this long (default --seconds): a start that fails, fails early")
+    ap.add_argument("--perturbed-weight", type=float, default=1.0,
+                    help="each perturbed start's weight in the score (many short starts: e.g. 0.1)")
+    ap.add_argument("--perturbed-falls-only", action="store_true",
+                    help="score the perturbed starts on their falls alone (0 when they walk)")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--prosthesis", choices=("powered", "semi_active"), default="powered",
                     help="semi_active: tune the gait on the MR-damper knee under its fsm controller")
@@ -298,10 +313,15 @@ def main(argv=None):
     cyc = set(a.cycle.split(",")) if a.cycle else set()
     scen = {n: (SCENARIOS[n], None, n in cyc) for n in a.scenarios.split(",")}
     model_ov = {"biped.prosthesis.kind": a.prosthesis}
+    pert = {} if a.perturbed_seconds is None else {"_seconds": a.perturbed_seconds}
+    if a.perturbed_falls_only:
+        pert["_falls_only"] = True
     for k in range(a.perturbed):
-        scen[f"perturbed{k}"] = ({} if a.perturbed_seconds is None else {"_seconds": a.perturbed_seconds}, 1000 + k,
-                                 False)
-    weights = parse_weights(a.weights, list(scen))
+        scen[f"perturbed{k}"] = (pert, 1000 + k, False)
+    if not a.perturbed_weight > 0:
+        raise SystemExit(f"--perturbed-weight must be > 0, got {a.perturbed_weight}")
+    weights = {**{f"perturbed{k}": a.perturbed_weight for k in range(a.perturbed)},
+               **parse_weights(a.weights, list(scen))}
     base = dataclasses.asdict(GaitParams())
     if a.start:
         start = load_yaml(a.start)

@@ -110,3 +110,23 @@ def test_start_scenarios_start_the_walk_at_their_speed(tune_gait):
         w = Walker(cfg, max_seconds=1)
         _, v = w.reset()
         assert v[0] == pytest.approx(speed), name
+
+
+def test_falls_only_start_costs_nothing_when_it_walks_and_a_fall_when_it_does_not(tune_gait):
+    gait = default_gait()
+    model = {"biped.prosthesis.kind": "powered"}
+    pen, _ = tune_gait.score_walk(gait, {**model, "_seconds": 3.0, "_falls_only": True}, 60.0, seed=1000)
+    full, m = tune_gait.score_walk(gait, {**model, "_seconds": 3.0}, 60.0, seed=1000)
+    assert pen == 0.0 and full > 0.0 and "fell_at" not in m
+    # a gait that cannot stand (no trunk loop) falls, and a falls-only start says so
+    weak = dict(gait, kp_trunk=0.0, kd_trunk=0.0)
+    pen, m = tune_gait.score_walk(weak, {**model, "_seconds": 3.0, "_falls_only": True}, 60.0, seed=1000)
+    assert pen >= 1000.0 and m["fell_at"] < 3.0
+
+
+def test_short_heavy_scenario_is_the_tables_shortest_heaviest_patient(tune_gait):
+    from prosthesis_env.gait.walker import WalkConfig
+    from prosthesis_env.model.config import apply_overrides
+
+    p = apply_overrides(WalkConfig(), tune_gait.SCENARIOS["short_heavy"]).biped.patient
+    assert (p.mass_kg, p.height_m) == (100.0, 1.70)
