@@ -11,6 +11,12 @@ double support, stance shares and raw 1-kHz vGRF peaks (gait.cycle).
     python scripts/robustness.py [--seconds 60] [--workers 2] [--markdown]
     python scripts/robustness.py --prosthesis semi_active --controller fsm   # the MR-damper knee
     python scripts/robustness.py --set gait.heelrise_moment=1.0 --set gait.heelrise_release=0.5   # any gait setting
+    python scripts/robustness.py --starts 200 [--start-seconds 8] [--config F.yaml]   # falls over many starts
+
+``--starts N`` walks N perturbed starts instead (seeds 0…N−1, the table's perturbation, ``--start-seconds``
+each) and counts the falls: a gait can fall in a few starts of a hundred and still walk the table's ten
+(configs/gait/candidate_bars.yaml fell in 3 of 200 starts, one of them the table's seed 6; the default
+gait in none), and a fall comes early.  ``--config``: a walk config other than the package default.
 """
 
 from __future__ import annotations
@@ -40,15 +46,28 @@ def scenarios():
 
 
 def run_one(args):
-    name, ov, seed, seconds, controller, prosthesis, extra = args
+    name, ov, seed, seconds, controller, prosthesis, extra, config = args
     from prosthesis_env.commands.walk import run_walk
 
     ov = {**extra, **ov}  # the scenario's own settings win over --set
 
     noise = 0.05 if seed is not None else 0.0
-    out, *_ = run_walk(seconds, controller, ov, seed=seed, angle_noise=noise, speed_noise=noise,
+    out, *_ = run_walk(seconds, controller, ov, config=config, seed=seed, angle_noise=noise, speed_noise=noise,
                        prosthesis=prosthesis)
     return name, out
+
+
+def walked(out, seconds) -> bool:
+    """Whether the walk went the whole time (no fall, no physics error)."""
+    return not out["fell"] and not out["physics_error"] and out["seconds"] >= seconds - 1e-3
+
+
+def count_falls(n, seconds, pool=None, controller="constant", prosthesis=None, extra=None, config=None):
+    """The seeds (0…n−1) of the perturbed starts that did not walk ``seconds``, with the time each fell
+    (``pool``: an executor to map them on; None: here, one by one)."""
+    jobs = [(s, {}, s, seconds, controller, prosthesis, extra or {}, config) for s in range(n)]
+    done = map(run_one, jobs) if pool is None else pool.map(run_one, jobs, chunksize=8)
+    return [(s, round(out["seconds"], 2)) for s, out in done if not walked(out, seconds)]
 
 
 def _num(out, key, scale=1.0):
@@ -68,11 +87,22 @@ def main(argv=None):
     ap.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                     help="dotted override applied to every scenario, as `prosthesis walk --set` takes it "
                          "(e.g. gait.heelrise_moment=1.0; repeatable)")
+    ap.add_argument("--config", default=None, help="walk config YAML (default: the package's default gait)")
+    ap.add_argument("--starts", type=int, default=0, help="count the falls over this many perturbed starts instead")
+    ap.add_argument("--start-seconds", type=float, default=8.0, help="each start's walk (--starts)")
     a = ap.parse_args(argv)
     from prosthesis_env.model.config import parse_assignments
 
     extra = parse_assignments(a.overrides)
-    jobs = [(n, ov, s, a.seconds, a.controller, a.prosthesis, extra) for n, ov, s in scenarios()]
+    if a.starts < 0:
+        ap.error(f"--starts must be >= 0, got {a.starts}")
+    if a.starts:
+        with ProcessPoolExecutor(a.workers) as pool:
+            fell = count_falls(a.starts, a.start_seconds, pool, a.controller, a.prosthesis, extra, a.config)
+        print(f"{len(fell)}/{a.starts} perturbed starts fell within {a.start_seconds:g} s"
+              + (": " + ", ".join(f"seed {s} at {t:.2f} s" for s, t in fell) if fell else ""))
+        return 0 if not fell else 1
+    jobs = [(n, ov, s, a.seconds, a.controller, a.prosthesis, extra, a.config) for n, ov, s in scenarios()]
     with ProcessPoolExecutor(a.workers) as pool:
         results = list(pool.map(run_one, jobs))
     ok = 0
@@ -81,9 +111,9 @@ def main(argv=None):
               "| step-length SI % | double support % | stance % r / l | raw vGRF peak BW r / l |")
         print("|---|---|---|---|---|---|---|---|---|")
     for name, out in results:
-        walked = not out["fell"] and not out["physics_error"] and out["seconds"] >= a.seconds - 1e-3
-        ok += walked
-        cells = (name, "yes" if walked else f"NO (t={out['seconds']:.1f} s)", _num(out, "speed_m_s"),
+        went = walked(out, a.seconds)
+        ok += went
+        cells = (name, "yes" if went else f"NO (t={out['seconds']:.1f} s)", _num(out, "speed_m_s"),
                  _num(out, "cadence_steps_min"), _num(out, "step_length_m"), _num(out, "step_length_si", 100.0),
                  _num(out, "double_support_pct"), _num(out, "stance_pct_r"), _num(out, "stance_pct_l"),
                  _num(out, "raw_grf_peak_bw_r"), _num(out, "raw_grf_peak_bw_l"))
