@@ -15,7 +15,7 @@ double support, stance shares and raw 1-kHz vGRF peaks (gait.cycle).
 
 ``--starts N`` walks N perturbed starts instead (seeds 0…N−1, the table's perturbation, ``--start-seconds``
 each) and counts the falls: a gait can fall in a few starts of a hundred and still walk the table's ten
-(configs/gait/candidate_bars.yaml fell in 3 of 200 starts, one of them the table's seed 6; the default
+(configs/gait/candidate_bars.yaml fell in 6 of 200 8-s starts, one of them the table's seed 6; the default
 gait in none), and a fall comes early.  ``--config``: a walk config other than the package default.
 """
 

@@ -22,7 +22,7 @@ its fsm controller, scored on its knee curve too), ``start_slow`` / ``start_fast
 started at 0.9 / 1.1 m/s) and ``default_20s`` (the
 default patient over the tests' 20-s walk, whatever ``--seconds``).  ``--perturbed N`` adds N perturbed
 starts (seeds 1000…; ±0.05 rad, ±5 % speed, as the robustness table's); with
-``--perturbed-falls-only`` they cost only a fall (a re-tuned gait fell in 3 of 200 such starts where
+``--perturbed-falls-only`` they cost only a fall (a re-tuned gait fell in 6 of 200 such 8-s starts where
 the default gait fell in none: a rare fall needs many short starts, e.g. ``--perturbed 60
 --perturbed-seconds 8 --perturbed-weight 0.5``).
 
