@@ -15,7 +15,9 @@ One leg *holds the trunk* (``S_STANCE``); a step runs through three phases (docs
   it lands in the geometry of a loaded leg.  Hip and knee targets come from the leg's
   inverse kinematics (the prosthetic thigh's length includes the spring's current length), tracked by
   PD loops with the swing leg's gravity compensated; the swing hip tracks a *world* thigh angle.  The
-  swing ankle returns from its toe-off angle to near neutral (``swing_ankle``).
+  swing ankle returns from its toe-off angle to near neutral (``swing_ankle``).  Once the swing
+  has lasted ``place_commit`` × ``swing_time`` (0: never) the placement target is committed: the
+  feedback no longer moves it.
 * **loading response** (``PH_LOADING``): from the swing foot's heel strike (after
   ``min_swing_fraction`` of ``swing_time``), both feet are on the ground.  The leading leg holds its
   thigh where it landed; its knee and ankle get the stance loops (the knee yields under the load
@@ -69,7 +71,7 @@ PARAM_NAMES = (
     "prosthetic_place_offset", "place_com", "place_reach", "prosthetic_length_comp",
     "heelrise_moment", "heelrise_start", "heelrise_peak", "heelrise_end", "heelrise_release",
     "heelrise_pushoff", "prosthetic_heelrise_scale", "prosthetic_preswing_scale",
-    "sound_preswing_ankle_gain", "sound_preswing_pushoff",
+    "sound_preswing_ankle_gain", "sound_preswing_pushoff", "place_commit",
     "gravity", "ankle_height", "leg_length", "spring_nominal",
     "semi_active", "knee_assist", "foot_stiffness", "foot_damping",
 )
@@ -94,7 +96,7 @@ NPARAM = len(PARAM_NAMES)
  I_PROSTHETIC_PLACE_OFFSET, I_PLACE_COM, I_PLACE_REACH, I_PROSTHETIC_LENGTH_COMP,
  I_HEELRISE_MOMENT, I_HEELRISE_START, I_HEELRISE_PEAK, I_HEELRISE_END, I_HEELRISE_RELEASE,
  I_HEELRISE_PUSHOFF, I_PROSTHETIC_HEELRISE_SCALE, I_PROSTHETIC_PRESWING_SCALE,
- I_SOUND_PRESWING_ANKLE_GAIN, I_SOUND_PRESWING_PUSHOFF,
+ I_SOUND_PRESWING_ANKLE_GAIN, I_SOUND_PRESWING_PUSHOFF, I_PLACE_COMMIT,
  I_GRAVITY, I_ANKLE_HEIGHT, I_LEG_LENGTH, I_SPRING_NOMINAL,
  I_SEMI_ACTIVE, I_KNEE_ASSIST, I_FOOT_STIFFNESS, I_FOOT_DAMPING) = range(NPARAM)
 
@@ -290,10 +292,15 @@ def gait_control(p, cs, q, v, pos, ang, mass, com, com_x, com_vx, h, tau, K, B, 
         th0 = p[I_PLACE_ANGLE] + (p[I_PROSTHETIC_PLACE_OFFSET] if wh == HIP_R else 0.0)
         th_place = th0 + p[I_C_D] * d + p[I_C_V] * v_err + cs[S_VINT]
         th_place = min(th0 + 0.2, max(th0 - 0.2, th_place))
-        cs[S_TARGET_X] = th_place
         Tsw = p[I_SWING_TIME]
         land = p[I_LAND_PHASE]
         s_sw = cs[S_TSW] / Tsw
+        if p[I_PLACE_COMMIT] > 0.0 and s_sw > p[I_PLACE_COMMIT]:
+            # committed: a swing that outlasts its plan keeps its target.  Chasing the body with the
+            # feedback, a late foot waited above an ever further target while the stance leg pushed
+            # on, faster each step — a few perturbed starts in a hundred fell so (docs/walking.md)
+            th_place = cs[S_TARGET_X]
+        cs[S_TARGET_X] = th_place
         sig = _smooth(s_sw / land)
         th_leg = cs[S_LIFT_X] + (th_place - cs[S_LIFT_X]) * sig
         ground = p[I_ANKLE_HEIGHT]

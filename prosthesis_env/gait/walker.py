@@ -120,6 +120,9 @@ class GaitParams:
     # to toe-off as a person's does (docs/walking.md); the prosthetic ankle keeps its loop
     sound_preswing_ankle_gain: float = 1.0
     sound_preswing_pushoff: float = 1.0
+    # the placement target committed once the swing has lasted this many swing_times (0: never, the v0
+    # gait): a swing delayed past its plan keeps its target instead of chasing the body (docs/walking.md)
+    place_commit: float = 0.0
 
     def __post_init__(self):
         for name in ("step_time", "swing_time", "hip_torque_limit", "knee_torque_limit", "ankle_torque_limit",
@@ -145,6 +148,10 @@ class GaitParams:
         for name in ("sound_preswing_ankle_gain", "sound_preswing_pushoff"):
             if not 0.0 <= getattr(self, name) <= 1.0:
                 raise ConfigError(f"{name}: must be in [0, 1], got {getattr(self, name)!r}")
+        if self.place_commit != 0.0 and not self.place_commit > self.land_phase:
+            raise ConfigError(f"place_commit: must be 0 (never) or > land_phase ({self.land_phase!r}): the "
+                              f"target is committed after the foot has reached the ground height, got "
+                              f"{self.place_commit!r}")
         if self.heelrise_pushoff < 0.0:
             raise ConfigError(f"heelrise_pushoff: must be >= 0, got {self.heelrise_pushoff!r}")
         if self.prosthetic_heelrise_scale < 0.0:
