@@ -18,7 +18,7 @@ factory keyed by ``(env id, controller name)``:
 Every env also has ``random``: uniform actions over its action space (:class:`RandomPolicy`, seeded
 per episode), the row that shows whether the action matters at all.
 
-Other envs (the walking env ``ProsthesisWalk-v0``), in this order:
+Other envs (the walking env ``ProsthesisWalk-v1``), in this order:
 
 1. a factory registered with :func:`register_baseline` (``@register_baseline(env_id, name)``);
 2. the env's own hook ``env.unwrapped.classical_policy(name, config) -> policy``;

@@ -1,7 +1,7 @@
 """``prosthesis quickstart``: the README's first command — train PPO on the walking patient, then
 show it beside the classical devices.
 
-It trains the run config (``configs/envs/quickstart.yaml``: ``ProsthesisWalk-v0`` on the batched
+It trains the run config (``configs/envs/quickstart.yaml``: ``ProsthesisWalk-v1`` on the batched
 vector env, a few minutes here) into ``--out`` with ``prosthesis train --resume`` semantics (a
 finished run is reused, an interrupted one continues), then evaluates the run's final policy, the
 paper's constant impedance and the finite-state impedance controller on the same ``--episodes``

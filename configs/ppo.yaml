@@ -36,7 +36,7 @@ ProsthesisDrop-v0:          # 100-step episodes (1 s at 10 ms), one damping comm
   activation_fn: tanh
   log_std_init: -1.0        # start with a narrower Gaussian: the action is a damping level
 
-ProsthesisWalk-v0:          # walking: long episodes, richer observation (provisional)
+ProsthesisWalk-v0: &walk    # walking: long episodes, richer observation (provisional)
   policy: MlpPolicy
   learning_rate: 3.0e-4
   n_steps: 1024
@@ -50,16 +50,7 @@ ProsthesisWalk-v0:          # walking: long episodes, richer observation (provis
   activation_fn: tanh
   log_std_init: -1.0
 
-ProsthesisKnee-v0:          # the semi-active knee: as the walking env
-  policy: MlpPolicy
-  learning_rate: 3.0e-4
-  n_steps: 1024
-  batch_size: 256
-  n_epochs: 10
-  gamma: 0.99
-  gae_lambda: 0.95
-  clip_range: 0.2
-  ent_coef: 0.0
-  net_arch: [128, 128]
-  activation_fn: tanh
-  log_std_init: -1.0
+# the -v1 ids (the tuned gait) and the semi-active knee: as ProsthesisWalk-v0 (YAML aliases)
+ProsthesisWalk-v1: *walk
+ProsthesisKnee-v0: *walk
+ProsthesisKnee-v1: *walk

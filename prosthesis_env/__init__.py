@@ -31,10 +31,16 @@ WALK_TASK = {
 _ENVS = {
     "ProsthesisDrop-v0": ("prosthesis_env.envs.drop_env:ProsthesisDropEnv", 100,  # 1 s at 10 ms
                           "prosthesis_env.envs.drop_vector:ProsthesisDropVectorEnv", {}),
-    "ProsthesisWalk-v0": ("prosthesis_env.envs.walk_env:ProsthesisWalkEnv", 2000,  # 20 s at 10 ms
+    # v1: the tuned gait (configs/gait/default.yaml); v0: the earlier gait, frozen (configs/gait/v0.yaml),
+    # on which the v0 results were measured (the env docstrings' Version History)
+    "ProsthesisWalk-v1": ("prosthesis_env.envs.walk_env:ProsthesisWalkEnv", 2000,  # 20 s at 10 ms
                           "prosthesis_env.envs.walk_vector:ProsthesisWalkVectorEnv", WALK_TASK),
-    "ProsthesisKnee-v0": ("prosthesis_env.envs.knee_env:ProsthesisKneeEnv", 2000,
+    "ProsthesisWalk-v0": ("prosthesis_env.envs.walk_env:ProsthesisWalkEnv", 2000,
+                          "prosthesis_env.envs.walk_vector:ProsthesisWalkVectorEnv", {**WALK_TASK, "gait": "v0"}),
+    "ProsthesisKnee-v1": ("prosthesis_env.envs.knee_env:ProsthesisKneeEnv", 2000,
                           "prosthesis_env.envs.walk_vector:ProsthesisKneeVectorEnv", {}),
+    "ProsthesisKnee-v0": ("prosthesis_env.envs.knee_env:ProsthesisKneeEnv", 2000,
+                          "prosthesis_env.envs.walk_vector:ProsthesisKneeVectorEnv", {"gait": "v0"}),
 }
 
 

@@ -16,7 +16,7 @@ import contextlib
 import pathlib
 from importlib import resources
 
-__all__ = ["CONFIG_KINDS", "config_path", "default_walk_config_path"]
+__all__ = ["CONFIG_KINDS", "GAITS", "config_path", "default_walk_config_path", "gait_config_path"]
 
 #: the package's default configs, by kind: ``configs/<kind>/default.yaml`` inside the package
 CONFIG_KINDS = ("gait", "patient", "controllers")
@@ -43,7 +43,20 @@ def config_path(kind: str, name: str = "default.yaml") -> pathlib.Path:
     return _EXTRACTED.enter_context(resources.as_file(res))  # pragma: no cover - zipped installs only
 
 
+#: the package's gaits (``configs/gait/<name>.yaml``): ``default`` the tuned gait of ``prosthesis walk``
+#: and the ``-v1`` envs; ``v0`` the earlier gait, frozen: ``ProsthesisWalk-v0``'s and
+#: ``ProsthesisKnee-v0``'s (their published results were measured on it)
+GAITS = ("default", "v0")
+
+
+def gait_config_path(name: str = "default") -> str:
+    """Path of the package gait ``name`` (one of :data:`GAITS`); a ValueError names an unknown one."""
+    if name not in GAITS:
+        raise ValueError(f"gait: expected one of {', '.join(GAITS)}, got {name!r}")
+    return str(config_path("gait", f"{name}.yaml"))
+
+
 def default_walk_config_path() -> str:
     """Path of the tuned gait (``prosthesis_env/configs/gait/default.yaml``): the default walk
-    config of ``prosthesis walk`` and ``ProsthesisWalk-v0``."""
-    return str(config_path("gait"))
+    config of ``prosthesis walk`` and the ``-v1`` walking envs."""
+    return gait_config_path("default")

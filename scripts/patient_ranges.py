@@ -4,7 +4,7 @@ built AND walks, at the design impedance under the default gait config (``prosth
 defaults, the constant controller).
 
 Each grid cell is walked once from the nominal start and once from each of ``--seeds`` perturbed
-starts with the env's reset noise (±0.01 rad on every angle, ±2 % speed; ProsthesisWalk-v0's
+starts with the env's reset noise (±0.01 rad on every angle, ±2 % speed; ProsthesisWalk-v1's
 defaults); it holds when every walk lasts ``--seconds`` without a fall or a physics error.  Cell
 codes: ``ok``; ``F`` a fall; ``E`` a physics error; ``B`` the model cannot be built (e.g. no room for
 the prosthesis below a short stump).  Prints the grid and the largest mass × height rectangle of

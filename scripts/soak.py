@@ -37,10 +37,16 @@ _EXTREMES = np.array([-1.0, 1.0, 0.0, -10.0, 10.0, -1e6, 1e6])
 
 
 def env_ids() -> list[str]:
-    """Every id the package registers (not the ids others register on its entry points)."""
+    """The newest version of every env the package registers (not the ids others register on its
+    entry points): an older version differs only in its data (ProsthesisWalk-v0: its gait file)."""
     import prosthesis_env
 
-    return sorted(prosthesis_env.ENV_IDS)
+    newest: dict[str, str] = {}
+    for env_id in prosthesis_env.ENV_IDS:
+        name, version = env_id.rsplit("-v", 1)
+        if name not in newest or int(version) > int(newest[name].rsplit("-v", 1)[1]):
+            newest[name] = env_id
+    return sorted(newest.values())
 
 
 def action_modes(env_id: str) -> tuple[str, ...]:

@@ -170,7 +170,7 @@ def test_constant_controller_is_the_papers_beta():
 def test_classical_walk_device_is_sized_for_each_episodes_patient(name):
     """A randomised env draws a new patient at each reset: the classical device is refitted to it
     (its design k and β, as a prosthetist sizes it), not kept at the patient it was built for."""
-    env = gym.make("prosthesis_env:ProsthesisWalk-v0", randomize={"mass_kg": [100.0, 130.0]})
+    env = gym.make("prosthesis_env:ProsthesisWalk-v1", randomize={"mass_kg": [100.0, 130.0]})
     u = env.unwrapped
     pol = make_baseline(name, env)  # built before any reset: the default patient's design
     built_for = (pol.controller.k, pol.controller.beta) if name == "constant" else (
@@ -748,7 +748,7 @@ def test_random_baseline_is_uniform_seeded_and_offered_on_every_env():
     from prosthesis_agents.baselines import available_baselines, make_baseline
     from prosthesis_agents.evaluate import run_episodes
 
-    for env_id in ("prosthesis_env:ProsthesisDrop-v0", "prosthesis_env:ProsthesisWalk-v0"):
+    for env_id in ("prosthesis_env:ProsthesisDrop-v0", "prosthesis_env:ProsthesisWalk-v1"):
         env = gym.make(env_id, max_episode_steps=30)
         assert "random" in available_baselines(env)
         runs = []

@@ -23,8 +23,8 @@ from prosthesis_agents.vec import BatchedVecEnv, has_batched_env, infos_of_envs 
 from prosthesis_env.envs.walk_env import GaitMetricsAtEpisodeEnd  # noqa: E402
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
-WALK = "prosthesis_env:ProsthesisWalk-v0"
-KNEE = "prosthesis_env:ProsthesisKnee-v0"
+WALK = "prosthesis_env:ProsthesisWalk-v1"
+KNEE = "prosthesis_env:ProsthesisKnee-v1"
 DROP = "prosthesis_env:ProsthesisDrop-v0"
 KW = {"randomize": {"mass_kg": [55.0, 100.0], "friction": [0.6, 1.0]}}  # inside the ranges that hold
 
@@ -107,8 +107,8 @@ def test_infos_of_envs_reads_the_masks():
 
 
 def test_which_envs_are_batched():
-    assert has_batched_env("ProsthesisWalk-v0")
-    assert has_batched_env("ProsthesisKnee-v0")
+    assert has_batched_env("ProsthesisWalk-v1")
+    assert has_batched_env("ProsthesisKnee-v1")
     assert has_batched_env("ProsthesisDrop-v0")
 
 
@@ -130,7 +130,7 @@ def _tiny_batched_config(tmp_path, env_id: str, env_kwargs: dict):
 
 @pytest.mark.slow
 def test_train_and_resume_on_the_batched_env(tmp_path):
-    cfg = _tiny_batched_config(tmp_path, "ProsthesisWalk-v0", {})
+    cfg = _tiny_batched_config(tmp_path, "ProsthesisWalk-v1", {})
     run = tmp_path / "run"
     r = _cli("train", "--config", cfg, "--out", run)
     assert r.returncode == 0, r.stdout + r.stderr

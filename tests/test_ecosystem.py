@@ -46,7 +46,7 @@ def test_info_numbers_are_numpy_scalars(env_id):
 
 
 def test_walk_reset_info_flattens_the_randomised_draws():
-    env = gym.make("ProsthesisWalk-v0", randomize={"mass_kg": [70.0, 80.0]})
+    env = gym.make("ProsthesisWalk-v1", randomize={"mass_kg": [70.0, 80.0]})
     _, info = env.reset(seed=0)
     assert 70.0 <= info["randomized_mass_kg"] <= 80.0 and "randomized" not in info
     assert info["beta_range_n_s_m"].dtype == np.float64 and info["beta_range_n_s_m"].shape == (2,)
@@ -95,7 +95,7 @@ def test_torchrl_default_info_reader_with_no_keys_named_through_numeric_info(env
     if env_id != "ProsthesisDrop-v0":
         # a random knee may not walk: the codes, and a step of each side on the powered knee
         codes = set(nxt["heel_strike"].unique().tolist())
-        assert codes <= {0, 1, 2} and (env_id == "ProsthesisKnee-v0" or codes == {0, 1, 2})
+        assert codes <= {0, 1, 2} and (env_id.startswith("ProsthesisKnee") or codes == {0, 1, 2})
         assert nxt["gait_metrics_fell"].dtype == torch.bool and nxt["gait_metrics_seconds"].max() <= 2.5
     env.close()
 
@@ -225,21 +225,21 @@ def test_zoo_file_has_the_keys_the_zoo_reads():
         gym.make(env_id, **entry.get("env_kwargs", {})).close()
     # the walk entry is the README's task: the quick start's reward (= the registered defaults)
     result = yaml.safe_load((ROOT / "configs" / "envs" / "quickstart.yaml").read_text(encoding="utf-8"))
-    assert data["ProsthesisWalk-v0"]["env_kwargs"] == result["env_kwargs"]
+    assert data["ProsthesisWalk-v1"]["env_kwargs"] == result["env_kwargs"]
     knee = yaml.safe_load((ROOT / "configs" / "envs" / "knee.yaml").read_text(encoding="utf-8"))
-    assert data["ProsthesisKnee-v0"]["env_kwargs"] == knee["env_kwargs"]
+    assert data["ProsthesisKnee-v1"]["env_kwargs"] == knee["env_kwargs"]
 
 
 @pytest.mark.slow
 def test_zoo_trains_from_the_file(tmp_path):
     pytest.importorskip("rl_zoo3")
-    cmd = [sys.executable, "-m", "rl_zoo3.train", "--algo", "ppo", "--env", "ProsthesisWalk-v0",
+    cmd = [sys.executable, "-m", "rl_zoo3.train", "--algo", "ppo", "--env", "ProsthesisWalk-v1",
            "--gym-packages", "prosthesis_env", "-conf", str(ZOO), "-n", "256", "--eval-freq", "-1",
            "--log-folder", str(tmp_path / "logs"), "--seed", "0", "--vec-env", "dummy",
            "-params", "n_steps:128", "batch_size:64", "n_epochs:1"]
     out = subprocess.run(cmd, capture_output=True, text=True, timeout=600, cwd=tmp_path)
     assert out.returncode == 0, out.stdout[-3000:] + out.stderr[-3000:]
-    assert list((tmp_path / "logs" / "ppo").glob("ProsthesisWalk-v0_*/ProsthesisWalk-v0.zip"))
+    assert list((tmp_path / "logs" / "ppo").glob("ProsthesisWalk-v1_*/ProsthesisWalk-v1.zip"))
 
 
 @pytest.mark.parametrize("env_id", ENV_IDS)

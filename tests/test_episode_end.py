@@ -14,7 +14,7 @@ from prosthesis_env.envs.episode import EPISODE_ENDED, ResetNeeded
 from prosthesis_env.envs.walk_env import ProsthesisWalkEnv
 from prosthesis_env.gait.controller import S_FELL
 
-ENV_IDS = ("ProsthesisWalk-v0", "ProsthesisDrop-v0")
+ENV_IDS = ("ProsthesisWalk-v1", "ProsthesisDrop-v0")
 
 
 def _terminate(env) -> None:
@@ -83,7 +83,7 @@ def test_a_time_limit_of_your_own_with_enforce_episode_end(env_id):
 
 
 @pytest.mark.parametrize("env_id, bad", [
-    ("ProsthesisWalk-v0", {"height_m": 1.0}),  # below the range the walker can be built at
+    ("ProsthesisWalk-v1", {"height_m": 1.0}),  # below the range the walker can be built at
     ("ProsthesisDrop-v0", {"load_mass": -1.0}),
 ])
 def test_a_failed_reset_inside_gym_make_leaves_a_usable_error(env_id, bad):

@@ -3,15 +3,15 @@
 import numpy as np
 import pytest
 
-from prosthesis_env.commands.walk import default_walk_config_path
 from prosthesis_env.gait import controller as gc
 from prosthesis_env.gait.walker import GaitParams, WalkConfig, Walker
 from prosthesis_env.model.config import ConfigError
+from prosthesis_env.resources import gait_config_path
 
 
 def _preswing_by_trailing_side(overrides, seconds=8.0, t_start=3.0):
     """Mean pre-swing duration (s) of each trailing leg (0 prosthetic, 1 sound), from the phase signal."""
-    w = Walker(WalkConfig.load(default_walk_config_path(), overrides), max_seconds=seconds + 1)
+    w = Walker(WalkConfig.load(gait_config_path("v0"), overrides), max_seconds=seconds + 1)
     w.reset()
     assert w.run(seconds)
     s = w.signals()
@@ -34,7 +34,7 @@ def test_scale_sets_the_prosthetic_side_only():
 
 
 def test_prosthetic_foot_leaves_at_the_timeout_and_the_scale_moves_it():
-    # the default walk's prosthetic trailing foot, unloading on its extending pylon spring, stays on the
+    # the v0 gait's prosthetic trailing foot, unloading on its extending pylon spring, stays on the
     # ground until the timeout (its pre-swing lasts max_preswing_time, the sound one's ends earlier at
     # the toe-off): the step-time asymmetry of docs/walking.md; the scale lengthens that side's only
     base, tmax = _preswing_by_trailing_side({})
@@ -51,13 +51,15 @@ def test_bad_scale_is_refused(value):
 
 
 def test_released_sound_ankle_plantarflexes_to_toe_off():
-    # held by its stance loop the sound ankle leaves the ground near neutral; released in pre-swing
-    # (gain 0.1, a third of its push-off) the unloading foot plantarflexes as a person's does
+    # on the v0 gait (the settings at 1), held by its stance loop the sound ankle leaves the ground
+    # near neutral; released in pre-swing (gain 0.1, a third of its push-off) the unloading foot
+    # plantarflexes as a person's does (the default gait is tuned with it released)
     from prosthesis_env.commands.walk import run_walk
 
-    held, *_ = run_walk(10.0, "constant")
+    v0 = gait_config_path("v0")
+    held, *_ = run_walk(10.0, "constant", config=v0)
     released, *_ = run_walk(10.0, "constant",
-                            {"gait.sound_preswing_ankle_gain": 0.1, "gait.sound_preswing_pushoff": 0.3})
+                            {"gait.sound_preswing_ankle_gain": 0.1, "gait.sound_preswing_pushoff": 0.3}, config=v0)
     assert not held["fell"] and not released["fell"]
     assert held["ankle_toe_off_deg_l"] > -4.0
     assert released["ankle_toe_off_deg_l"] < -10.0
@@ -99,36 +101,3 @@ def test_sound_preswing_settings_act_on_the_sound_trailing_ankle_only(trailing):
 def test_bad_sound_preswing_setting_is_refused(name, value):
     with pytest.raises(ConfigError, match=name):
         GaitParams(**{name: value})
-
-
-def _walk_candidate(name):
-    """The tests' 20-s walk's figures on the candidate gait configs/gait/NAME (constant impedance)."""
-    import pathlib
-
-    from prosthesis_env.commands.walk import run_walk
-
-    path = pathlib.Path(__file__).resolve().parents[1] / "configs" / "gait" / name
-    out, *_ = run_walk(20.0, "constant", config=str(path))
-    return out
-
-
-def test_candidate_toe_off_gait_walks_as_its_header_says():
-    """configs/gait/candidate_toe_off.yaml (not the default; its header gives its 60-s figures and
-    what it misses): the released sound ankle's toe-off and symmetric step times hold over the
-    tests' 20-s walk too (−20°, +1.1 % measured)."""
-    out = _walk_candidate("candidate_toe_off.yaml")
-    assert not out["fell"] and out["ankle_toe_off_deg_l"] <= -15.0
-    assert abs(out["step_time_si"]) <= 0.03 and abs(out["speed_m_s"] - 1.2) <= 0.1
-
-
-def test_candidate_bars_gait_holds_the_test_walks_bars():
-    """configs/gait/candidate_bars.yaml (not the default; its header gives its figures and the
-    robustness start it fails): over the tests' 20-s walk it holds the bars of tests/test_walking.py
-    that the default gait misses (toe-off, step-time SI) and the others."""
-    out = _walk_candidate("candidate_bars.yaml")
-    assert not out["fell"] and out["scuffs"] == 0 and out["ankle_toe_off_deg_l"] <= -15.0
-    assert abs(out["step_time_si"]) <= 0.05 and abs(out["step_length_si"]) <= 0.05
-    assert 14 <= out["double_support_pct"] <= 26
-    for sd in ("r", "l"):
-        assert 0.95 <= out[f"grf_first_peak_bw_{sd}"] <= 1.4 and 0.5 <= out[f"grf_valley_bw_{sd}"] <= 0.95
-        assert out[f"touchdowns_per_stride_{sd}"] == pytest.approx(1.0) and out[f"loading_rate_bw_s_{sd}"] <= 30

@@ -37,7 +37,7 @@ def test_make_run_is_the_quickstart_on_the_walking_task():
     run = make.split("\nrun:", 1)[1].split("\n\n", 1)[0]
     assert "prosthesis quickstart" in run and "configs/envs/quickstart.yaml" in run
     cfg = yaml.safe_load(CONFIG.read_text())
-    assert cfg["env_id"] == "ProsthesisWalk-v0" and cfg["vec_env"] == "batched"
+    assert cfg["env_id"] == "ProsthesisWalk-v1" and cfg["vec_env"] == "batched"
 
 
 def test_stump_peaks_are_the_strides_of_gait_metrics():
@@ -105,12 +105,16 @@ def test_quickstart_refuses_bad_arguments_in_one_line(tmp_path):
 
 
 @pytest.mark.slow
-def test_the_kept_quickstart_run_reproduces_its_summary():
-    """docs/results/quickstart (the README's table): the first episodes, re-run, give the kept
-    per-episode numbers (deterministic policy, same seeds), and the table's headline holds."""
+@pytest.mark.parametrize("kept,env_id", [("quickstart", "ProsthesisWalk-v1"), ("quickstart_v0", "ProsthesisWalk-v0")])
+def test_the_kept_quickstart_run_reproduces_its_summary(kept, env_id):
+    """docs/results/quickstart (the README's table, on -v1) and quickstart_v0 (the same job on the v0
+    gait, kept): the first episodes, re-run, give the kept per-episode numbers (deterministic policy,
+    same seeds), and the table's headline holds."""
     from prosthesis_agents.quickstart import evaluate_quickstart
+    from prosthesis_env.model.config import load_yaml
 
-    kept = ROOT / "docs" / "results" / "quickstart"
+    kept = ROOT / "docs" / "results" / kept
+    assert load_yaml(kept / "config.yaml")["env_id"] == env_id
     s = json.loads((kept / "summary.json").read_text())
     assert s["episodes"] == 20 and s["policy_falls"] == 0
     assert s["reduction_vs_constant"] >= 0.15  # the issue's target: >= 15 % below the constant device

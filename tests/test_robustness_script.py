@@ -18,13 +18,14 @@ def robustness():
 
 def test_falls_are_counted_by_seed_with_their_time(robustness):
     # candidate_bars.yaml falls in the table's perturbed start of seed 6 at 4.2 s (docs/walking.md);
-    # the v0 gait walks all eight
+    # both package gaits walk all eight
     cand = str(REPO / "configs" / "gait" / "candidate_bars.yaml")
     fell = robustness.count_falls(8, 6.0, config=cand)
     assert [s for s, _ in fell] == [6] and 4.0 < fell[0][1] < 4.5
-    from prosthesis_env.resources import config_path
+    from prosthesis_env.resources import GAITS, gait_config_path
 
-    assert robustness.count_falls(8, 6.0, config=str(config_path("gait", "default.yaml"))) == []
+    for gait in GAITS:
+        assert robustness.count_falls(8, 6.0, config=gait_config_path(gait)) == [], gait
 
 
 def test_bad_starts_refused(robustness, capsys):

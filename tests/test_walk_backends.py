@@ -1,5 +1,5 @@
 """The same gait controller on both backends: the in-house LCP loop and PyBullet; and
-``ProsthesisWalk-v0`` on each."""
+``ProsthesisWalk-v1`` on each."""
 
 import copy
 import json
@@ -30,7 +30,7 @@ from prosthesis_env.resources import default_walk_config_path  # noqa: E402
 REPO = Path(__file__).resolve().parents[1]
 SECONDS = 20.0
 T_START = 5.0
-ENV_ID = "prosthesis_env:ProsthesisWalk-v0"
+ENV_ID = "prosthesis_env:ProsthesisWalk-v1"
 
 
 @pytest.fixture(scope="module")
@@ -178,7 +178,7 @@ def test_missing_pybullet_names_the_extra():
         assert line.startswith("ImportError") and "pip install 'prosthesis_env[pybullet]'" in line
 
 
-# ---- ProsthesisWalk-v0 on pybullet ----------------------------------------------------------------
+# ---- ProsthesisWalk-v1 on pybullet ----------------------------------------------------------------
 
 
 def _design(env) -> np.ndarray:
@@ -241,7 +241,9 @@ def test_env_walks_20s_on_pybullet_at_the_lcp_speed(env_walks):
 
 
 def test_pybullet_reward_is_the_sum_of_its_terms():
-    env = ProsthesisWalkEnv(backend="pybullet", action_mode="both")
+    # the registered task's comfort threshold (0.5 g; the class's 1.5 g): Bullet's stump peaks are
+    # lower than the in-house stepper's, and at 1.5 g the term stayed 0 over 500 steps on the v1 gait
+    env = ProsthesisWalkEnv(backend="pybullet", action_mode="both", comfort_decel_g=0.5)
     env.reset(seed=3)
     seen, heel_strikes = set(), 0
     for a in _random_actions(250, 2, seed=3):
@@ -422,8 +424,8 @@ def test_bad_backend_refused():
 
 
 def test_knee_env_refuses_pybullet():
-    with pytest.raises(NotImplementedError, match="ProsthesisKnee-v0.*pybullet.*lcp"):
-        gym.make("prosthesis_env:ProsthesisKnee-v0", backend="pybullet")
+    with pytest.raises(NotImplementedError, match="ProsthesisKnee: .*pybullet.*lcp"):
+        gym.make("prosthesis_env:ProsthesisKnee-v1", backend="pybullet")
 
 
 def test_batched_vector_env_refuses_pybullet(cfg):

@@ -1,4 +1,5 @@
-"""ProsthesisWalk-v0: the Gymnasium contract, rewards, determinism, pickling, vector envs, rendering.
+"""ProsthesisWalk-v1 (and -v0, the same env on its frozen gait): the Gymnasium contract, rewards,
+determinism, pickling, vector envs, rendering.
 
 One env is shared where the test allows it (the walking loop's numba compile takes ~30 s the first
 time, then loads from its cache).
@@ -31,7 +32,7 @@ from prosthesis_env.gait.controller import S_FELL
 from prosthesis_env.gait.metrics import STUMP_WINDOW_S, GaitEvents, clean_events, step_table, symmetry_index
 from prosthesis_env.physics.backend import PhysicsError
 
-ENV_ID = "prosthesis_env:ProsthesisWalk-v0"
+ENV_ID = "prosthesis_env:ProsthesisWalk-v1"
 DESIGN = np.array([-1.0 / 3.0], dtype=np.float32)  # ≈ the paper's β on the default device
 
 
@@ -62,7 +63,7 @@ def _rollout(e, seed, actions):
 
 
 def test_registered_light_and_makeable():
-    spec = gym.spec("ProsthesisWalk-v0")
+    spec = gym.spec("ProsthesisWalk-v1")
     assert spec.max_episode_steps == 2000
     assert spec.entry_point == "prosthesis_env.envs.walk_env:ProsthesisWalkEnv"
     code = ("import sys, prosthesis_env; "
@@ -85,7 +86,9 @@ def test_registered_defaults_are_the_readme_task():
 
     root = pathlib.Path(__file__).resolve().parents[1]
     quick = yaml.safe_load((root / "configs" / "envs" / "quickstart.yaml").read_text())
-    assert gym.spec("ProsthesisWalk-v0").kwargs == WALK_TASK == quick["env_kwargs"]
+    assert gym.spec(quick["env_id"]).kwargs == WALK_TASK == quick["env_kwargs"]
+    # v0 is the same task on its frozen gait (resources.GAITS)
+    assert gym.spec("ProsthesisWalk-v0").kwargs == {**WALK_TASK, "gait": "v0"}
     u = gym.make(ENV_ID).unwrapped
     for key, value in WALK_TASK.items():
         assert getattr(u, key) == value, key
@@ -271,7 +274,7 @@ def test_observe_symmetry_appends_the_terms_sis():
     with pytest.raises(ValueError, match="observe_symmetry"):
         ProsthesisWalkEnv(observe_symmetry="yes")
     with pytest.raises(ValueError, match="observe_symmetry"):
-        gym.make("prosthesis_env:ProsthesisKnee-v0", observe_symmetry=True)
+        gym.make("prosthesis_env:ProsthesisKnee-v1", observe_symmetry=True)
 
 
 def test_same_seed_same_trajectory_side_by_side(env):
@@ -488,3 +491,32 @@ def test_randomize_over_the_whole_ranges_that_hold_resets():
             assert lo <= info[f"randomized_{k}"] <= hi
     with pytest.raises(ValueError, match="height_m"):
         env.reset(options={"height_m": 1.0})  # a fixed value is held to the same ranges
+
+
+@pytest.mark.parametrize("env_id,gait", [("ProsthesisWalk-v1", "default"), ("ProsthesisWalk-v0", "v0"),
+                                         ("ProsthesisKnee-v1", "default"), ("ProsthesisKnee-v0", "v0")])
+def test_each_version_walks_its_own_gait(env_id, gait):
+    """v0 keeps the gait its results were measured on (configs/gait/v0.yaml); v1 walks the tuned one;
+    a mapping config goes over the version's gait; the batched vector env carries its id's spec."""
+    import dataclasses
+
+    from prosthesis_env.model.config import load_yaml
+    from prosthesis_env.resources import gait_config_path
+
+    want = load_yaml(gait_config_path(gait))["gait"]
+    for e in (gym.make(env_id).unwrapped, gym.make(env_id, config={"biped.patient.mass_kg": 90.0}).unwrapped):
+        got = dataclasses.asdict(e.config.gait)
+        assert {k: got[k] for k in want} == pytest.approx(want, rel=0, abs=0)
+        e.close()
+    vec = gym.make_vec(env_id, num_envs=2, vectorization_mode="vector_entry_point")
+    assert vec.envs[0].spec.id == env_id and vec.envs[1].gait == gait
+    vec.close()
+
+
+def test_the_two_gaits_differ_and_an_unknown_gait_is_refused():
+    from prosthesis_env.model.config import load_yaml
+    from prosthesis_env.resources import gait_config_path
+
+    assert load_yaml(gait_config_path("v0"))["gait"] != load_yaml(gait_config_path("default"))["gait"]
+    with pytest.raises(ValueError, match="gait"):
+        gym.make("ProsthesisWalk-v1", gait="v2")

@@ -1,4 +1,4 @@
-"""The batched ``ProsthesisWalk-v0`` and ``ProsthesisKnee-v0`` (envs/walk_vector.py, docs/vector.md):
+"""The batched ``ProsthesisWalk-v1`` and ``ProsthesisKnee-v1`` (envs/walk_vector.py, docs/vector.md):
 the same episodes as ``SyncVectorEnv`` over ``gymnasium.make`` envs, step for step."""
 
 import gymnasium as gym
@@ -11,8 +11,8 @@ import prosthesis_env  # noqa: F401
 from prosthesis_env.envs.walk_env import GaitMetricsAtEpisodeEnd
 from prosthesis_env.envs.walk_vector import ProsthesisKneeVectorEnv, ProsthesisWalkVectorEnv
 
-ENV_ID = "prosthesis_env:ProsthesisWalk-v0"
-KNEE_ID = "prosthesis_env:ProsthesisKnee-v0"
+ENV_ID = "prosthesis_env:ProsthesisWalk-v1"
+KNEE_ID = "prosthesis_env:ProsthesisKnee-v1"
 # patients across the ranges that hold (docs/walking.md), started far off the gait cycle (a large
 # reset_angle_noise): some fall (terminations); short episodes: truncations too
 RANDOMIZE = {"mass_kg": [55.0, 100.0], "height_m": [1.70, 1.90], "friction": [0.6, 1.0],
@@ -99,11 +99,12 @@ def test_batched_env_equals_sync_vector_env(mode, parallel):
 @pytest.mark.parametrize("action_mode,mode,parallel", [("knee", AutoresetMode.NEXT_STEP, False),
                                                        ("knee_pylon", AutoresetMode.SAME_STEP, True)])
 def test_batched_knee_env_equals_sync_vector_env(action_mode, mode, parallel):
-    """ProsthesisKnee-v0 batched: the knee's damping command reaches each walker, its observation
-    entries, ``reward_knee`` and infos are the single env's; random knee actions make the patient
-    fall within ~1 s (9 falls in each run), so the run holds autoresets."""
+    """ProsthesisKnee batched: the knee's damping command reaches each walker, its observation
+    entries, ``reward_knee`` and infos are the single env's.  On the v0 gait random knee actions make
+    the patient fall within ~1 s (9 falls in each run), so the run holds falls' autoresets (on the
+    v1 gait the patient mostly walks on through them: its runs end by truncation)."""
     kw = {"action_mode": action_mode, "randomize": {k: RANDOMIZE[k] for k in ("mass_kg", "beta_scale", "tau_s")},
-          "metrics_every": 50}
+          "metrics_every": 50, "gait": "v0"}
     vec, ends = _run_against_sync(KNEE_ID, 3, 300, mode, parallel, kw)
     assert isinstance(vec.unwrapped, ProsthesisKneeVectorEnv) and vec.unwrapped.parallel is parallel
     assert vec.single_observation_space.shape == (32,)

@@ -173,19 +173,15 @@ def test_default_walk_has_a_human_gait_cycle(walk20):
     assert out["stump_peak_in_window_fraction"] >= 0.9
 
 
-@pytest.mark.xfail(strict=True, reason="known miss of the gait-cycle issue: the sound foot leaves the ground "
-                                       "about neutral (-1 deg measured) on the default gait; released in pre-swing "
-                                       "and re-tuned it reaches -19 deg (configs/gait/candidate_bars.yaml), a gait "
-                                       "that fails a robustness start (docs/walking.md)")
 def test_sound_ankle_plantarflexed_at_toe_off(walk20):
+    # released in pre-swing (sound_preswing_*), the unloading sound foot plantarflexes as a person's
+    # does (-17 deg measured; the v0 gait's left the ground about neutral, -1 deg)
     out, _ = walk20
     assert out["ankle_toe_off_deg_l"] <= -6
 
 
-@pytest.mark.xfail(strict=True, reason="known miss of the gait-cycle issue: step-time SI +10 % measured "
-                                       "(the prosthetic step is longer in time), target |SI| <= 5 %; the "
-                                       "candidate gaits of configs/gait/ reach it and miss others (docs/walking.md)")
 def test_step_time_symmetric(walk20):
+    # +3.4 % measured (the v0 gait: +10 %, its prosthetic step longer in time)
     out, _ = walk20
     assert abs(out["step_time_si"]) <= 0.05
 

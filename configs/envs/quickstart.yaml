@@ -10,7 +10,7 @@
 #   prosthesis quickstart                                    # trains into runs/quickstart, compares
 #   prosthesis train --config configs/envs/quickstart.yaml --out runs/q2   # the training alone
 
-env_id: ProsthesisWalk-v0
+env_id: ProsthesisWalk-v1
 env_kwargs:
   action_mode: both
   deceleration_weight: 20.0   # per g² above the comfort threshold, averaged over the sub-steps

@@ -21,7 +21,7 @@ common: &common
 # The README's task (configs/envs/quickstart.yaml's env_kwargs = the registered defaults,
 # prosthesis_env.WALK_TASK), with walk_result_sym's PPO settings for the zoo's own vec envs
 # (1.2 M steps, 2 envs, VecNormalize; the batched vector env is prosthesis train's).
-ProsthesisWalk-v0:
+ProsthesisWalk-v0: &zoo_walk
   <<: *common
   env_kwargs:
     action_mode: both
@@ -52,7 +52,7 @@ ProsthesisDrop-v0:
   policy_kwargs: "dict(log_std_init=-1.0, ortho_init=True, activation_fn=nn.Tanh, net_arch=[64, 64])"
 
 # configs/envs/knee.yaml (the semi-active knee, 600 000 steps; 8 envs, VecNormalize).
-ProsthesisKnee-v0:
+ProsthesisKnee-v0: &zoo_knee
   <<: *common
   env_kwargs:
     action_mode: knee
@@ -68,3 +68,7 @@ ProsthesisKnee-v0:
   learning_rate: lin_3e-4
   gamma: 0.99
   policy_kwargs: "dict(log_std_init=-0.5, ortho_init=True, activation_fn=nn.Tanh, net_arch=[128, 128])"
+
+# the -v1 ids (the tuned gait; prosthesis_env/__init__.py): the same settings
+ProsthesisWalk-v1: *zoo_walk
+ProsthesisKnee-v1: *zoo_knee

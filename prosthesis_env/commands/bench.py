@@ -9,27 +9,27 @@ Scenarios (each: best of ``repeats`` timed runs after a warm-up, on one core):
 * ``lcp_stand_python_10ms``: the standing biped driven from Python at a 10 ms control period
   (10 sub-steps a call), the way an environment drives it: simulated seconds per wall second.
 
-* ``walk_env_constant``: ``ProsthesisWalk-v0`` stepped through ``gymnasium.make`` (its wrappers
+* ``walk_env_constant``: ``ProsthesisWalk-v1`` stepped through ``gymnasium.make`` (its wrappers
   included) under the design damping: simulated seconds per wall second, and ``ratio`` to MuJoCo's
   ``Walker2d-v5`` measured in the same call.
 
-* ``knee_env_fsm``: ``ProsthesisKnee-v0`` with the finite-state knee choosing each action (its
+* ``knee_env_fsm``: ``ProsthesisKnee-v1`` with the finite-state knee choosing each action (its
   Python controller included), and its ``ratio`` to ``Walker2d-v5`` measured in the same call.
 
-* ``walk_vector_env``: ``ProsthesisWalk-v0`` for N patients (N = 16 and 64 by default), random
+* ``walk_vector_env``: ``ProsthesisWalk-v1`` for N patients (N = 16 and 64 by default), random
   actions, episodes reset as they end: env steps per second of the batched vector env
   (``gymnasium.make_vec(..., vectorization_mode="vector_entry_point")``, its rows serial and on
   numba's threads, and through the SB3 adapter ``prosthesis_agents.vec.BatchedVecEnv``, at its default) beside
   SB3's ``SubprocVecEnv`` and ``DummyVecEnv`` of the same N ``gymnasium.make`` envs on the same
   cores; ``vector_vs_subproc_ratio`` = the SB3 adapter's steps/s / SubprocVecEnv's (what
   ``prosthesis train`` sees; docs/vector.md).  Not one core: all the machine's.
-* ``knee_vector_env``: the same for ``ProsthesisKnee-v0`` (its batched env, random knee damping:
+* ``knee_vector_env``: the same for ``ProsthesisKnee-v1`` (its batched env, random knee damping:
   the patient falls within ~1 s, so resets take a larger share of the time).
 * ``drop_vector_env``: the same for ``ProsthesisDrop-v0`` (its batched env, random damping:
   episodes of at most 100 steps, some over-compressed sooner, each reset builds a new drop model).
 
 Peers, measured in the same run when their packages are installed (``pip install -e .[bench]``,
-``.[pybullet]``; see ``PEERS``): PyBullet standing the same biped, ``ProsthesisWalk-v0`` on
+``.[pybullet]``; see ``PEERS``): PyBullet standing the same biped, ``ProsthesisWalk-v1`` on
 PyBullet (``pybullet_walk_env``, its ``ratio`` to the lcp env), Gymnasium's ``Walker2d-v5``.
 
 Every benchmark of the project lives in this module (the one room for them).
@@ -179,14 +179,14 @@ def _walker2d_ratio(out: dict, seconds: float, repeats: int) -> dict:
 
 
 def bench_knee_env(seconds: float = 10.0, repeats: int = 3, compare: bool = True) -> dict:
-    """Simulated seconds per wall second of ``ProsthesisKnee-v0`` (through ``gymnasium.make``) with
+    """Simulated seconds per wall second of ``ProsthesisKnee-v1`` (through ``gymnasium.make``) with
     the finite-state knee choosing every action (a constant damping would fall and reset); with
     ``compare``, ``ratio`` to Walker2d-v5 measured in the same call."""
     import gymnasium as gym
 
     import prosthesis_env  # noqa: F401  (registers the ids)
 
-    env = gym.make("prosthesis_env:ProsthesisKnee-v0")
+    env = gym.make("prosthesis_env:ProsthesisKnee-v1")
     try:
         out = _bench_env(env, None, seconds, env.unwrapped.control_period_s, repeats,
                          policy=env.unwrapped.classical_policy("fsm"))
@@ -196,7 +196,7 @@ def bench_knee_env(seconds: float = 10.0, repeats: int = 3, compare: bool = True
 
 
 def bench_walk_env(seconds: float = 10.0, repeats: int = 3, compare: bool = True, backend: str = "lcp") -> dict:
-    """Simulated seconds per wall second of ``ProsthesisWalk-v0`` (through ``gymnasium.make``, its
+    """Simulated seconds per wall second of ``ProsthesisWalk-v1`` (through ``gymnasium.make``, its
     wrappers included) under a constant action (the design damping), resetting on episode end.
 
     With ``compare`` (and mujoco installed) Gymnasium's ``Walker2d-v5`` is measured in the same
@@ -206,7 +206,7 @@ def bench_walk_env(seconds: float = 10.0, repeats: int = 3, compare: bool = True
 
     import prosthesis_env  # noqa: F401  (registers the ids)
 
-    env = gym.make("prosthesis_env:ProsthesisWalk-v0", backend=backend)
+    env = gym.make("prosthesis_env:ProsthesisWalk-v1", backend=backend)
     try:
         dt = env.unwrapped.control_period_s
         env.reset(seed=0)
@@ -239,7 +239,7 @@ def _env_steps_per_s(venv, acts: np.ndarray, repeats: int) -> float:
 
 
 def bench_vector_env(n_envs=(16, 64), env_steps: int = 16000, repeats: int = 2, sb3: bool = True,
-                     env: str = "ProsthesisWalk-v0") -> dict:
+                     env: str = "ProsthesisWalk-v1") -> dict:
     """The batched env of ``env`` (the walk's, the knee's or the drop's) beside SB3's vec envs of the same N on
     the same cores (module docstring, ``walk_vector_env``); ``env_steps`` per measurement, random
     actions (one fixed sequence for every contender)."""
@@ -344,14 +344,14 @@ SCENARIOS = {
     "lcp_stand_4contacts": bench_lcp_stand,
     "lcp_flight": bench_lcp_flight,
     "lcp_stand_python_10ms": bench_lcp_stand_python,
-    # ProsthesisWalk-v0 stepped through gymnasium.make with a constant action; it also measures
+    # ProsthesisWalk-v1 stepped through gymnasium.make with a constant action; it also measures
     # Walker2d-v5 in the same call when mujoco is installed and reports "ratio" = walk / Walker2d
     "walk_env_constant": bench_walk_env,
-    # ProsthesisKnee-v0 under the finite-state knee, and its "ratio" to Walker2d-v5
+    # ProsthesisKnee-v1 under the finite-state knee, and its "ratio" to Walker2d-v5
     "knee_env_fsm": bench_knee_env,
     # N patients: the batched vector env beside SB3's SubprocVecEnv / DummyVecEnv ("vector_vs_subproc_ratio")
     "walk_vector_env": bench_vector_env,
-    "knee_vector_env": functools.partial(bench_vector_env, env="ProsthesisKnee-v0"),
+    "knee_vector_env": functools.partial(bench_vector_env, env="ProsthesisKnee-v1"),
     "drop_vector_env": functools.partial(bench_vector_env, env="ProsthesisDrop-v0"),
 }
 _VECTOR_SCENARIOS = ("walk_vector_env", "knee_vector_env", "drop_vector_env")

@@ -1,8 +1,8 @@
 """The Gymnasium environments, one file per environment version.
 
 Registered ids (see :mod:`prosthesis_env`): ``ProsthesisDrop-v0`` →
-:class:`~prosthesis_env.envs.drop_env.ProsthesisDropEnv`; ``ProsthesisWalk-v0`` →
-:class:`~prosthesis_env.envs.walk_env.ProsthesisWalkEnv`.  The classes are imported lazily, so
+:class:`~prosthesis_env.envs.drop_env.ProsthesisDropEnv`; ``ProsthesisWalk-v1`` and ``-v0`` (the same
+env on its frozen gait) → :class:`~prosthesis_env.envs.walk_env.ProsthesisWalkEnv`.  The classes are imported lazily, so
 importing this package costs nothing until an environment is used.  :class:`NumericInfo`
 (``envs/numeric_info.py``): every info value as a number, for torchrl's default info reader.
 """

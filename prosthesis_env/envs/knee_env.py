@@ -1,4 +1,4 @@
-"""``ProsthesisKnee-v0``: set the MR-damper knee of a semi-active above-knee prosthesis while the
+"""``ProsthesisKnee-v1``: set the MR-damper knee of a semi-active above-knee prosthesis while the
 patient walks (docs/physics.md, "The semi-active prosthesis")."""
 
 from __future__ import annotations
@@ -86,7 +86,7 @@ class ProsthesisKneeEnv(ProsthesisWalkEnv):
     r"""
     ## Description
 
-    ``ProsthesisWalk-v0``'s patient on the **semi-active prosthesis** (``prosthesis.kind:
+    ``ProsthesisWalk-v1``'s patient on the **semi-active prosthesis** (``prosthesis.kind:
     semi_active``, docs/physics.md): the prosthetic knee has no motor, only an MR rotary damper,
     τ = −b(t)·θ̇ with b in [b_min, b_max] (0.5 … 40 N·m·s/rad) through a 10 ms lag, and an
     extension-assist spring; the ankle is a passive spring–damper foot; the pylon keeps the
@@ -95,18 +95,18 @@ class ProsthesisKneeEnv(ProsthesisWalkEnv):
     damping — resist flexion in stance (or the knee buckles), let it flex in swing, damp the
     extension before the heel strike — and, in ``"knee_pylon"`` mode, the pylon damper's β too.
     The classical reference is the finite-state knee (:class:`~prosthesis_env.controllers.knee.FiniteStateKnee`,
-    ``prosthesis evaluate --env ProsthesisKnee-v0 --controller fsm``).
+    ``prosthesis evaluate --env ProsthesisKnee-v1 --controller fsm``).
 
     ## Action Space
 
     ``Box(-1, 1, (n,), float32)``, −1 → minimum, +1 → maximum, linear (outside [−1, 1] clipped,
     NaN or inf refused): ``"knee"`` (default, n = 1) the knee damping command b* in
-    [b_min, b_max]; ``"knee_pylon"`` (n = 2) b* and the pylon damper's β* as in ``ProsthesisWalk-v0``.
+    [b_min, b_max]; ``"knee_pylon"`` (n = 2) b* and the pylon damper's β* as in ``ProsthesisWalk-v1``.
     In ``"knee"`` mode the pylon holds the paper's design β.
 
     ## Observation Space
 
-    ``Box(low, high, (32,), float32)``: the 29 entries of ``ProsthesisWalk-v0`` (the knee's angle
+    ``Box(low, high, (32,), float32)``: the 29 entries of ``ProsthesisWalk-v1`` (the knee's angle
     and rate, entries 6 and 13, as its encoder reads them), then
 
     | Num | Observation                                                        | Min | Max | Unit |
@@ -117,7 +117,7 @@ class ProsthesisKneeEnv(ProsthesisWalkEnv):
 
     ## Rewards
 
-    ``ProsthesisWalk-v0``'s terms (alive, speed, the stump's deceleration in the prosthetic loading
+    ``ProsthesisWalk-v1``'s terms (alive, speed, the stump's deceleration in the prosthetic loading
     window, asymmetry, action rate, failure), plus knee stability:
 
         reward_knee = -knee_stability_weight · (buckle + impact)
@@ -129,13 +129,13 @@ class ProsthesisKneeEnv(ProsthesisWalkEnv):
 
     ## Starting State, Episode End, Info
 
-    As ``ProsthesisWalk-v0`` (a fall terminates; the registration's 2000 steps truncate; the same
+    As ``ProsthesisWalk-v1`` (a fall terminates; the registration's 2000 steps truncate; the same
     episode-end contract and ``gait_metrics``), with ``info["knee_damping_n_m_s_rad"]`` and
     ``info["knee_damping_command_n_m_s_rad"]``; the knee damper starts at ``initial_knee_damping``.
 
     ## Arguments
 
-    ``ProsthesisWalk-v0``'s (``config``, the reward weights, ``randomize``, ``render_mode`` …; a
+    ``ProsthesisWalk-v1``'s (``config``, the reward weights, ``randomize``, ``render_mode`` …; a
     ``config`` is always run with ``prosthesis.kind: semi_active``), plus ``action_mode`` (``"knee"``,
     ``"knee_pylon"``), ``knee_stability_weight`` (1.0), ``buckling_angle`` (0.35 rad: 20°, past the
     10–20° of a stance-flexion knee's yield), ``extension_impact_speed`` (2.0 rad/s) and
@@ -145,8 +145,8 @@ class ProsthesisKneeEnv(ProsthesisWalkEnv):
 
     ## Vector env
 
-    ``gymnasium.make_vec("prosthesis_env:ProsthesisKnee-v0", num_envs=N,
-    vectorization_mode="vector_entry_point")`` is batched, as ``ProsthesisWalk-v0``'s is:
+    ``gymnasium.make_vec("prosthesis_env:ProsthesisKnee-v1", num_envs=N,
+    vectorization_mode="vector_entry_point")`` is batched, as ``ProsthesisWalk-v1``'s is:
     :class:`~prosthesis_env.envs.walk_vector.ProsthesisKneeVectorEnv` steps the N semi-active
     walkers in one compiled call, each row's knee damper in its device state, and takes this env's
     own terms (the knee command, observation entries 29–31, ``reward_knee`` and the knee infos)
@@ -155,7 +155,9 @@ class ProsthesisKneeEnv(ProsthesisWalkEnv):
 
     ## Version History
 
-    * v0: initial version.  The batched vector env (it was a ``SyncVectorEnv`` fallback);
+    * v1: the walking envs' re-tuned gait (``ProsthesisWalk-v1``).
+    * v0: kept on its gait, frozen (``gait="v0"``), so that the results measured on it reproduce.
+      Initial version.  The batched vector env (it was a ``SyncVectorEnv`` fallback);
       ``reward_knee`` is compiled, its sums taken in order (a few ulps from numpy's pairwise sums before).
     """
 
@@ -169,12 +171,12 @@ class ProsthesisKneeEnv(ProsthesisWalkEnv):
         backend = kwargs.get("backend", "lcp")
         if backend == "pybullet":
             raise NotImplementedError(
-                "ProsthesisKnee-v0: backend='pybullet' is not supported yet: the semi-active knee is validated "
+                "ProsthesisKnee: backend='pybullet' is not supported yet: the semi-active knee is validated "
                 "on the in-house LCP stepper only (the fsm knee walks 20 s there and fell at 7.3 s on "
                 "Bullet, seed 0); use backend='lcp'")
         if kwargs.get("observe_symmetry"):
-            raise ValueError("observe_symmetry: ProsthesisWalk-v0's option (its observation entries 29-30); "
-                             "ProsthesisKnee-v0's 29-31 are the knee's")
+            raise ValueError("observe_symmetry: ProsthesisWalk's option (its observation entries 29-30); "
+                             "ProsthesisKnee's 29-31 are the knee's")
         super().__init__(action_mode=action_mode, config=config, **kwargs)
         self.config = apply_overrides(self.config, {"biped.prosthesis.kind": "semi_active"})
         self.knee_stability_weight = nonnegative("knee_stability_weight", knee_stability_weight)

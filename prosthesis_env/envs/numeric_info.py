@@ -6,7 +6,7 @@ info reader (``default_info_dict_reader()`` with no keys named) asks every value
 stacks them into tensors of one shape, so it reads those only through this wrapper:
 
     from torchrl.envs import GymWrapper
-    env = GymWrapper(NumericInfo(gymnasium.make("prosthesis_env:ProsthesisWalk-v0")))
+    env = GymWrapper(NumericInfo(gymnasium.make("prosthesis_env:ProsthesisWalk-v1")))
     env.set_info_dict_reader(default_info_dict_reader())
 
 The mapping (one rule per kind, so the key set and every shape stay the same from step to step):

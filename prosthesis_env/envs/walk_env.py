@@ -1,4 +1,4 @@
-"""``ProsthesisWalk-v0``: set the MR damper of an above-knee prosthesis while the patient walks.
+"""``ProsthesisWalk-v1``: set the MR damper of an above-knee prosthesis while the patient walks.
 
 The env is here; its episode setup (config, randomisation, the reset's draw) is in
 :mod:`~prosthesis_env.envs.walk_setup` and its gait-metrics infos and wrapper in
@@ -265,7 +265,7 @@ class ProsthesisWalkEnv(ProsthesisEnv):
 
     ## Arguments
 
-    ``gymnasium.make("prosthesis_env:ProsthesisWalk-v0", **kwargs)``.  The registration's kwargs
+    ``gymnasium.make("prosthesis_env:ProsthesisWalk-v1", **kwargs)``.  The registration's kwargs
     (``prosthesis_env.WALK_TASK``) are the README's task and override the defaults below under
     ``gymnasium.make`` / ``make_vec``: ``action_mode="both"``, ``deceleration_weight=20``,
     ``comfort_decel_g=0.5``, ``deceleration_window_s=None``, ``asymmetry_weight=40``,
@@ -275,6 +275,7 @@ class ProsthesisWalkEnv(ProsthesisEnv):
     |-------------------------|---------------------|---------------|-------------|
     | `action_mode`           | str                 | `"damping"`   | `"damping"` (β), `"stiffness"` (k), `"both"` |
     | `config`                | str, dict, WalkConfig | `None`      | walk config (below) |
+    | `gait`                  | str                 | `"default"`   | the package gait a None or mapping `config` starts from (below) |
     | `backend`               | str                 | `"lcp"`       | `"lcp"` (in-house, compiled loop) or `"pybullet"` (Backends, below) |
     | `target_speed`          | float or None       | `None`        | m/s; None: the config's `gait.v_target` |
     | `alive_weight`          | float               | `1.0`         | per step |
@@ -307,7 +308,10 @@ class ProsthesisWalkEnv(ProsthesisEnv):
     mapping of :class:`~prosthesis_env.gait.walker.WalkConfig` fields (nested or dotted, e.g.
     ``{"gait": {"v_target": 1.0}}`` or ``{"biped.patient.mass_kg": 90}``, applied on top of the
     default), or a ``WalkConfig``; None: the package's ``configs/gait/default.yaml`` (the tuned
-    gait, :func:`prosthesis_env.resources.default_walk_config_path`).  A top-level ``randomize:`` mapping in it is taken as the
+    gait, :func:`prosthesis_env.resources.default_walk_config_path`).  ``gait`` names the package gait
+    that None and a mapping start from (``prosthesis_env.resources.GAITS``): ``"default"`` (``-v1``)
+    or ``"v0"``, the earlier gait ``ProsthesisWalk-v0`` keeps (Version History); a path or a
+    ``WalkConfig`` is a whole config and ignores it.  A top-level ``randomize:`` mapping in it is taken as the
     ``randomize`` argument (the argument wins).
 
     ``randomize``: ``{key: [low, high]}`` drawn uniformly at each reset; patient keys
@@ -340,7 +344,12 @@ class ProsthesisWalkEnv(ProsthesisEnv):
 
     ## Version History
 
-    * v0: initial version (walking biped on the LCP stepper with its gait controller; MR damper
+    * v1: the re-tuned gait (``configs/gait/default.yaml``; docs/walking.md): the sound ankle
+      released in pre-swing plantarflexes to toe-off, the step times symmetric, a late swing
+      commits to its placement (``gait.place_commit``).  The task, the spaces and the reward are
+      v0's; the walk is not, so v0's results do not carry over.
+    * v0: kept on its gait, frozen (``configs/gait/v0.yaml``, ``gait="v0"``), so that the results
+      measured on it reproduce; ``gymnasium`` warns that it is out of date.  Initial version (walking biped on the LCP stepper with its gait controller; MR damper
       β and/or k with lag and rate limit; rewards for speed, stump deceleration, asymmetry).
       The deceleration term counts only the 0–200 ms prosthetic loading window (it counted every
       sub-step before); ``gait_metrics``' ``peak_stump_decel_g_mean`` is that window's peak.
@@ -357,6 +366,7 @@ class ProsthesisWalkEnv(ProsthesisEnv):
         self,
         action_mode: str = "damping",
         config: Any = None,
+        gait: str = "default",
         backend: str = "lcp",
         target_speed: Optional[float] = None,
         alive_weight: float = 1.0,
@@ -393,7 +403,8 @@ class ProsthesisWalkEnv(ProsthesisEnv):
         self._init_render(render_mode)
         self.action_mode = action_mode
         self.backend = backend
-        self.config, cfg_randomize = _load_config(config)
+        self.gait = gait
+        self.config, cfg_randomize = _load_config(config, gait)
         self.target_speed = None if target_speed is None else finite("target_speed", target_speed)
         self.alive_weight = finite("alive_weight", alive_weight)
         self.speed_weight = nonnegative("speed_weight", speed_weight)

@@ -1,4 +1,4 @@
-"""What ``ProsthesisWalk-v0`` reports of the gait: ``info["gait_metrics"]`` (its keys,
+"""What ``ProsthesisWalk-v1`` reports of the gait: ``info["gait_metrics"]`` (its keys,
 :data:`GAIT_METRIC_KEYS`; the metrics of a walker, NaN as None, copied per info), the stump's
 deceleration window (:func:`stump_window_mask`) and the wrapper that refreshes the metrics on a
 truncated episode's last step (:class:`GaitMetricsAtEpisodeEnd`).

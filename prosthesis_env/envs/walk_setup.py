@@ -1,4 +1,4 @@
-"""The episode setup of ``ProsthesisWalk-v0``: its config (:func:`_load_config`), the
+"""The episode setup of ``ProsthesisWalk``: its config (:func:`_load_config`), the
 domain-randomisation ranges (:func:`_randomize_ranges`, :data:`RANDOMIZE_KEYS`,
 :data:`PATIENT_RANGES`) and the patient and device drawn at each reset (:func:`draw_episode`).
 :mod:`~prosthesis_env.envs.walk_env` re-exports the public names."""
@@ -14,7 +14,7 @@ import numpy as np
 from prosthesis_env.gait.walker import WalkConfig
 from prosthesis_env.model.biped import FRICTION_RANGE, HEIGHT_RANGE_M, MASS_RANGE_KG
 from prosthesis_env.model.config import ConfigError, apply_overrides, check_range, load_yaml
-from prosthesis_env.resources import default_walk_config_path
+from prosthesis_env.resources import gait_config_path
 
 from .checks import finite, value_range
 
@@ -51,14 +51,15 @@ def draw_episode(config: WalkConfig, randomize: Mapping[str, tuple[float, float]
     return cfg, draw
 
 
-def _load_config(config) -> tuple[WalkConfig, Mapping[str, Any]]:
-    """(WalkConfig, randomize mapping from the config or {}) from None, a path, a mapping or a WalkConfig."""
+def _load_config(config, gait: str = "default") -> tuple[WalkConfig, Mapping[str, Any]]:
+    """(WalkConfig, randomize mapping from the config or {}) from None, a path, a mapping or a WalkConfig;
+    None and a mapping start from the package gait ``gait`` (resources.GAITS)."""
     if isinstance(config, WalkConfig):
         return config, {}
     if config is None or isinstance(config, Mapping):
         data = dict(config or {})
         randomize = data.pop("randomize", None) or {}
-        return apply_overrides(WalkConfig.load(default_walk_config_path()), data), randomize
+        return apply_overrides(WalkConfig.load(gait_config_path(gait)), data), randomize
     if isinstance(config, (str, os.PathLike)):
         data = load_yaml(config)
         randomize = data.pop("randomize", None) or {}
