@@ -10,10 +10,10 @@ __version__ = "0.1.0"
 # --- environment registration (entry-point strings: nothing is imported until gymnasium.make) ---
 
 
-#: ``ProsthesisWalk-v0``'s registered kwargs: the task the README reports (the quick start's,
-#: configs/envs/quickstart.yaml; a test keeps the two equal): damping and stiffness, the stump
-#: penalised above 0.5 g over the whole stride, the step asymmetry weighted 40.  The class's own
-#: defaults (``ProsthesisWalkEnv()``) are the milder ones of its docstring's table.
+#: ``ProsthesisWalk-v1``'s registered kwargs (``-v0``'s add ``gait="v0"``): the task the README
+#: reports (the quick start's, configs/envs/quickstart.yaml; a test keeps the two equal): damping
+#: and stiffness, the stump penalised above 0.5 g over the whole stride, the step asymmetry weighted
+#: 40.  The class's own defaults (``ProsthesisWalkEnv()``) are the milder ones of its docstring's table.
 WALK_TASK = {
     "action_mode": "both",
     "deceleration_weight": 20.0,

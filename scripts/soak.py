@@ -1,8 +1,9 @@
 #!/usr/bin/env python
 """Soak every registered env of the package with random actions and count what goes wrong.
 
-Runs ``--steps`` steps in all, split evenly over every registered id (``ProsthesisWalk-v0``,
-``ProsthesisDrop-v0``, ...) × every action mode of its env × three action policies:
+Runs ``--steps`` steps in all, split evenly over the newest version of every registered env
+(``ProsthesisWalk-v1``, ``ProsthesisDrop-v0``, ...; an older version differs only in its gait file) ×
+every action mode of its env × three action policies:
 
 * ``uniform``: ``action_space.sample()`` every step;
 * ``bangbang``: every entry at −1 or +1, switched after a random 1–20 steps;

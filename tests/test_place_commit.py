@@ -28,12 +28,14 @@ def test_committed_placement_keeps_a_late_swing_from_chasing_the_body():
 
 
 def test_commit_leaves_a_swing_that_keeps_its_plan_alone():
-    # the default patient's steady swings end before 1.3 swing times: the walk is the same to the bit
-    from prosthesis_env.resources import default_walk_config_path
-
-    a, *_ = run_walk(10.0, "constant", {"gait.place_commit": 1.3}, config=default_walk_config_path())
-    b, *_ = run_walk(10.0, "constant", {"gait.place_commit": 5.0}, config=default_walk_config_path())
-    assert a["peak_stump_decel_g_mean"] == b["peak_stump_decel_g_mean"] and a["step_length_si"] == b["step_length_si"]
+    # the default patient's swings, from the nominal start on, end before 1.3 swing times: committed
+    # or not (0: never), the walk is the same to the bit; a commit early in the swing is not
+    base, *_ = run_walk(10.0, "constant", {"gait.place_commit": 0.0})
+    same, *_ = run_walk(10.0, "constant")  # the default gait's 1.3
+    early, *_ = run_walk(10.0, "constant", {"gait.place_commit": 0.9})
+    skip = {"sim_s_per_wall_s"}
+    assert {k: v for k, v in same.items() if k not in skip} == {k: v for k, v in base.items() if k not in skip}
+    assert early["peak_stump_decel_g_mean"] != base["peak_stump_decel_g_mean"]
 
 
 @pytest.mark.parametrize("value", [-1.0, 0.5, float("nan")])

@@ -22,7 +22,7 @@ __all__ = ["ProsthesisKneeEnv", "ACTION_MODES", "KNEE_ACTION_MODES", "OBSERVATIO
 
 KNEE_ACTION_MODES = ("knee", "knee_pylon")
 ACTION_MODES = KNEE_ACTION_MODES  # as every env module names them (scripts/soak.py reads it)
-#: ``ProsthesisWalk-v0``'s observation, then the knee damper and the pylon's load cell
+#: ``ProsthesisWalk``'s observation, then the knee damper and the pylon's load cell
 OBSERVATION_NAMES = WALK_OBSERVATION_NAMES + ("knee_damping", "knee_damping_command", "pylon_load_bw")
 
 _KNEE_Q = SIG_Q + IDX["knee_r"]

@@ -16,8 +16,8 @@ One leg *holds the trunk* (``S_STANCE``); a step runs through three phases (docs
   inverse kinematics (the prosthetic thigh's length includes the spring's current length), tracked by
   PD loops with the swing leg's gravity compensated; the swing hip tracks a *world* thigh angle.  The
   swing ankle returns from its toe-off angle to near neutral (``swing_ankle``).  Once the swing
-  has lasted ``place_commit`` × ``swing_time`` (0: never) the placement target is committed: the
-  feedback no longer moves it.
+  has lasted ``place_commit`` × ``swing_time`` (0: never) the placement is committed: the
+  feedback no longer moves its angle.
 * **loading response** (``PH_LOADING``): from the swing foot's heel strike (after
   ``min_swing_fraction`` of ``swing_time``), both feet are on the ground.  The leading leg holds its
   thigh where it landed; its knee and ankle get the stance loops (the knee yields under the load
@@ -296,9 +296,11 @@ def gait_control(p, cs, q, v, pos, ang, mass, com, com_x, com_vx, h, tau, K, B, 
         land = p[I_LAND_PHASE]
         s_sw = cs[S_TSW] / Tsw
         if p[I_PLACE_COMMIT] > 0.0 and s_sw > p[I_PLACE_COMMIT]:
-            # committed: a swing that outlasts its plan keeps its target.  Chasing the body with the
-            # feedback, a late foot waited above an ever further target while the stance leg pushed
-            # on, faster each step — a few perturbed starts in a hundred fell so (docs/walking.md)
+            # committed: a swing that outlasts its plan keeps its placement angle (the feedback is
+            # frozen; with place_com the point still rides with the centre of mass).  Chasing the
+            # body with the feedback, a late foot waited above an ever further target while the
+            # stance leg pushed on, faster each step — a few perturbed starts in a hundred fell so
+            # (docs/walking.md)
             th_place = cs[S_TARGET_X]
         cs[S_TARGET_X] = th_place
         sig = _smooth(s_sw / land)

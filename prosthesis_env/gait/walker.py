@@ -8,6 +8,7 @@ or an agent's.  Signals and gait events are kept for :mod:`prosthesis_env.gait.m
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field, fields
 
 import numpy as np
@@ -148,9 +149,9 @@ class GaitParams:
         for name in ("sound_preswing_ankle_gain", "sound_preswing_pushoff"):
             if not 0.0 <= getattr(self, name) <= 1.0:
                 raise ConfigError(f"{name}: must be in [0, 1], got {getattr(self, name)!r}")
-        if self.place_commit != 0.0 and not self.place_commit > self.land_phase:
-            raise ConfigError(f"place_commit: must be 0 (never) or > land_phase ({self.land_phase!r}): the "
-                              f"target is committed after the foot has reached the ground height, got "
+        if self.place_commit != 0.0 and not (self.land_phase < self.place_commit < math.inf):
+            raise ConfigError(f"place_commit: must be 0 (never) or finite and > land_phase ({self.land_phase!r}): "
+                              f"the target is committed after the foot has reached the ground height, got "
                               f"{self.place_commit!r}")
         if self.heelrise_pushoff < 0.0:
             raise ConfigError(f"heelrise_pushoff: must be >= 0, got {self.heelrise_pushoff!r}")
