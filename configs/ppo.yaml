@@ -50,7 +50,6 @@ ProsthesisWalk-v0: &walk    # walking: long episodes, richer observation (provis
   activation_fn: tanh
   log_std_init: -1.0
 
-# the -v1 ids (the tuned gait) and the semi-active knee: as ProsthesisWalk-v0 (YAML aliases)
+# the -v1 walk (the tuned gait) and the semi-active knee: as ProsthesisWalk-v0 (YAML aliases)
 ProsthesisWalk-v1: *walk
 ProsthesisKnee-v0: *walk
-ProsthesisKnee-v1: *walk

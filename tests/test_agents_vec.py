@@ -24,7 +24,7 @@ from prosthesis_env.envs.walk_env import GaitMetricsAtEpisodeEnd  # noqa: E402
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 WALK = "prosthesis_env:ProsthesisWalk-v1"
-KNEE = "prosthesis_env:ProsthesisKnee-v1"
+KNEE = "prosthesis_env:ProsthesisKnee-v0"
 DROP = "prosthesis_env:ProsthesisDrop-v0"
 KW = {"randomize": {"mass_kg": [55.0, 100.0], "friction": [0.6, 1.0]}}  # inside the ranges that hold
 
@@ -108,7 +108,7 @@ def test_infos_of_envs_reads_the_masks():
 
 def test_which_envs_are_batched():
     assert has_batched_env("ProsthesisWalk-v1")
-    assert has_batched_env("ProsthesisKnee-v1")
+    assert has_batched_env("ProsthesisKnee-v0")
     assert has_batched_env("ProsthesisDrop-v0")
 
 

@@ -227,7 +227,7 @@ def test_zoo_file_has_the_keys_the_zoo_reads():
     result = yaml.safe_load((ROOT / "configs" / "envs" / "quickstart.yaml").read_text(encoding="utf-8"))
     assert data["ProsthesisWalk-v1"]["env_kwargs"] == result["env_kwargs"]
     knee = yaml.safe_load((ROOT / "configs" / "envs" / "knee.yaml").read_text(encoding="utf-8"))
-    assert data["ProsthesisKnee-v1"]["env_kwargs"] == knee["env_kwargs"]
+    assert data["ProsthesisKnee-v0"]["env_kwargs"] == knee["env_kwargs"]
 
 
 @pytest.mark.slow

@@ -120,5 +120,5 @@ def test_wheel_installed_outside_the_checkout_walks_and_makes_every_env(tmp_path
         "print(' '.join(ids))\n"
     )
     made = _run([str(py), "-c", code], cwd=work, env=env)
-    ids = {"ProsthesisDrop-v0", "ProsthesisWalk-v0", "ProsthesisWalk-v1", "ProsthesisKnee-v1"}
+    ids = {"ProsthesisDrop-v0", "ProsthesisWalk-v0", "ProsthesisWalk-v1", "ProsthesisKnee-v0"}
     assert ids <= set(made.stdout.split())

@@ -1,4 +1,4 @@
-"""ProsthesisKnee-v1: the semi-active knee as the agent's device (envs/knee_env.py)."""
+"""ProsthesisKnee-v0: the semi-active knee as the agent's device (envs/knee_env.py)."""
 
 import pickle
 import warnings
@@ -10,7 +10,7 @@ import pytest
 import prosthesis_env  # noqa: F401
 from prosthesis_env.envs.knee_env import OBSERVATION_NAMES, ProsthesisKneeEnv
 
-ENV_ID = "prosthesis_env:ProsthesisKnee-v1"
+ENV_ID = "prosthesis_env:ProsthesisKnee-v0"
 
 
 def _policy_returns(env, name, episodes, steps):

@@ -23,7 +23,7 @@ def test_short_soak_finds_nothing(soak):
     res = soak.soak(1500, seed=0)
     t = res["total"]
     combos = {(r["env_id"], r["action_mode"], r["policy"]) for r in res["runs"]}
-    assert {"ProsthesisWalk-v1", "ProsthesisDrop-v0", "ProsthesisKnee-v1"} == {c[0] for c in combos}
+    assert {"ProsthesisWalk-v1", "ProsthesisDrop-v0", "ProsthesisKnee-v0"} == {c[0] for c in combos}
     assert {("ProsthesisWalk-v1", m) for m in ("damping", "stiffness", "both")} <= {c[:2] for c in combos}
     assert t["steps"] >= 1400 and t["episodes"] > 0
     assert t["nonfinite_obs"] == t["nonfinite_reward"] == t["obs_outside_space"] == 0

@@ -425,7 +425,7 @@ def test_bad_backend_refused():
 
 def test_knee_env_refuses_pybullet():
     with pytest.raises(NotImplementedError, match="ProsthesisKnee: .*pybullet.*lcp"):
-        gym.make("prosthesis_env:ProsthesisKnee-v1", backend="pybullet")
+        gym.make("prosthesis_env:ProsthesisKnee-v0", backend="pybullet")
 
 
 def test_batched_vector_env_refuses_pybullet(cfg):

@@ -274,7 +274,7 @@ def test_observe_symmetry_appends_the_terms_sis():
     with pytest.raises(ValueError, match="observe_symmetry"):
         ProsthesisWalkEnv(observe_symmetry="yes")
     with pytest.raises(ValueError, match="observe_symmetry"):
-        gym.make("prosthesis_env:ProsthesisKnee-v1", observe_symmetry=True)
+        gym.make("prosthesis_env:ProsthesisKnee-v0", observe_symmetry=True)
 
 
 def test_same_seed_same_trajectory_side_by_side(env):
@@ -494,7 +494,7 @@ def test_randomize_over_the_whole_ranges_that_hold_resets():
 
 
 @pytest.mark.parametrize("env_id,gait", [("ProsthesisWalk-v1", "default"), ("ProsthesisWalk-v0", "v0"),
-                                         ("ProsthesisKnee-v1", "default"), ("ProsthesisKnee-v0", "v0")])
+                                         ("ProsthesisKnee-v0", "v0")])
 def test_each_version_walks_its_own_gait(env_id, gait):
     """v0 keeps the gait its results were measured on (configs/gait/v0.yaml); v1 walks the tuned one;
     a mapping config goes over the version's gait; the batched vector env carries its id's spec."""
@@ -520,3 +520,20 @@ def test_the_two_gaits_differ_and_an_unknown_gait_is_refused():
     assert load_yaml(gait_config_path("v0"))["gait"] != load_yaml(gait_config_path("default"))["gait"]
     with pytest.raises(ValueError, match="gait"):
         gym.make("ProsthesisWalk-v1", gait="v2")
+
+
+def test_knee_env_stays_on_the_v0_gait_unless_told():
+    """ProsthesisKnee-v0 walks the v0 gait (its class default: the re-tuned gait is not validated on
+    the semi-active knee, knee_env's Version History); gait="default" walks the new one."""
+    import dataclasses
+
+    from prosthesis_env.envs.knee_env import ProsthesisKneeEnv
+    from prosthesis_env.model.config import load_yaml
+    from prosthesis_env.resources import gait_config_path
+
+    for gait, env in (("v0", ProsthesisKneeEnv()), ("default", ProsthesisKneeEnv(gait="default"))):
+        want = load_yaml(gait_config_path(gait))["gait"]
+        got = dataclasses.asdict(env.config.gait)
+        assert {k: got[k] for k in want} == want and env.config.biped.prosthesis.kind == "semi_active"
+        env.close()
+

@@ -1,4 +1,4 @@
-"""The batched ``ProsthesisWalk-v1`` and ``ProsthesisKnee-v1`` (envs/walk_vector.py, docs/vector.md):
+"""The batched ``ProsthesisWalk-v1`` and ``ProsthesisKnee-v0`` (envs/walk_vector.py, docs/vector.md):
 the same episodes as ``SyncVectorEnv`` over ``gymnasium.make`` envs, step for step."""
 
 import gymnasium as gym
@@ -12,7 +12,7 @@ from prosthesis_env.envs.walk_env import GaitMetricsAtEpisodeEnd
 from prosthesis_env.envs.walk_vector import ProsthesisKneeVectorEnv, ProsthesisWalkVectorEnv
 
 ENV_ID = "prosthesis_env:ProsthesisWalk-v1"
-KNEE_ID = "prosthesis_env:ProsthesisKnee-v1"
+KNEE_ID = "prosthesis_env:ProsthesisKnee-v0"
 # patients across the ranges that hold (docs/walking.md), started far off the gait cycle (a large
 # reset_angle_noise): some fall (terminations); short episodes: truncations too
 RANDOMIZE = {"mass_kg": [55.0, 100.0], "height_m": [1.70, 1.90], "friction": [0.6, 1.0],

@@ -69,6 +69,5 @@ ProsthesisKnee-v0: &zoo_knee
   gamma: 0.99
   policy_kwargs: "dict(log_std_init=-0.5, ortho_init=True, activation_fn=nn.Tanh, net_arch=[128, 128])"
 
-# the -v1 ids (the tuned gait; prosthesis_env/__init__.py): the same settings
+# the -v1 walk (the tuned gait; prosthesis_env/__init__.py): the same settings
 ProsthesisWalk-v1: *zoo_walk
-ProsthesisKnee-v1: *zoo_knee

@@ -13,7 +13,7 @@ Scenarios (each: best of ``repeats`` timed runs after a warm-up, on one core):
   included) under the design damping: simulated seconds per wall second, and ``ratio`` to MuJoCo's
   ``Walker2d-v5`` measured in the same call.
 
-* ``knee_env_fsm``: ``ProsthesisKnee-v1`` with the finite-state knee choosing each action (its
+* ``knee_env_fsm``: ``ProsthesisKnee-v0`` with the finite-state knee choosing each action (its
   Python controller included), and its ``ratio`` to ``Walker2d-v5`` measured in the same call.
 
 * ``walk_vector_env``: ``ProsthesisWalk-v1`` for N patients (N = 16 and 64 by default), random
@@ -23,7 +23,7 @@ Scenarios (each: best of ``repeats`` timed runs after a warm-up, on one core):
   SB3's ``SubprocVecEnv`` and ``DummyVecEnv`` of the same N ``gymnasium.make`` envs on the same
   cores; ``vector_vs_subproc_ratio`` = the SB3 adapter's steps/s / SubprocVecEnv's (what
   ``prosthesis train`` sees; docs/vector.md).  Not one core: all the machine's.
-* ``knee_vector_env``: the same for ``ProsthesisKnee-v1`` (its batched env, random knee damping:
+* ``knee_vector_env``: the same for ``ProsthesisKnee-v0`` (its batched env, random knee damping:
   the patient falls within ~1 s, so resets take a larger share of the time).
 * ``drop_vector_env``: the same for ``ProsthesisDrop-v0`` (its batched env, random damping:
   episodes of at most 100 steps, some over-compressed sooner, each reset builds a new drop model).
@@ -179,14 +179,14 @@ def _walker2d_ratio(out: dict, seconds: float, repeats: int) -> dict:
 
 
 def bench_knee_env(seconds: float = 10.0, repeats: int = 3, compare: bool = True) -> dict:
-    """Simulated seconds per wall second of ``ProsthesisKnee-v1`` (through ``gymnasium.make``) with
+    """Simulated seconds per wall second of ``ProsthesisKnee-v0`` (through ``gymnasium.make``) with
     the finite-state knee choosing every action (a constant damping would fall and reset); with
     ``compare``, ``ratio`` to Walker2d-v5 measured in the same call."""
     import gymnasium as gym
 
     import prosthesis_env  # noqa: F401  (registers the ids)
 
-    env = gym.make("prosthesis_env:ProsthesisKnee-v1")
+    env = gym.make("prosthesis_env:ProsthesisKnee-v0")
     try:
         out = _bench_env(env, None, seconds, env.unwrapped.control_period_s, repeats,
                          policy=env.unwrapped.classical_policy("fsm"))
@@ -347,11 +347,11 @@ SCENARIOS = {
     # ProsthesisWalk-v1 stepped through gymnasium.make with a constant action; it also measures
     # Walker2d-v5 in the same call when mujoco is installed and reports "ratio" = walk / Walker2d
     "walk_env_constant": bench_walk_env,
-    # ProsthesisKnee-v1 under the finite-state knee, and its "ratio" to Walker2d-v5
+    # ProsthesisKnee-v0 under the finite-state knee, and its "ratio" to Walker2d-v5
     "knee_env_fsm": bench_knee_env,
     # N patients: the batched vector env beside SB3's SubprocVecEnv / DummyVecEnv ("vector_vs_subproc_ratio")
     "walk_vector_env": bench_vector_env,
-    "knee_vector_env": functools.partial(bench_vector_env, env="ProsthesisKnee-v1"),
+    "knee_vector_env": functools.partial(bench_vector_env, env="ProsthesisKnee-v0"),
     "drop_vector_env": functools.partial(bench_vector_env, env="ProsthesisDrop-v0"),
 }
 _VECTOR_SCENARIOS = ("walk_vector_env", "knee_vector_env", "drop_vector_env")

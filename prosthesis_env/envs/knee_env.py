@@ -1,4 +1,4 @@
-"""``ProsthesisKnee-v1``: set the MR-damper knee of a semi-active above-knee prosthesis while the
+"""``ProsthesisKnee-v0``: set the MR-damper knee of a semi-active above-knee prosthesis while the
 patient walks (docs/physics.md, "The semi-active prosthesis")."""
 
 from __future__ import annotations
@@ -95,7 +95,7 @@ class ProsthesisKneeEnv(ProsthesisWalkEnv):
     damping — resist flexion in stance (or the knee buckles), let it flex in swing, damp the
     extension before the heel strike — and, in ``"knee_pylon"`` mode, the pylon damper's β too.
     The classical reference is the finite-state knee (:class:`~prosthesis_env.controllers.knee.FiniteStateKnee`,
-    ``prosthesis evaluate --env ProsthesisKnee-v1 --controller fsm``).
+    ``prosthesis evaluate --env ProsthesisKnee-v0 --controller fsm``).
 
     ## Action Space
 
@@ -135,8 +135,9 @@ class ProsthesisKneeEnv(ProsthesisWalkEnv):
 
     ## Arguments
 
-    ``ProsthesisWalk-v1``'s (``config``, the reward weights, ``randomize``, ``render_mode`` …; a
-    ``config`` is always run with ``prosthesis.kind: semi_active``), plus ``action_mode`` (``"knee"``,
+    ``ProsthesisWalk``'s (``config``, the reward weights, ``randomize``, ``render_mode`` …; a
+    ``config`` is always run with ``prosthesis.kind: semi_active``; ``gait`` defaults to ``"v0"``,
+    Version History), plus ``action_mode`` (``"knee"``,
     ``"knee_pylon"``), ``knee_stability_weight`` (1.0), ``buckling_angle`` (0.35 rad: 20°, past the
     10–20° of a stance-flexion knee's yield), ``extension_impact_speed`` (2.0 rad/s) and
     ``initial_knee_damping`` (1.5 N·m·s/rad: the prosthetic leg starts in swing).  ``backend``:
@@ -145,7 +146,7 @@ class ProsthesisKneeEnv(ProsthesisWalkEnv):
 
     ## Vector env
 
-    ``gymnasium.make_vec("prosthesis_env:ProsthesisKnee-v1", num_envs=N,
+    ``gymnasium.make_vec("prosthesis_env:ProsthesisKnee-v0", num_envs=N,
     vectorization_mode="vector_entry_point")`` is batched, as ``ProsthesisWalk-v1``'s is:
     :class:`~prosthesis_env.envs.walk_vector.ProsthesisKneeVectorEnv` steps the N semi-active
     walkers in one compiled call, each row's knee damper in its device state, and takes this env's
@@ -155,9 +156,12 @@ class ProsthesisKneeEnv(ProsthesisWalkEnv):
 
     ## Version History
 
-    * v1: the walking envs' re-tuned gait (``ProsthesisWalk-v1``).
-    * v0: kept on its gait, frozen (``gait="v0"``), so that the results measured on it reproduce.
-      Initial version.  The batched vector env (it was a ``SyncVectorEnv`` fallback);
+    * v0: on the walking envs' v0 gait (``gait="v0"``, this class's default, frozen in
+      ``configs/gait/v0.yaml``).  The re-tuned default gait of ``ProsthesisWalk-v1`` (``gait="default"``)
+      is not this env's yet: under the fsm knee it walks the default patient (step lengths
+      symmetric) but falls in 6 of the 29 robustness scenarios (docs/walking.md, "The semi-active
+      prosthesis"), where the v0 gait falls in one.  Initial version.  The batched vector env (it
+      was a ``SyncVectorEnv`` fallback);
       ``reward_knee`` is compiled, its sums taken in order (a few ulps from numpy's pairwise sums before).
     """
 
@@ -165,9 +169,9 @@ class ProsthesisKneeEnv(ProsthesisWalkEnv):
     ACTION_MODES = KNEE_ACTION_MODES
     TWO_ACTION_MODES = ("knee_pylon",)
 
-    def __init__(self, action_mode: str = "knee", config: Any = None, knee_stability_weight: float = 1.0,
-                 buckling_angle: float = 0.35, extension_impact_speed: float = 2.0,
-                 initial_knee_damping: float = 1.5, **kwargs):
+    def __init__(self, action_mode: str = "knee", config: Any = None, gait: str = "v0",
+                 knee_stability_weight: float = 1.0, buckling_angle: float = 0.35,
+                 extension_impact_speed: float = 2.0, initial_knee_damping: float = 1.5, **kwargs):
         backend = kwargs.get("backend", "lcp")
         if backend == "pybullet":
             raise NotImplementedError(
@@ -177,7 +181,7 @@ class ProsthesisKneeEnv(ProsthesisWalkEnv):
         if kwargs.get("observe_symmetry"):
             raise ValueError("observe_symmetry: ProsthesisWalk's option (its observation entries 29-30); "
                              "ProsthesisKnee's 29-31 are the knee's")
-        super().__init__(action_mode=action_mode, config=config, **kwargs)
+        super().__init__(action_mode=action_mode, config=config, gait=gait, **kwargs)
         self.config = apply_overrides(self.config, {"biped.prosthesis.kind": "semi_active"})
         self.knee_stability_weight = nonnegative("knee_stability_weight", knee_stability_weight)
         self.buckling_angle = positive("buckling_angle", buckling_angle)

@@ -1,9 +1,9 @@
-"""``ProsthesisWalk-v1`` and ``ProsthesisKnee-v1`` for N patients at once: native
+"""``ProsthesisWalk-v1`` (and ``-v0``) and ``ProsthesisKnee-v0`` for N patients at once: native
 :class:`gymnasium.vector.VectorEnv` s.
 
 ``gymnasium.make_vec("prosthesis_env:ProsthesisWalk-v1", num_envs=N,
 vectorization_mode="vector_entry_point")`` builds :class:`ProsthesisWalkVectorEnv`
-(``ProsthesisKnee-v1``: :class:`ProsthesisKneeVectorEnv`, the same machinery over the knee env).  It
+(``ProsthesisKnee-v0``: :class:`ProsthesisKneeVectorEnv`, the same machinery over the knee env).  It
 holds N single envs (its ``env_class``: their resets, randomisation, seeds, heel strikes and gait
 metrics are theirs) and steps their walkers in one compiled call
 (:class:`~prosthesis_env.gait.walk_batch.WalkerBatch`); the observation and reward arithmetic is
@@ -69,13 +69,15 @@ class ProsthesisWalkVectorEnv(BatchedVectorEnv):
     #: the single env each row is, and its registered ids by gait (the spec, the time limit)
     env_class: type = ProsthesisWalkEnv
     env_ids = {"default": "ProsthesisWalk-v1", "v0": "ProsthesisWalk-v0"}
+    #: the single env's own default gait (its ``gait`` argument's default)
+    gait = "default"
 
     def __init__(self, num_envs: int = 1, max_episode_steps: Optional[int] = None,
                  autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP, parallel: Optional[bool] = None,
                  render_mode: Optional[str] = None, **env_kwargs: Any):
         # the id whose spec the rows carry: the one registered with this gait
         # (an unknown gait is refused by the single env, naming it)
-        self.env_id = self.env_ids.get(env_kwargs.get("gait", "default"), self.env_ids["default"])
+        self.env_id = self.env_ids.get(env_kwargs.get("gait", self.gait), self.env_ids[self.gait])
         backend = env_kwargs.get("backend", "lcp")
         if backend != "lcp":
             raise ValueError(
@@ -255,7 +257,7 @@ class ProsthesisWalkVectorEnv(BatchedVectorEnv):
 
 
 class ProsthesisKneeVectorEnv(ProsthesisWalkVectorEnv):
-    """``ProsthesisKnee-v1`` for N patients: :class:`ProsthesisWalkVectorEnv`'s machinery over N
+    """``ProsthesisKnee-v0`` for N patients: :class:`ProsthesisWalkVectorEnv`'s machinery over N
     :class:`~prosthesis_env.envs.knee_env.ProsthesisKneeEnv` (its arguments; the semi-active
     walkers in the same compiled call, the knee damper in each row's device state).  The knee's
     damping command, its 3 observation entries, ``reward_knee`` and its infos are the knee env's
@@ -263,7 +265,8 @@ class ProsthesisKneeVectorEnv(ProsthesisWalkVectorEnv):
     ``backend="lcp"``, as the knee env itself."""
 
     env_class = ProsthesisKneeEnv
-    env_ids = {"default": "ProsthesisKnee-v1", "v0": "ProsthesisKnee-v0"}
+    env_ids = {"v0": "ProsthesisKnee-v0"}  # the knee env stays on the v0 gait (knee_env's Version History)
+    gait = "v0"
 
 
 class _RowInfos:

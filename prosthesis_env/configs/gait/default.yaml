@@ -1,5 +1,5 @@
-# The default gait (prosthesis walk, ProsthesisWalk-v1 / ProsthesisKnee-v1; the frozen earlier gait of the
-# -v0 ids is v0.yaml).  GaitParams of prosthesis_env/gait/walker.py, found by scripts/tune_gait.py from v0.yaml
+# The default gait (prosthesis walk, ProsthesisWalk-v1; the frozen earlier gait of ProsthesisWalk-v0 and
+# ProsthesisKnee-v0 is v0.yaml).  GaitParams of prosthesis_env/gait/walker.py, found by scripts/tune_gait.py from v0.yaml
 # in steps (docs/walking.md, "How the default gait was found"): the sound ankle released in pre-swing
 # (sound_preswing_*) and the whole gait re-tuned on the default patient's 20-s and 60-s walks, the gait-cycle
 # figures and the tests' bars, other patients, start speeds, the pylon's fsm controller, the semi-active knee
