@@ -426,15 +426,18 @@ def test_sweep_on_local_ray(tmp_path):
 
 
 @pytest.mark.slow
-def test_the_kept_headline_policy_reproduces_its_evaluation():
-    """docs/results/headline (the README's headline, seed 4 of the 5-seed sweep): its first
-    episodes on both eval sets, re-run, give the kept per-episode numbers; the sweep's summary
-    says 5/5 trials and no falls."""
+@pytest.mark.parametrize("kept,env_id", [("headline", "ProsthesisWalk-v0"), ("headline_v1", "ProsthesisWalk-v1")])
+def test_the_kept_headline_policy_reproduces_its_evaluation(kept, env_id):
+    """docs/results/headline (the README's headline on -v0, seed 4 of the 5-seed sweep) and
+    headline_v1 (the same sweep on -v1, seed 3, its median): its first episodes on both eval sets,
+    re-run, give the kept per-episode numbers; the sweep's summary says 5/5 trials and an IQM fall
+    rate of 0."""
     from prosthesis_agents import config as cfgmod
     from prosthesis_agents.evaluate import load_policy, run_episode
     from prosthesis_agents.sweep import eval_env_kwargs, load_eval_sets
 
-    kept = ROOT / "docs" / "results" / "headline"
+    kept = ROOT / "docs" / "results" / kept
+    assert json.loads((kept / "sweep_summary.json").read_text())["request"]["env_id"] == env_id
     summary = json.loads((kept / "sweep_summary.json").read_text())
     (conf,) = summary["configurations"]
     assert conf["finished"] == 5 and conf["failed"] == 0
