@@ -21,7 +21,6 @@ from prosthesis_env.gait.walk_kernel import SIG
 from prosthesis_env.gait.walker import WalkConfig, Walker
 from prosthesis_env.gait.walker_pybullet import check_walking_backend, make_walker
 from prosthesis_env.physics.backend import PhysicsError, available_backends
-from prosthesis_env.resources import gait_config_path
 
 from .base import ProsthesisEnv
 from .checks import count, finite, nonnegative, numpy_info, positive, value_range
@@ -404,7 +403,6 @@ class ProsthesisWalkEnv(ProsthesisEnv):
         self._init_render(render_mode)
         self.action_mode = action_mode
         self.backend = backend
-        gait_config_path(gait)  # an unknown gait is refused whatever the config (a path ignores it)
         self.gait = gait
         self.config, cfg_randomize = _load_config(config, gait)
         self.target_speed = None if target_speed is None else finite("target_speed", target_speed)

@@ -53,13 +53,15 @@ def draw_episode(config: WalkConfig, randomize: Mapping[str, tuple[float, float]
 
 def _load_config(config, gait: str = "default") -> tuple[WalkConfig, Mapping[str, Any]]:
     """(WalkConfig, randomize mapping from the config or {}) from None, a path, a mapping or a WalkConfig;
-    None and a mapping start from the package gait ``gait`` (resources.GAITS)."""
+    None and a mapping start from the package gait ``gait`` (resources.GAITS; an unknown one is refused
+    whatever the config, though a path or a WalkConfig does not use it)."""
+    gait_path = gait_config_path(gait)
     if isinstance(config, WalkConfig):
         return config, {}
     if config is None or isinstance(config, Mapping):
         data = dict(config or {})
         randomize = data.pop("randomize", None) or {}
-        return apply_overrides(WalkConfig.load(gait_config_path(gait)), data), randomize
+        return apply_overrides(WalkConfig.load(gait_path), data), randomize
     if isinstance(config, (str, os.PathLike)):
         data = load_yaml(config)
         randomize = data.pop("randomize", None) or {}

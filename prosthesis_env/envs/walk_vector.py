@@ -18,6 +18,7 @@ is built: docs/vector.md.
 
 from __future__ import annotations
 
+import inspect
 from typing import Any, Optional
 
 import numpy as np
@@ -69,15 +70,14 @@ class ProsthesisWalkVectorEnv(BatchedVectorEnv):
     #: the single env each row is, and its registered ids by gait (the spec, the time limit)
     env_class: type = ProsthesisWalkEnv
     env_ids = {"default": "ProsthesisWalk-v1", "v0": "ProsthesisWalk-v0"}
-    #: the single env's own default gait (its ``gait`` argument's default)
-    gait = "default"
 
     def __init__(self, num_envs: int = 1, max_episode_steps: Optional[int] = None,
                  autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP, parallel: Optional[bool] = None,
                  render_mode: Optional[str] = None, **env_kwargs: Any):
         # the id whose spec the rows carry: the one registered with this gait
         # (an unknown gait is refused by the single env, naming it)
-        self.env_id = self.env_ids.get(env_kwargs.get("gait", self.gait), self.env_ids[self.gait])
+        own = inspect.signature(self.env_class).parameters["gait"].default  # the single env's default gait
+        self.env_id = self.env_ids.get(env_kwargs.get("gait", own), self.env_ids[own])
         backend = env_kwargs.get("backend", "lcp")
         if backend != "lcp":
             raise ValueError(
@@ -266,7 +266,6 @@ class ProsthesisKneeVectorEnv(ProsthesisWalkVectorEnv):
 
     env_class = ProsthesisKneeEnv
     env_ids = {"v0": "ProsthesisKnee-v0"}  # the knee env stays on the v0 gait (knee_env's Version History)
-    gait = "v0"
 
 
 class _RowInfos:
