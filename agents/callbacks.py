@@ -30,7 +30,7 @@ from typing import Any, Optional
 
 from stable_baselines3.common.callbacks import BaseCallback
 
-from .config import RunConfig, RunPaths, atomic_save, atomic_write_json, atomic_write_text
+from .config import RunConfig, RunPaths, atomic_save, atomic_write_json, atomic_write_text, seed_at
 from .episodes import run_episodes, summarize
 from .policies import ObsNormalizer, SB3Policy
 
@@ -196,7 +196,7 @@ class RunCallback(BaseCallback):
         policy = SB3Policy(self.model, ObsNormalizer.from_vecnormalize(vn))
         t = time.time()
         results = run_episodes(self._eval_env, policy, self.cfg.eval_episodes,
-                               seed=self.cfg.seed + EVAL_SEED_OFFSET, deterministic=True)
+                               seed=seed_at(self.cfg.seed, EVAL_SEED_OFFSET), deterministic=True)
         s = summarize(results)
         row = {
             "timesteps": step,

@@ -35,7 +35,7 @@ import textwrap
 from typing import Any
 
 from prosthesis_env import strict_json
-from prosthesis_env.model.config import ConfigError, parse_assignments
+from prosthesis_env.model.config import ConfigError
 
 from . import config as cfgmod
 from .baselines import BASELINE_NAMES, make_baseline
@@ -150,8 +150,9 @@ def run(args: argparse.Namespace) -> int:
         raise ConfigError("evaluate: give a run folder / model .zip and/or --controller NAME")
     if args.episodes < 1:
         raise ConfigError(f"--episodes: must be >= 1, got {args.episodes}")
-    if args.seed < 0:
-        raise ConfigError(f"--seed: must be >= 0, got {args.seed}")
+    if not 0 <= args.seed < cfgmod.SEED_LIMIT - args.episodes:
+        raise ConfigError(f"--seed: must be in [0, 2**32 - --episodes) (episode i resets with seed + i, numpy's "
+                          f"seeds), got {args.seed}")
     import prosthesis_env  # noqa: F401  (registers the env ids)
 
     loaded = [load_policy(t, args.load, normalize=args.normalize) for t in args.runs]
@@ -169,7 +170,7 @@ def run(args: argparse.Namespace) -> int:
               file=sys.stderr)
     if kw_sets:
         env_kwargs = json.loads(kw_sets[0])
-    overrides = cfgmod.yaml_numbers(parse_assignments(args.env_overrides))
+    overrides = cfgmod.yaml_numbers(cfgmod.parse_overrides(args.env_overrides))
     if overrides:
         env_kwargs = cfgmod.deep_merge(env_kwargs, cfgmod.nest_dotted(overrides))
     cfgmod.validate_env(env_id, env_kwargs)

@@ -17,8 +17,9 @@ from typing import Any, Optional
 import numpy as np
 
 from prosthesis_env.errors import UsageError
-from prosthesis_env.model.config import ConfigError, load_yaml
+from prosthesis_env.model.config import ConfigError
 
+from .run_config import load_yaml
 from .run_files import RunPaths
 
 

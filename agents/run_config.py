@@ -24,17 +24,21 @@ import json
 import os
 import pathlib
 import re
+import stat as statmod
 import typing
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any, Optional
 
+import yaml
+
 from prosthesis_env.model.config import (
     ConfigError,
     apply_mapping,
-    load_yaml,
+    parse_assignments,
     to_dict,
 )
+from prosthesis_env.model.config import load_yaml as _load_yaml
 
 #: ``configs/`` of this checkout (used when a run config does not name its hyperparameter file).
 REPO_CONFIGS = pathlib.Path(__file__).resolve().parents[1] / "configs"
@@ -48,6 +52,17 @@ _DEVICE = re.compile(r"^(auto|cpu|mps|cuda(:\d+)?)$")
 #: ``vec_env`` choices (agents/vec.py; docs/vector.md)
 VEC_ENVS = ("subproc", "dummy", "batched", "auto")
 
+#: Seeds are numpy's (``np.random.seed``): integers in [0, 2**32).  A seed plus an offset (a resumed
+#: run's start step, the evaluation episodes') is taken modulo 2**32 (:func:`seed_at`).
+SEED_LIMIT = 2**32
+#: The most training envs of a run (``n_envs``; a subprocess each with ``vec_env: subproc``).
+MAX_N_ENVS = 1024
+#: The most env steps of one rollout (``ppo.n_steps * n_envs``: the rollout buffer holds them all).
+MAX_ROLLOUT = 2**22
+#: The policy and value MLPs: at most this many hidden layers, each of at most MAX_LAYER_SIZE units.
+MAX_LAYERS = 16
+MAX_LAYER_SIZE = 8192
+
 
 def _doc(default: Any = dataclasses.MISSING, help: str = "", **kw):
     """A dataclass field with a help string (what ``--help`` and the YAML comments say)."""
@@ -58,7 +73,18 @@ def _doc(default: Any = dataclasses.MISSING, help: str = "", **kw):
 
 def _check(cond: bool, name: str, message: str, value: Any) -> None:
     if not cond:
-        raise ConfigError(f"{name}: {message}, got {value!r}")
+        raise ConfigError(f"{name}: {message}, got {_short(value)}")
+
+
+def _short(value: Any, limit: int = 80) -> str:
+    """``repr(value)``, cut to ``limit`` characters (a message stays one readable line)."""
+    text = repr(value)
+    return text if len(text) <= limit else f"{text[:limit]}... ({len(text)} characters)"
+
+
+def seed_at(seed: int, offset: int) -> int:
+    """``seed + offset`` as a valid seed: modulo 2**32 (a resumed run seeds ``seed + start``)."""
+    return (int(seed) + int(offset)) % SEED_LIMIT
 
 
 @dataclass(frozen=True)
@@ -102,8 +128,10 @@ class PPOConfig:
         _check(self.target_kl is None or self.target_kl > 0, "target_kl", "must be > 0 or null", self.target_kl)
         _check(self.sde_sample_freq >= -1 and self.sde_sample_freq != 0, "sde_sample_freq",
                "must be -1 or >= 1", self.sde_sample_freq)
-        _check(len(self.net_arch) >= 1 and all(int(n) >= 1 for n in self.net_arch), "net_arch",
-               "must be a non-empty list of layer sizes >= 1", list(self.net_arch))
+        _check(1 <= len(self.net_arch) <= MAX_LAYERS, "net_arch",
+               f"must be a list of 1 to {MAX_LAYERS} layer sizes", list(self.net_arch))
+        _check(all(1 <= int(n) <= MAX_LAYER_SIZE for n in self.net_arch), "net_arch",
+               f"layer sizes must be in [1, {MAX_LAYER_SIZE}]", list(self.net_arch))
         _check(self.activation_fn in ACTIVATIONS, "activation_fn", f"choose one of {ACTIVATIONS}", self.activation_fn)
 
 
@@ -156,9 +184,10 @@ class RunConfig:
     def __post_init__(self):
         _check(isinstance(self.env_id, str) and self.env_id != "", "env_id", "must be a non-empty string", self.env_id)
         _check(isinstance(self.env_kwargs, Mapping), "env_kwargs", "expected a mapping", self.env_kwargs)
-        _check(self.n_envs >= 1, "n_envs", "must be >= 1", self.n_envs)
+        _check(1 <= self.n_envs <= MAX_N_ENVS, "n_envs", f"must be in [1, {MAX_N_ENVS}]", self.n_envs)
         _check(self.total_timesteps >= 1, "total_timesteps", "must be >= 1", self.total_timesteps)
         _check(self.seed >= 0, "seed", "must be >= 0", self.seed)
+        _check(self.seed < SEED_LIMIT, "seed", "must be < 2**32 = 4294967296 (numpy's seeds)", self.seed)
         _check(self.eval_freq >= 0, "eval_freq", "must be >= 0", self.eval_freq)
         _check(self.eval_episodes >= 1, "eval_episodes", "must be >= 1", self.eval_episodes)
         _check(self.checkpoint_freq >= 0, "checkpoint_freq", "must be >= 0", self.checkpoint_freq)
@@ -170,6 +199,9 @@ class RunConfig:
         _check(isinstance(self.device, str) and bool(_DEVICE.match(self.device)), "device",
                "choose auto, cpu, cuda, cuda:N or mps", self.device)
         rollout = self.ppo.n_steps * self.n_envs
+        if rollout > MAX_ROLLOUT:
+            raise ConfigError(f"n_envs: ppo.n_steps * n_envs (one rollout, held in memory) must be <= {MAX_ROLLOUT}, "
+                              f"got {self.ppo.n_steps} * {self.n_envs} = {rollout}")
         _check(self.ppo.batch_size <= rollout, "ppo.batch_size",
                f"must be <= ppo.n_steps * n_envs = {rollout}", self.ppo.batch_size)
 
@@ -215,6 +247,101 @@ def field_help(cls=RunConfig, prefix: str = "") -> list[tuple[str, str, str]]:
 
 
 # ---- loading -------------------------------------------------------------------------------------
+
+#: A YAML file or ``--set`` value read here: at most this many bytes, this nesting depth, and this
+#: many nodes once its aliases are expanded.  Aliases themselves are allowed (``configs/ppo.yaml``
+#: shares a block with one); an alias bomb is refused while it is parsed, before anything expands it.
+MAX_YAML_BYTES = 1_000_000
+MAX_YAML_DEPTH = 64
+MAX_YAML_NODES = 100_000
+
+
+def check_yaml_text(text: str, where: str) -> None:
+    """Refuse (ConfigError naming ``where``) YAML deeper than :data:`MAX_YAML_DEPTH` or with more than
+    :data:`MAX_YAML_NODES` nodes once its aliases are expanded, reading only its events (no node is
+    built, nothing expands, no recursion).  Malformed YAML is left to the loader, which says where."""
+    try:
+        _check_events(text, where, getattr(yaml, "CSafeLoader", yaml.SafeLoader))
+    except yaml.YAMLError:  # libyaml stops at its own limits (1000 levels): ask the Python parser
+        try:
+            _check_events(text, where, yaml.SafeLoader)
+        except yaml.YAMLError:
+            return  # malformed: the loader reports it, with its line and column
+
+
+def _check_events(text: str, where: str, loader) -> None:
+    anchors: dict[str, int] = {}
+    sizes: list[int] = []  # expanded nodes so far of each open container
+    opened: list[Optional[str]] = []  # its anchor
+    total = 0
+    for event in yaml.parse(text, Loader=loader):
+        if isinstance(event, yaml.CollectionStartEvent):
+            if len(sizes) >= MAX_YAML_DEPTH:
+                raise ConfigError(f"{where}: nested deeper than {MAX_YAML_DEPTH} levels (line "
+                                  f"{event.start_mark.line + 1}); a config is a few levels deep")
+            sizes.append(1)
+            opened.append(event.anchor)
+            n = 0
+        elif isinstance(event, yaml.CollectionEndEvent):
+            n = sizes.pop()
+            anchor = opened.pop()
+            if anchor:
+                anchors[anchor] = n
+            if sizes:
+                sizes[-1] += n
+            continue
+        elif isinstance(event, yaml.ScalarEvent):
+            n = 1
+            if event.anchor:
+                anchors[event.anchor] = 1
+        elif isinstance(event, yaml.AliasEvent):
+            n = anchors.get(event.anchor, 1)
+        else:
+            continue
+        total += max(n, 1)
+        if sizes and n:
+            sizes[-1] += n
+        if total > MAX_YAML_NODES:
+            raise ConfigError(f"{where}: more than {MAX_YAML_NODES} values once its aliases (*name) are "
+                              "expanded; refused before expanding them")
+
+
+def load_yaml(path: str | os.PathLike) -> dict[str, Any]:
+    """A YAML mapping file, bounded before it is parsed: a regular file (a FIFO would block the read,
+    a device never end) of at most :data:`MAX_YAML_BYTES`, then :func:`check_yaml_text`; then
+    :func:`prosthesis_env.model.config.load_yaml` (``yaml.safe_load``: its messages for a missing,
+    binary or malformed file)."""
+    p = os.fspath(path)
+    try:
+        st = os.stat(p)
+    except FileNotFoundError:
+        return _load_yaml(p)  # "config file not found"
+    except OSError as exc:
+        raise ConfigError(f"config file {p}: cannot read it: {exc.strerror}") from None
+    if statmod.S_ISDIR(st.st_mode):
+        return _load_yaml(p)
+    if not statmod.S_ISREG(st.st_mode):
+        kind = "a FIFO" if statmod.S_ISFIFO(st.st_mode) else "not a regular file (a socket or a device)"
+        raise ConfigError(f"config file {p}: is {kind}, not a YAML file")
+    if st.st_size > MAX_YAML_BYTES:
+        raise ConfigError(f"config file {p}: {st.st_size} bytes, more than the {MAX_YAML_BYTES} a config may have")
+    try:
+        with open(p, encoding="utf-8") as fh:
+            text = fh.read(MAX_YAML_BYTES + 1)
+    except (OSError, UnicodeDecodeError):
+        return _load_yaml(p)  # its message for an unreadable or binary file
+    check_yaml_text(text, p)
+    return _load_yaml(p)
+
+
+def parse_overrides(items: Optional[list[str]]) -> dict[str, Any]:
+    """``--set KEY=VALUE`` assignments (:func:`prosthesis_env.model.config.parse_assignments`), each
+    value bounded first (:func:`check_yaml_text`: ``--set x=[[[[...]]]]`` is a YAML value too)."""
+    for item in items or []:
+        key, _, value = str(item).partition("=")
+        check_yaml_text(value, f"--set {key.strip()}")
+    return parse_assignments(items)
+
 
 
 def _hyperparams_path(explicit: Optional[str], config_path: Optional[pathlib.Path]) -> Optional[pathlib.Path]:

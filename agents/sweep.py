@@ -63,10 +63,12 @@ import traceback
 from collections.abc import Mapping, Sequence
 from typing import Any, Optional
 
-from prosthesis_env.model.config import ConfigError, load_yaml, parse_assignments
+from prosthesis_env.model.config import ConfigError
 
 from . import config as cfgmod
 from .episodes import format_number  # the numbers as evaluate's table writes them
+from .run_config import load_yaml
+from .run_config import parse_overrides as parse_assignments
 from .stats import interval_estimate
 
 __all__ = [
@@ -767,8 +769,8 @@ def run(args: argparse.Namespace) -> int:
         raise ConfigError(f"--bootstrap-reps: must be >= 1, got {args.bootstrap_reps}")
     if args.num_cpus is not None and args.num_cpus < 1:
         raise ConfigError(f"--num-cpus: must be >= 1, got {args.num_cpus}")
-    if args.eval_seed < 0:
-        raise ConfigError(f"--eval-seed: must be >= 0, got {args.eval_seed}")
+    if not 0 <= args.eval_seed < cfgmod.SEED_LIMIT - args.episodes:
+        raise ConfigError(f"--eval-seed: must be in [0, 2**32 - --episodes), got {args.eval_seed}")
     config = str(pathlib.Path(args.config).resolve())
     base, _ = cfgmod.load_run_config(config, parse_assignments(args.overrides))  # a bad base is a usage error
     cfgmod.validate_env(base.env_id, base.env_kwargs)
@@ -780,6 +782,9 @@ def run(args: argparse.Namespace) -> int:
     if eval_envs:  # every set over every configuration's env, before anything trains
         validate_eval_sets(eval_sets, envs, eval_envs)
     out = pathlib.Path(args.out or f"runs/sweep-{pathlib.Path(config).stem}").resolve()
+    if base.seed + args.seeds > cfgmod.SEED_LIMIT:
+        raise ConfigError(f"--seeds: the trials' seeds {base.seed}..{base.seed + args.seeds - 1} must be < 2**32 "
+                          "(the config's seed, +1, ...)")
     seeds = [base.seed + k for k in range(args.seeds)]
     specs = plan_trials(out, args.overrides, configs, seeds)
     states = {s.name: trial_state(s.run_dir) for s in specs}

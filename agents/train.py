@@ -62,7 +62,7 @@ import time
 from typing import Any, Optional
 
 from prosthesis_env.errors import UsageError
-from prosthesis_env.model.config import ConfigError, load_yaml, parse_assignments
+from prosthesis_env.model.config import ConfigError
 
 from .config import (
     RESUMABLE_PPO,
@@ -74,9 +74,12 @@ from .config import (
     config_changes,
     field_help,
     load_run_config,
+    load_yaml,
     make_env,
+    parse_overrides,
     read_json,
     refused_on_resume,
+    seed_at,
     validate_env,
 )
 from .runlock import RunLock
@@ -230,7 +233,7 @@ def _record(paths: RunPaths, cfg: RunConfig, notes: list[str], command: str, res
 def run(args: argparse.Namespace) -> int:
     """``prosthesis train``: every check first (the module docstring says which), under the folder's
     lock when the folder exists, then the run's files (:func:`_record`), then :func:`train`."""
-    overrides = parse_assignments(args.overrides)
+    overrides = parse_overrides(args.overrides)
     if args.total_timesteps is not None:
         overrides["total_timesteps"] = args.total_timesteps
     if args.seed is not None:
@@ -453,10 +456,10 @@ def train(cfg: RunConfig, paths: RunPaths, resume: bool = False) -> int:
         if best is not None and paths.best_model.is_file():
             best_mean = float(best["mean_return"])
 
-    set_random_seed(cfg.seed + start)
+    set_random_seed(seed_at(cfg.seed, start))
     from .vec import TimedVecEnv
 
-    venv = TimedVecEnv(build_vec_env(cfg, cfg.seed + start))  # the envs' share of the rollouts
+    venv = TimedVecEnv(build_vec_env(cfg, seed_at(cfg.seed, start)))  # the envs' share of the rollouts
     vn_cfg = cfg.vecnormalize
     if vn_cfg.enabled:
         if manifest and manifest.get("vecnormalize"):
@@ -486,7 +489,7 @@ def train(cfg: RunConfig, paths: RunPaths, resume: bool = False) -> int:
     def make_eval_env():
         return make_env(cfg.env_id, cfg.env_kwargs)
 
-    eval_seed = cfg.seed + EVAL_SEED_OFFSET
+    eval_seed = seed_at(cfg.seed, EVAL_SEED_OFFSET)
     baselines = _baseline_returns(cfg, paths, make_eval_env, cfg.eval_episodes, eval_seed)
     bar = _progress_bar_available()
     cb = RunCallback(cfg, paths, make_eval_env, history, best_mean, last_checkpoint_step=start,

@@ -480,7 +480,8 @@ def _folder_hashes(root: pathlib.Path) -> dict[str, str]:
     """Every file under ``root`` (relative path -> sha256) and every folder (-> "dir")."""
     import hashlib
 
-    return {str(p.relative_to(root)): ("dir" if p.is_dir() else hashlib.sha256(p.read_bytes()).hexdigest())
+    return {str(p.relative_to(root)): ("dir" if p.is_dir() else "fifo" if p.is_fifo()
+                                       else hashlib.sha256(p.read_bytes()).hexdigest())
             for p in sorted(root.rglob("*"))}
 
 
@@ -654,6 +655,17 @@ def _ckpt(run: pathlib.Path, suffix: str) -> pathlib.Path:
     return run / "checkpoints" / f"ckpt_0000000384{suffix}"
 
 
+def _alias_bomb(path: pathlib.Path) -> None:
+    """Ten levels of nine-way aliases (9**10 values once expanded), then a valid config."""
+    lines = ["a0: &a0 [x, x, x, x, x, x, x, x, x]"]
+    lines += [f"a{i}: &a{i} [" + ", ".join([f"*a{i - 1}"] * 9) + "]" for i in range(1, 10)]
+    path.write_text("\n".join(lines) + "\nenv_id: ProsthesisDrop-v0\n")
+
+
+def _deep(path: pathlib.Path, depth: int = 100_000) -> None:
+    path.write_text("env_kwargs: " + "[" * depth + "]" * depth + "\n")
+
+
 # (id, setup(run folder, tmp dir), arguments with RUN / TMP placeholders, text the error must name)
 BAD_INPUTS = [
     ("binary-yaml", lambda run, tmp: (tmp / "bin.yaml").write_bytes(bytes(range(256)) * 4),
@@ -703,6 +715,35 @@ BAD_INPUTS = [
      "c.yaml: not a text (UTF-8) YAML file"),
     ("eval-unknown-env-kwarg", None, ["evaluate", "--controller", "constant", "--set", "nope=1"],
      "env_kwargs: unknown key 'nope'"),
+    # issue 31: configs bounded (refused before anything expands), seeds, limits
+    ("yaml-alias-bomb", lambda run, tmp: _alias_bomb(tmp / "bomb.yaml"),
+     ["train", "--config", "TMP/bomb.yaml", "--out", "TMP/new"], "bomb.yaml: more than 100000 values once its aliases"),
+    ("yaml-deep", lambda run, tmp: _deep(tmp / "deep.yaml"),
+     ["train", "--config", "TMP/deep.yaml", "--out", "TMP/new"], "deep.yaml: nested deeper than 64 levels"),
+    ("yaml-big", lambda run, tmp: (tmp / "big.yaml").write_text("a: 1\n" + "#" * 2_000_000 + "\n"),
+     ["train", "--config", "TMP/big.yaml", "--out", "TMP/new"], "more than the 1000000 a config may have"),
+    ("set-deep", None, ["train", "--config", "TMP/tiny.yaml", "--out", "TMP/new", "--set",
+                        "ppo.net_arch=" + "[" * 5000 + "]" * 5000], "--set ppo.net_arch: nested deeper than 64"),
+    ("config-fifo", lambda run, tmp: os.mkfifo(tmp / "fifo.yaml"),
+     ["train", "--config", "TMP/fifo.yaml", "--out", "TMP/new"], "fifo.yaml: is a FIFO, not a YAML file"),
+    ("eval-controller-config-fifo", lambda run, tmp: os.mkfifo(tmp / "fifo.yaml"),
+     ["evaluate", "--controller", "fsm", "--controller-config", "TMP/fifo.yaml", "--episodes", "1"], "is a FIFO"),
+    ("seed-2**32", None, ["train", "--config", "TMP/tiny.yaml", "--out", "TMP/new", "--seed", "4294967296"],
+     "seed: must be < 2**32"),
+    ("n-envs-100000", None, ["train", "--config", "TMP/tiny.yaml", "--out", "TMP/new", "--set", "n_envs=100000"],
+     "n_envs: must be in [1, 1024], got 100000"),
+    ("net-arch-200000", lambda run, tmp: (tmp / "arch.yaml").write_text(
+        "ppo: {net_arch: [" + ", ".join(["8"] * 200_000) + "]}\n"),
+     ["train", "--config", "TMP/arch.yaml", "--out", "TMP/new"], "arch.yaml: more than 100000 values"),
+    ("net-arch-2000", None, ["train", "--config", "TMP/tiny.yaml", "--out", "TMP/new", "--set",
+                             "ppo.net_arch=[" + ",".join(["8"] * 2000) + "]"], "net_arch: must be a list of 1 to 16"),
+    ("net-arch-wide", None, ["train", "--config", "TMP/tiny.yaml", "--out", "TMP/new", "--set",
+                             "ppo.net_arch=[100000000]"], "net_arch: layer sizes must be in [1, 8192]"),
+    ("rollout-huge", None, ["train", "--config", "TMP/tiny.yaml", "--out", "TMP/new", "--set",
+                            "ppo.n_steps=100000000"], "ppo.n_steps * n_envs (one rollout, held in memory)"),
+    ("resume-bomb-set", None, ["train", "--out", "RUN", "--resume", "--set", "env_kwargs.x=[" + "[" * 70],
+     "nested deeper than 64"),
+    ("eval-seed-2**32", None, ["evaluate", "RUN", "--episodes", "1", "--seed", "4294967296"], "--seed: must be in"),
 ]
 
 

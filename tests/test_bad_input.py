@@ -25,6 +25,8 @@ def _tree_hash(root) -> str:
         for name in sorted(files):
             path = os.path.join(folder, name)
             h.update(f"F {os.path.relpath(path, root)}\n".encode())
+            if not os.path.isfile(path):  # a FIFO of the table: its name only (a read would block)
+                continue
             with open(path, "rb") as fh:
                 h.update(fh.read())
     return h.hexdigest()
@@ -45,6 +47,12 @@ def workdir(tmp_path, monkeypatch):
     (tmp_path / "eval_value.yaml").write_text("heavy: {load_mass_range: [50, 30]}\n")
     (tmp_path / "eval_space.yaml").write_text("both: {action_mode: both}\n")
     (tmp_path / "eval_walk.yaml").write_text("heldout: {randomize: {mass_kg: [100.0, 250.0]}}\n")
+    # issue 31: an alias bomb (9**10 values once expanded), a 100 000-deep nesting, a FIFO
+    bomb = ["a0: &a0 [x, x, x, x, x, x, x, x, x]"]
+    bomb += [f"a{i}: &a{i} [" + ", ".join([f"*a{i - 1}"] * 9) + "]" for i in range(1, 10)]
+    (tmp_path / "bomb.yaml").write_text("\n".join(bomb) + "\nenv_id: ProsthesisDrop-v0\n")
+    (tmp_path / "deep.yaml").write_text("env_kwargs: " + "[" * 100_000 + "]" * 100_000 + "\n")
+    os.mkfifo(tmp_path / "fifo.yaml")
     monkeypatch.chdir(tmp_path)
     return tmp_path
 
@@ -135,6 +143,15 @@ BAD = [
     ("sweep --config DROP --grid env_kwargs.action_mode=damping,stiffness --eval-envs eval_value.yaml",
      "[heavy] (configuration env_kwargs.action_mode=damping): env_kwargs.load_mass_range"),
     ("sweep --config WALK --eval-envs eval_walk.yaml", "[heldout]: randomize.mass_kg"),
+    # issue 31: bounded configs and seeds, refused before Ray starts
+    ("sweep --config bomb.yaml", "bomb.yaml: more than 100000 values once its aliases"),
+    ("sweep --config deep.yaml", "deep.yaml: nested deeper than 64 levels"),
+    ("sweep --config fifo.yaml", "fifo.yaml: is a FIFO"),
+    ("sweep --config DROP --eval-envs bomb.yaml", "bomb.yaml: more than 100000 values"),
+    ("sweep --config DROP --eval-envs fifo.yaml", "fifo.yaml: is a FIFO"),
+    ("sweep --config DROP --set seed=4294967295 --seeds 2", "--seeds: the trials' seeds"),
+    ("sweep --config DROP --set n_envs=100000", "n_envs: must be in [1, 1024]"),
+    ("sweep --config DROP --eval-seed 4294967296", "--eval-seed"),
 ]
 
 
