@@ -1,11 +1,14 @@
 """One trainer per run folder: the lock file ``train.lock`` (the README's "Run folders").
 
 ``prosthesis train`` takes the lock before it writes anything to a run folder and holds it to the
-end.  The file is created with ``O_CREAT | O_EXCL`` (only one process can create it) and holds JSON:
+end.  The file is written under a name of the trainer's own, then hard-linked to ``train.lock`` (only one
+process can create it, and it never exists empty: a full disk fails before the lock appears and
+leaves nothing behind).  It holds JSON:
 the trainer's ``pid``, ``host``, ``started`` time and command line.  A second trainer on the same
 folder finds it and refuses with :class:`RunLockedError` naming that pid and host, unless the lock is
 *stale*: its pid is not running on this host (a trainer killed with ``kill -9``), or the file has
-stayed unreadable for :data:`UNREADABLE_GRACE_S` (a trainer killed between creating and writing it);
+stayed unreadable for :data:`UNREADABLE_GRACE_S`, a minute (a damaged file, or one an older version
+left when it was killed between creating and writing it);
 a stale lock is taken over, with a message.  A lock from another host is never judged stale: that
 host's processes cannot be seen from here.
 
@@ -19,6 +22,7 @@ No torch here.
 from __future__ import annotations
 
 import contextlib
+import errno
 import json
 import os
 import pathlib
@@ -34,8 +38,9 @@ from prosthesis_env.errors import UsageError
 
 __all__ = ["RunLock", "RunLockedError", "UNREADABLE_GRACE_S", "pid_alive"]
 
-#: A lock file that is empty or not JSON is a trainer between creating and writing it, unless older.
-UNREADABLE_GRACE_S = 10.0
+#: A lock file that is empty or not JSON, and older than this, is stale (this module writes the lock's
+#: content before the lock appears, so only a foreign or damaged file is ever unreadable).
+UNREADABLE_GRACE_S = 60.0
 
 
 class RunLockedError(UsageError):
@@ -96,25 +101,67 @@ class RunLock:
         if self.held:
             return
         mine = {**self._mine(), "command": command}
-        for _ in range(5):
-            try:
-                fd = os.open(self.path, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
-            except FileExistsError:
-                holder = _read(self.path)
-                why = self._stale(holder)
-                if why is None:
-                    raise RunLockedError(self._refusal(holder)) from None
-                self._take_over(holder, why)
-                continue
-            except OSError as exc:  # a read-only folder, no permission
-                raise UsageError(f"--out: cannot create the lock {self.path}: {exc.strerror}") from None
+        claim = self._write_claim(mine)
+        try:
+            for _ in range(5):
+                try:
+                    os.link(claim, self.path)  # atomic, and fails if the lock exists: the lock is born complete
+                except FileExistsError:
+                    holder = _read(self.path)
+                    why = self._stale(holder)
+                    if why is None:
+                        raise RunLockedError(self._refusal(holder)) from None
+                    self._take_over(holder, why)
+                    continue
+                except OSError as exc:
+                    if exc.errno not in (errno.EPERM, errno.EOPNOTSUPP, errno.ENOTSUP):
+                        # a read-only folder, no permission, a full disk
+                        raise UsageError(f"--out: cannot create the lock {self.path}: {exc.strerror}") from None
+                    self._create_without_link(mine)  # a file system without hard links
+                self.held = True
+                return
+        finally:
+            with contextlib.suppress(OSError):
+                os.unlink(claim)
+        raise RunLockedError(f"--out: {self.path} keeps changing hands; is another trainer starting there?")
+
+    def _create_without_link(self, mine: dict[str, Any]) -> None:
+        try:
+            fd = os.open(self.path, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
+        except FileExistsError:
+            raise RunLockedError(self._refusal(_read(self.path))) from None
+        except OSError as exc:
+            raise UsageError(f"--out: cannot create the lock {self.path}: {exc.strerror}") from None
+        try:
             with os.fdopen(fd, "w", encoding="utf-8") as fh:
                 json.dump(mine, fh)
                 fh.flush()
                 os.fsync(fh.fileno())
-            self.held = True
-            return
-        raise RunLockedError(f"--out: {self.path} keeps changing hands; is another trainer starting there?")
+        except OSError as exc:
+            with contextlib.suppress(OSError):
+                os.unlink(self.path)
+            raise UsageError(f"--out: cannot write the lock {self.path}: {exc.strerror}; nothing was left "
+                             "behind") from None
+
+    def _write_claim(self, mine: dict[str, Any]) -> pathlib.Path:
+        """The lock's content, written and synced under a name of this process's own; on a failure
+        (a full disk) nothing is left behind and the error is one line."""
+        claim = self.path.with_name(f".{self.path.name}.{os.getpid()}.claim")
+        try:
+            fd = os.open(claim, os.O_CREAT | os.O_TRUNC | os.O_WRONLY, 0o644)
+        except OSError as exc:
+            raise UsageError(f"--out: cannot create the lock {self.path}: {exc.strerror}") from None
+        try:
+            with os.fdopen(fd, "w", encoding="utf-8") as fh:
+                json.dump(mine, fh)
+                fh.flush()
+                os.fsync(fh.fileno())
+        except OSError as exc:
+            with contextlib.suppress(OSError):
+                os.unlink(claim)
+            raise UsageError(f"--out: cannot write the lock {self.path}: {exc.strerror}; nothing was left "
+                             "behind") from None
+        return claim
 
     def _refusal(self, holder: Optional[dict[str, Any]]) -> str:
         folder = self.path.parent
