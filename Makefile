@@ -22,6 +22,7 @@ setup: $(BIN)/prosthesis
 # summary.json in runs/quickstart (a second `make run` reuses the finished run and re-prints)
 run: setup
 	$(BIN)/prosthesis quickstart --config configs/envs/quickstart.yaml --out runs/quickstart
+	@echo "(prosthesis is installed in $(VENV), not on your PATH: run 'source $(VENV)/bin/activate' first, or type $(BIN)/prosthesis)"
 
 # the fast subset (tests marked slow are skipped by pyproject's addopts)
 test: setup
@@ -31,7 +32,7 @@ test: setup
 test-all: setup
 	$(BIN)/python -m pytest -q -m "slow or not slow"
 
-# ruff over the tree (not in CI yet: files being rewritten elsewhere still have findings)
+# ruff over the tree, configured in pyproject.toml (CI runs it before the tests: .ci/run)
 lint: setup
 	$(BIN)/ruff check .
 

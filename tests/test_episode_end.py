@@ -101,14 +101,15 @@ def test_a_failed_reset_inside_gym_make_leaves_a_usable_error(env_id, bad):
 
 @pytest.mark.parametrize("env_id", ENV_IDS)
 def test_vector_envs_autoreset_across_episode_ends(env_id):
-    from stable_baselines3.common.env_util import make_vec_env
-
     n_steps = 8
     venv = gym.make_vec(env_id, num_envs=2, vectorization_mode="sync", max_episode_steps=3)
     venv.reset(seed=0)
     for _ in range(n_steps):  # several truncations each: the autoreset resets, never steps on
         venv.step(np.zeros((2, *venv.single_action_space.shape), np.float32))
     venv.close()
+    pytest.importorskip("stable_baselines3")  # the extra `train`: SB3's own vector env next
+    from stable_baselines3.common.env_util import make_vec_env
+
     sb3 = make_vec_env(env_id, n_envs=2, env_kwargs={"max_episode_steps": 3})
     sb3.seed(0)
     sb3.reset()
@@ -120,7 +121,9 @@ def test_vector_envs_autoreset_across_episode_ends(env_id):
 @pytest.mark.parametrize("env_id", ENV_IDS)
 def test_checkers_pass(env_id):
     from gymnasium.utils.env_checker import check_env
-    from stable_baselines3.common.env_checker import check_env as sb3_check_env
 
     check_env(gym.make(env_id).unwrapped)
+    pytest.importorskip("stable_baselines3")  # the extra `train`
+    from stable_baselines3.common.env_checker import check_env as sb3_check_env
+
     sb3_check_env(gym.make(env_id), warn=False)
