@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from prosthesis_env.commands.walk import torque_limits
 from prosthesis_env.gait import normative
 from prosthesis_env.gait.cycle import gait_cycle
 from prosthesis_env.gait.metrics import STUMP_WINDOW_S, gait_metrics
@@ -101,9 +102,10 @@ def test_a_bounce_counts_as_a_touchdown_but_not_as_a_stance():
     c = gait_cycle(synthetic_walk(0.6, 0.6, bounce_l=True), BW).figures
     assert c["touchdowns_per_stride_l"] == 2 and c["touchdowns_per_stride_r"] == 1
     assert c["raw_grf_peak_bw_l"] == pytest.approx(3.0)
-    # debounced: the 8 ms in the air does not split the stance; it starts at the bounce
+    # merged: the 8 ms in the air does not split the stance; it starts at the bounce, a relanding
     assert c["stance_pct_l"] == pytest.approx(61.3, abs=0.5)
     assert c["cycle_strides_l"] == 5
+    assert c["relandings_per_stance_l"] == 1 and c["relandings_per_stance_r"] == 0
 
 
 def test_joint_curves_rom_and_normative_correlation():
@@ -120,10 +122,16 @@ def test_joint_curves_rom_and_normative_correlation():
     assert c["rom_knee_deg_l"] == pytest.approx(normative.KNEE_MEAN.max() - normative.KNEE_MEAN.min(), abs=0.1)
     assert c["rom_hip_deg_r"] == pytest.approx(np.degrees(0.6), abs=1e-3)
     assert c["corr_hip_r"] < 0.95  # a sine is not the normative hip
-    # loading response: the first 40 % of stance = 24 % of the cycle holds the 19.3° peak at 12 %
-    assert c["knee_stance_flexion_deg_l"] == pytest.approx(19.3, abs=0.1)
-    # toe off at 60 % of the cycle (the last loaded sample, ~2 ms early): -13.8° at 60 %, -6.9° at 58 %
-    assert -13.8 <= c["ankle_toe_off_deg_l"] <= -12.0
+    # loading response: the first 40 % of stance = 24 % of the cycle holds the normative peak
+    # (18.5° at 14 %); the knee lands at 4.0° (~0.2 % of the cycle late: 20 N threshold), so it
+    # flexes 14.5° after contact
+    assert c["knee_stance_peak_deg_l"] == pytest.approx(18.5, abs=0.1)
+    assert c["knee_stance_flexion_deg_l"] == c["knee_stance_peak_deg_l"]  # the old name, kept
+    assert c["knee_at_contact_deg_l"] == pytest.approx(4.0, abs=0.3)
+    assert c["knee_loading_flexion_deg_l"] == pytest.approx(14.5, abs=0.4)
+    assert c["knee_peak_flexion_deg_l"] == pytest.approx(63.0, abs=0.1)
+    # toe off at 60 % of the cycle (the last loaded sample, ~2 ms early): -12.7° at 60 %, -7.0° at 58 %
+    assert -12.7 <= c["ankle_toe_off_deg_l"] <= -11.0
     mean, _ = ca.grf["r"]
     assert mean.shape == (101,) and mean.max() == pytest.approx(1.2, abs=0.01)
 
@@ -179,14 +187,21 @@ def test_normative_tables():
         assert mean.shape == sd.shape == (51,) and np.all(sd > 0)
         assert normative.curve(j, 37.0) == pytest.approx(normative.band(j, 37.0)[0])
         assert mean[0] == pytest.approx(mean[-1], abs=2.5)  # a cycle
+    # adults' curves (Winter; Perry & Burnfield), not children's: the knee lands near extension,
+    # flexes 10-20° in loading response, peaks at 60-65° in swing; the hip's range 35-45°
     knee = normative.curve("knee", np.arange(101))
-    assert 55 <= knee.max() <= 65 and 65 <= np.argmax(knee) <= 75  # swing flexion peak
-    assert 15 <= knee[:30].max() <= 22  # loading response
+    assert 60 <= knee.max() <= 65 and 68 <= np.argmax(knee) <= 75  # swing flexion peak
+    assert knee[0] <= 6 and 10 <= knee[:30].max() - knee[0] <= 20  # loading response after contact
+    assert 30 <= knee[60] <= 42  # toe off
+    hip = normative.curve("hip", np.arange(101))
+    assert 35 <= np.ptp(hip) <= 45 and 18 <= hip[0] <= 25 and 45 <= np.argmin(hip) <= 55
     ankle = normative.curve("ankle", np.arange(101))
-    assert -25 <= ankle.min() <= -15 and 58 <= np.argmin(ankle) <= 68  # push-off just after toe off
+    assert -22 <= ankle.min() <= -15 and 60 <= np.argmin(ankle) <= 66  # push-off just after toe off
+    assert 8 <= ankle[30:55].max() <= 12  # the ankle rocker's dorsiflexion
     g = normative.grf_shape(np.arange(101))
     assert normative.VGRF_BW.shape == (51,)
-    assert 1.1 <= g[:50].max() <= 1.3 and 1.1 <= g[50:].max() <= 1.3 and 0.6 <= g[35:65].min() <= 0.8
+    assert 1.05 <= g[:50].max() <= 1.2 and 1.05 <= g[50:].max() <= 1.2 and 0.7 <= g[35:65].min() <= 0.8
+    assert 18 <= np.argmax(g[:50]) <= 30 and 70 <= 50 + np.argmax(g[50:]) <= 85
     # the impulse the scaling assumed: a stance carries BW / (2 × 0.6) on average
     assert np.trapezoid(g, dx=0.01) == pytest.approx(1 / 1.2, rel=0.01)
     with pytest.raises(KeyError):
@@ -209,7 +224,7 @@ CYCLE_KEYS = ["double_support_pct", "flight_pct"] + [
         "stance_pct", "swing_pct", "grf_first_peak_bw", "grf_valley_bw", "grf_second_peak_bw",
         "grf_time_to_first_peak_ms", "loading_rate_bw_s", "raw_grf_peak_bw", "touchdowns_per_stride",
         "rom_hip_deg", "rom_knee_deg", "rom_ankle_deg", "corr_hip", "corr_knee", "corr_ankle",
-        "knee_stance_flexion_deg", "ankle_toe_off_deg")]
+        "knee_stance_flexion_deg", "knee_at_contact_deg", "knee_loading_flexion_deg", "ankle_toe_off_deg")]
 
 
 def test_walk_output_has_the_cycle_figures(walk6):
@@ -236,8 +251,11 @@ def test_series_csv_header_rows_and_round_trip(walk6, tmp_path):
     assert len(data["t_s"]) == n
     np.testing.assert_allclose(data["stump_accel_axial_g"], w.signals()["acc_axial"] / 9.81, rtol=1e-9, atol=1e-12)
     bw = w.model.total_mass * 9.81
-    mem = gait_cycle(w.signals(), bw, t_start=1.5).figures
-    csv = cycle_from_csv(path, bw, t_start=1.5).figures
+    kw = {"mass_kg": w.config.biped.patient.mass_kg, "torque_limits": torque_limits(w.config)}
+    mem = gait_cycle(w.signals(), bw, t_start=1.5, **kw).figures
+    csv = cycle_from_csv(path, bw, t_start=1.5, **kw).figures
+    np.testing.assert_allclose(data["toe_clearance_r"], w.signals()["clear_r"], rtol=1e-9, atol=1e-12)
+    assert np.isfinite(mem["at_torque_limit_hip_pct_r"]) and np.isfinite(mem["mech_cot_patient"])
     assert mem.keys() == csv.keys()
     for k in mem:
         assert csv[k] == pytest.approx(mem[k], rel=1e-6, abs=1e-6, nan_ok=True), k

@@ -19,6 +19,13 @@ def metrics_start(seconds: float) -> float:
     return min(3.0, 0.25 * seconds)
 
 
+def torque_limits(cfg) -> dict:
+    """{"hip", "knee", "ankle": N·m/kg}: the gait controller's torque limits of walk config ``cfg``
+    (they bound every actuated joint, :func:`prosthesis_env.gait.walk_kernel.torque_limits`), for
+    the cycle analysis' time at the limits."""
+    return {j: float(getattr(cfg.gait, f"{j}_torque_limit")) for j in ("hip", "knee", "ankle")}
+
+
 def walk_controllers(w, controller="constant", controller_config=None):
     """(pylon, knee) controllers of walker ``w``'s walk: on a semi-active prosthesis ``controller`` is
     the knee's (:mod:`prosthesis_env.controllers.knee`, fitted to the patient, reset) and the pylon
@@ -82,7 +89,8 @@ def run_walk(seconds=20.0, controller="constant", overrides=None, config=None, c
     t_start = metrics_start(seconds)
     sig = w.signals()
     m = gait_metrics(sig, w.events(), mass, t_start=t_start)
-    cycle = gait_cycle(sig, w.model.total_mass * cfg.biped.gravity, h=cfg.h, t_start=t_start)
+    cycle = gait_cycle(sig, w.model.total_mass * cfg.biped.gravity, h=cfg.h, t_start=t_start, mass_kg=mass,
+                       torque_limits=torque_limits(cfg))
     out = {
         "seconds": w.time,
         "fell": w.fell,
@@ -118,7 +126,9 @@ first, in this order (any others after them):
   tau_hip_r, tau_knee_r,     actuator / device torque applied at each joint (N m,
   tau_ankle_r, tau_hip_l,    joint stops excluded)
   tau_knee_l, tau_ankle_l
-then stump_accel_vertical_g, socket_force_n, com_x, stance_leg (0 prosthetic, 1 sound).
+then stump_accel_vertical_g, socket_force_n, com_x, stance_leg (0 prosthetic, 1 sound),
+  toe_clearance_r, toe_clearance_l  each foot's lowest point above the ground (m; < 0 while
+                             the compliant sole is loaded)
 prosthesis_env.gait.series.cycle_from_csv(FILE, body_weight_n) runs the gait-cycle analysis on it.
 """
 
