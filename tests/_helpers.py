@@ -53,6 +53,27 @@ def same_value(got, want, where):
         assert got == want or (np.isnan(want) and np.isnan(got)), (where, got, want)
 
 
+def same_batched(got: dict, want: dict, where=""):
+    """Two batched infos are the same: the same keys, and each array of the same dtype and shape
+    with the same entries (NaN == NaN; an object array's entries of the same type)."""
+    keys_g = {k for k in got if k not in FOREIGN_KEYS and k.lstrip("_") not in FOREIGN_KEYS}
+    keys_w = {k for k in want if k not in FOREIGN_KEYS and k.lstrip("_") not in FOREIGN_KEYS}
+    assert keys_g == keys_w, f"{where}keys differ: {sorted(keys_g ^ keys_w)}"
+    for key in keys_w:
+        g, w = got[key], want[key]
+        if isinstance(w, dict):
+            same_batched(g, w, f"{where}{key}.")
+            continue
+        assert isinstance(g, np.ndarray) and g.dtype == w.dtype and g.shape == w.shape, \
+            (f"{where}{key}", getattr(g, "dtype", type(g)), w.dtype)
+        if w.dtype == object:
+            for j, (x, y) in enumerate(zip(g, w)):
+                assert type(x) is type(y), (f"{where}{key}[{j}]", type(x), type(y))
+                same_value(x, y, f"{where}{key}[{j}]")
+        else:
+            assert np.array_equal(g, w, equal_nan=w.dtype.kind in "fc"), f"{where}{key}: {g} vs {w}"
+
+
 def same_info(vec: dict, raw: dict, i: int, where=""):
     """Env ``i``'s part of the batched info ``vec`` is exactly its own info ``raw``."""
     for key, want in raw.items():

@@ -4,7 +4,7 @@ the same episodes as ``SyncVectorEnv`` over ``gymnasium.make`` envs, step for st
 import gymnasium as gym
 import numpy as np
 import pytest
-from _helpers import RecordingSync, same_info
+from _helpers import same_batched
 from gymnasium.vector import AutoresetMode, VectorEnv
 
 import prosthesis_env  # noqa: F401
@@ -24,21 +24,21 @@ LIMIT = 120
 def _sync(n, mode, env_id=ENV_ID, **kw):
     def make():
         return GaitMetricsAtEpisodeEnd(gym.make(env_id, max_episode_steps=LIMIT, **kw))
-    return RecordingSync([make for _ in range(n)], autoreset_mode=mode)
+    return gym.vector.SyncVectorEnv([make for _ in range(n)], autoreset_mode=mode)
 
 
 def _run_against_sync(env_id, n, steps, mode, parallel, kw, seed=11, action_seed=5):
     """Step the batched env and the SyncVectorEnv reference with the same random actions; every
-    output and info equal exactly.  Returns the counts of terminations and truncations."""
+    output and info array equal exactly, dtypes included.  Returns the counts of terminations and
+    truncations."""
     ref = _sync(n, mode, env_id, **kw)
     vec = gym.make_vec(env_id, num_envs=n, vectorization_mode="vector_entry_point", max_episode_steps=LIMIT,
                        autoreset_mode=mode, parallel=parallel, **kw)
     rng = np.random.default_rng(action_seed)
-    obs_r, _ = ref.reset(seed=seed)
+    obs_r, info_r = ref.reset(seed=seed)
     obs_v, info_v = vec.reset(seed=seed)
     assert np.array_equal(obs_r, obs_v)
-    for i in range(n):
-        same_info(info_v, ref.raw[i], i, "reset: ")
+    same_batched(info_v, info_r, "reset: ")
     ends = {"terminated": 0, "truncated": 0}
     for t in range(steps):
         a = rng.uniform(-1.0, 1.0, size=vec.action_space.shape).astype(np.float32)
@@ -47,8 +47,7 @@ def _run_against_sync(env_id, n, steps, mode, parallel, kw, seed=11, action_seed
         assert out_v[0].dtype == np.float32
         for k, name in ((1, "rewards"), (2, "terminated"), (3, "truncated")):
             assert np.array_equal(out_r[k], out_v[k]), f"step {t}: {name} differ: {out_r[k]} vs {out_v[k]}"
-        for i in range(n):
-            same_info(out_v[4], ref.raw[i], i, f"step {t}: ")
+        same_batched(out_v[4], out_r[4], f"step {t}: ")
         ends["terminated"] += int(out_v[2].sum())
         ends["truncated"] += int(out_v[3].sum())
     ref.close()
@@ -144,3 +143,31 @@ def test_spaces_seeds_and_render():
     assert np.array_equal(o1, o2)
     vec.close()
 
+
+
+@pytest.mark.parametrize("env_id", [ENV_ID, KNEE_ID])
+@pytest.mark.parametrize("how", ["deepcopy", "pickle"])
+def test_a_copy_of_the_batched_env_continues_bit_for_bit(env_id, how):
+    """A copy (``copy.deepcopy`` or a pickle round trip) taken mid-episode steps exactly as the
+    original: its walkers are bound to its own batch again (they had left it, and diverged)."""
+    import copy
+    import pickle
+
+    vec = gym.make_vec(env_id, num_envs=3, vectorization_mode="vector_entry_point").unwrapped
+    vec.reset(seed=4)
+    rng = np.random.default_rng(0)
+    for _ in range(60):
+        vec.step(rng.uniform(-1, 1, vec.action_space.shape).astype(np.float32))
+    twin = copy.deepcopy(vec) if how == "deepcopy" else pickle.loads(pickle.dumps(vec))
+    for e_twin, e in zip(twin.envs, vec.envs):
+        assert e_twin.walker is not e.walker
+    for t in range(80):
+        a = rng.uniform(-1, 1, vec.action_space.shape).astype(np.float32)
+        out, out_twin = vec.step(a), twin.step(a)
+        assert np.array_equal(out[0], out_twin[0]), f"step {t}: observations differ"
+        for k in (1, 2, 3):
+            assert np.array_equal(out[k], out_twin[k]), f"step {t}"
+        same_batched(out_twin[4], out[4], f"step {t}: ")
+    # the copy's walkers are rows of its own batch: its state arrays share their memory
+    for i, e in enumerate(twin.envs):
+        assert np.shares_memory(e.walker.sim.q, twin._physics.batch.arrays["q"][i])

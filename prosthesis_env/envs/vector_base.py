@@ -142,21 +142,30 @@ class BatchedVectorEnv(VectorEnv):
             for i in np.flatnonzero(self._autoreset):
                 infos = self._reset_env(i, infos)
         rows = np.flatnonzero(stepping)
+        info: Any = {}
         if len(rows):
             info = self._step_rows(rows, a, rewards, terminated, truncated)
-            infos = merge_infos(infos, info, stepping)
         ended = terminated | truncated
+        # a step's infos as rows (the walk's: envs/walk_step.BatchedInfos) batch any subset as
+        # SyncVectorEnv would; a plain batched dict is masked
+        rows_of = getattr(info, "batch", None)
         if not next_step and ended.any():
             # SAME_STEP: the ended episodes' last observation and info, then their reset at once
-            infos = with_mask(infos, stepping & ~ended)
+            keep, done = np.flatnonzero(stepping & ~ended), np.flatnonzero(ended)
+            if rows_of is not None:
+                infos, final = (rows_of(keep) if len(keep) else {}), rows_of(done)
+            else:
+                infos, final = with_mask(merge_infos(infos, info, stepping), stepping & ~ended), with_mask(info, ended)
             infos["final_obs"] = np.full(n, None, dtype=object)
-            for i in np.flatnonzero(ended):
+            for i in done:
                 infos["final_obs"][i] = self._obs[i].copy()
             infos["_final_obs"] = ended.copy()
-            infos["final_info"] = with_mask(info, ended)
+            infos["final_info"] = final
             infos["_final_info"] = ended.copy()
-            for i in np.flatnonzero(ended):
+            for i in done:
                 infos = self._reset_env(i, infos)
+        elif len(rows):
+            infos = merge_infos(infos, rows_of(rows) if rows_of is not None else info, stepping)
         self._autoreset = ended if next_step else np.zeros(n, bool)
         return self._obs.copy(), rewards, terminated, truncated, infos
 

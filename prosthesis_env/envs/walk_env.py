@@ -20,7 +20,7 @@ from prosthesis_env.gait.metrics import STUMP_WINDOW_S, GaitEvents, clean_events
 from prosthesis_env.gait.walk_kernel import SIG
 from prosthesis_env.gait.walker import WalkConfig, Walker
 from prosthesis_env.gait.walker_pybullet import check_walking_backend, make_walker
-from prosthesis_env.physics.backend import PhysicsError, available_backends
+from prosthesis_env.physics.backend import available_backends
 
 from .base import ProsthesisEnv
 from .checks import count, finite, nonnegative, numpy_info, positive, value_range
@@ -41,15 +41,8 @@ from .walk_setup import (
     _randomize_ranges,
     draw_episode,
 )
-from .walk_terms import (
-    JOINTS,
-    REWARD_KEYS,
-    mean_square_change,
-    observation_into,
-    period_terms,
-    reward_terms,
-    reward_weights,
-)
+from .walk_step import OneWalker, row_info, walk_period
+from .walk_terms import JOINTS, REWARD_KEYS, observation_into
 
 __all__ = [
     "ProsthesisWalkEnv",
@@ -84,7 +77,7 @@ _SI_CLIP = 2.0  # |SI| of positive quantities never exceeds 2
 _SI_BOUNDS = (np.array([-_SI_CLIP, -_SI_CLIP], np.float32), np.array([_SI_CLIP, _SI_CLIP], np.float32))
 #: s: a contact registered this early is the stance foot standing at reset, not a heel strike
 _START_CONTACT_S = 0.05
-_NO_SIG = np.zeros((0, len(SIG)))
+_ONE_WALKER = OneWalker()
 
 
 class ProsthesisWalkEnv(ProsthesisEnv):
@@ -539,64 +532,16 @@ class ProsthesisWalkEnv(ProsthesisEnv):
 
     def step(self, action):
         self._step_allowed()
-        w = self._walker
         a = self._check_action(action)
-        self._set_commands(a)
-        dp = self._damper
-        physics_error = None
-        try:
-            alive = w.step(self._k_cmd, self._beta_cmd, damper_tau=dp.tau_s,
-                           k_rate=np.inf if dp.k_rate_limit is None else dp.k_rate_limit, **self._walker_commands())
-        except PhysicsError as exc:
-            physics_error = str(exc)
-            alive = False
-        self._steps += 1
-        fell = bool(w.fell)
-        failed = fell or physics_error is not None
-        sig = w.last_signals
-        decel, speed, peak = period_terms(sig if sig is not None else _NO_SIG, 0 if sig is None else len(sig),
-                                          w.events_array, w.cs, self.comfort_decel_g, self._decel_window())
-        hs_side, si = self._heel_strike()
-        asym = 0.0 if si is None else self._asymmetry(si)
-        *terms, reward = reward_terms(failed, speed, decel, asym, mean_square_change(a, self._prev_action),
-                                      self._v_target, reward_weights(self))
-        rewards = dict(zip(REWARD_KEYS, terms))
-        self._prev_action = a
-        if physics_error is None:
-            obs = self._observation()
-            self._last_obs = obs.copy()
-        else:
-            obs = self._last_obs.copy()
-        terminated = bool(failed or not alive)
-        if terminated or self._steps % self.metrics_every == 0 or self._steps == self._time_limit:
-            self._refresh_metrics()
-        extra_reward, extra_info = self._step_extra()
-        if extra_info or extra_reward:  # as the batched env adds it
-            reward = float(reward + extra_reward)
-        k_now, b_now = self._device_now()
-        info: dict[str, Any] = dict(rewards)
-        info.update(
-            fell=fell,
-            physics_error=physics_error,
-            time_s=float(w.time),
-            speed_m_s=speed,
-            target_speed_m_s=self._v_target,
-            stump_decel_g=peak,
-            beta_n_s_m=float(b_now),
-            k_n_m=float(k_now),
-            beta_command_n_s_m=self._beta_cmd,
-            k_command_n_m=self._k_cmd,
-            heel_strike=hs_side,
-            step_length_si=self._si[0],
-            step_time_si=self._si[1],
-            gait_metrics=_copy_metrics(self._metrics),
-            gait_metrics_time_s=self._metrics_time,
-            **extra_info,
-        )
+        # the walk's period over one row (envs/walk_step.py), as the batched env runs it over N
+        obs = np.zeros((1, *self.observation_space.shape), np.float32)
+        res = walk_period([self], [0], a[None], _ONE_WALKER, obs)
+        terminated = bool(res.terminated[0])
+        info = row_info(res, 0, _copy_metrics(self._metrics))
         if self.render_mode == "human":
             self.render()
         self._step_done(terminated)
-        return obs, reward, terminated, False, numpy_info(info)
+        return obs[0], float(res.rewards[0]), terminated, False, info
 
     def close(self):
         """Close the viewer and release the walker's backend (PyBullet's client; nothing on lcp).

@@ -21,30 +21,14 @@ from __future__ import annotations
 import inspect
 from typing import Any, Optional
 
-import numpy as np
 from gymnasium.vector import AutoresetMode
 
-from prosthesis_env.gait.controller import S_FELL, S_NEVENTS
-from prosthesis_env.gait.walk_batch import WalkerBatch
-from prosthesis_env.gait.walk_kernel import SIG
-from prosthesis_env.physics.backend import PhysicsError
-
 from .knee_env import ProsthesisKneeEnv
-from .vector_base import BatchedVectorEnv, info_column, with_mask
+from .vector_base import BatchedVectorEnv
 from .walk_env import ProsthesisWalkEnv
-from .walk_terms import (
-    REWARD_KEYS,
-    mean_square_change,
-    observations_into,
-    period_terms_into,
-    reward_terms_into,
-    reward_weights,
-)
+from .walk_step import BatchedInfos, BatchOfWalkers, walk_period
 
 __all__ = ["ProsthesisWalkVectorEnv", "ProsthesisKneeVectorEnv"]
-
-_ACC = SIG.index("acc_axial")
-_G = 9.81
 
 
 class ProsthesisWalkVectorEnv(BatchedVectorEnv):
@@ -86,20 +70,8 @@ class ProsthesisWalkVectorEnv(BatchedVectorEnv):
                 f"backend={backend!r} use gymnasium.make_vec(..., vectorization_mode=\"sync\") or "
                 f"vectorization_mode=\"async\" (one {self.env_id} env per patient)")
         super().__init__(num_envs, max_episode_steps, autoreset_mode, parallel, render_mode, **env_kwargs)
-        first = self.envs[0]
-        n, n_act = self.num_envs, first.action_space.shape[0]
-        self._batch = WalkerBatch(n)
-        self._prev = np.zeros((n, n_act))
-        self._ranges = np.zeros((n, 4))
-        self._rest = np.ones(n)
-        self._step_time = np.ones(n)
-        self._v_target = np.zeros(n)
-        self._gm = _RowInfos(n)  # each env's last gait metrics, as a batched info
-        # the walk's 29 observation entries are computed here over the batch; a derived env's
-        # further ones (the knee's 3) and its step terms come from its hooks, per env
-        self._n_walk_obs = first._obs_low.shape[0]
-        self._obs_extra = first.observation_space.shape[0] > self._n_walk_obs
-        self._has_step_extra = type(first)._step_extra is not ProsthesisWalkEnv._step_extra
+        self._physics = BatchOfWalkers(self.num_envs)
+        self._metrics_cache: dict = {}  # the rows' batched gait metrics while none is refreshed
 
     # ---- the batch (vector_base.BatchedVectorEnv runs reset, step, autoreset) ---------------
 
@@ -107,153 +79,30 @@ class ProsthesisWalkVectorEnv(BatchedVectorEnv):
         """Reset env ``i`` through the single env (its draws, seeds, walker) and bind its walker."""
         e = self.envs[i]
         obs, info = e.reset(seed=seed, options=options)
-        self._batch.bind(i, e.walker)
+        self._physics.bind(i, e.walker)
         self._obs[i] = obs
-        self._prev[i] = e._prev_action
-        self._ranges[i] = e._device_ranges()
-        self._rest[i] = e.walker.rest
-        self._step_time[i] = e._step_time
-        self._v_target[i] = e._v_target
         self._steps[i] = 0
-        self._gm.put(i, e._metrics)
         return self._add_info(infos, info, i)
 
     def _step_rows(self, rows, a, rewards, terminated, truncated) -> dict:
-        """Step the envs ``rows``: the single env's step, the walkers in one call (docs/vector.md)."""
-        n = self.num_envs
+        """Step the envs ``rows``: the single env's period (envs/walk_step.py), the walkers in one call."""
         envs = self.envs
-        batch = self._batch
-        arrays = batch.arrays
-        sig, cs, dev = arrays["sig"], arrays["cs"], arrays["dev"]
-        # the per-env loops run over Python lists: numpy scalars would cost more than the work
-        rows_l = rows.tolist()
-        act, cmd_b, cmd_k = [False] * n, [0.0] * n, [0.0] * n
-        for i in rows_l:
-            e = envs[i]
-            e._set_commands(a[i])
-            dp = e._damper
-            cmd_b[i], cmd_k[i] = b, k = e._beta_cmd, e._k_cmd
-            act[i] = e._walker.begin_period(k, b, None, dp.tau_s,
-                                             np.inf if dp.k_rate_limit is None else dp.k_rate_limit,
-                                             **e._walker_commands())
-        active = np.array(act)
-        batch.step(active, parallel=self.parallel)
-        done, status = batch.done.tolist(), batch.status.tolist()
-        err, live, times, ns = [None] * n, [False] * n, [0.0] * n, [0] * n
-        for i in rows_l:
-            w = envs[i]._walker
-            if act[i]:
-                nd = done[i]
-                dst, recorded = w.period_buffer()
-                dst[:nd] = sig[i, :nd]
-                try:
-                    live[i] = w.end_period(status[i], nd, dst, recorded)
-                except PhysicsError as exc:
-                    err[i] = str(exc)
-                ns[i] = nd
-            elif w.last_signals is not None:  # a walker that had fallen: the single env reads its last period
-                ns[i] = len(w.last_signals)
-                sig[i, :ns[i]] = w.last_signals
-            times[i] = w.sim.time
-        errors = np.array(err, dtype=object)
-        alive, time_s, nsig = np.array(live), np.array(times), np.array(ns, dtype=np.int64)
-        cmd = np.column_stack((cmd_b, cmd_k))  # β*, k*
+        res = walk_period(envs, rows, a, self._physics, self._obs, parallel=self.parallel,
+                          truncate_at=self.max_episode_steps)
+        rewards[rows] = res.rewards[rows]
+        terminated[rows] = res.terminated[rows]
+        truncated[rows] = res.truncated[rows]
         self._steps[rows] += 1
-        steps = self._steps.tolist()
-        for i in rows_l:
-            envs[i]._steps = steps[i]
-        fell = np.zeros(n, bool)
-        fell[rows] = cs[rows, S_FELL] != 0.0
-        failed = fell | (errors != None)  # noqa: E711  (an object array: element-wise)
-        terms = np.zeros((n, 3))
-        # each env's own reward parameters (a weight or threshold set on one env holds for it)
-        comfort, window, weights = np.zeros(n), np.zeros(n), np.zeros((n, 6))
-        for i in rows_l:
-            e = envs[i]
-            comfort[i], window[i], weights[i] = e.comfort_decel_g, e._decel_window(), reward_weights(e)
-        period_terms_into(terms, rows, sig, nsig, arrays["events"], cs, comfort, window)
-        # heel strikes: only an env with new gait events can have one
-        hs = np.full(n, None, dtype=object)
-        si_len = np.full(n, None, dtype=object)
-        si_time = np.full(n, None, dtype=object)
-        asym = np.zeros(n)
-        for i in rows[cs[rows, S_NEVENTS] != [envs[i]._n_events_seen for i in rows_l]].tolist():
-            hs[i], si = envs[i]._heel_strike()
-            if si is not None:
-                asym[i] = envs[i]._asymmetry(si)
-        for i in rows_l:
-            x, y = envs[i]._si
-            if x is not None:
-                si_len[i] = np.float64(x)
-            if y is not None:
-                si_time[i] = np.float64(y)
-        change = np.zeros(n)
-        change[rows] = mean_square_change(a[rows], self._prev[rows])
-        parts = np.zeros((n, len(REWARD_KEYS) + 1))
-        reward_terms_into(parts, rows, failed, terms[:, 1], terms[:, 0], asym, change, self._v_target, weights)
-        rewards[rows] = parts[rows, -1]
-        self._prev[rows] = a[rows]
-        ok = rows[errors[rows] == None]  # noqa: E711  (after a physics failure: the last observation)
-        acc = np.zeros(n)
-        has = ok[nsig[ok] > 0]
-        acc[has] = sig[has, nsig[has] - 1, _ACC] / _G
-        device = np.column_stack((dev[:, 2], cmd[:, 0], dev[:, 0], cmd[:, 1]))
-        e0 = envs[0]
-        observations_into(self._obs, ok, arrays["q"], arrays["v"], cs, self._rest, acc, self._step_time,
-                          self._ranges, device, e0._obs_low, e0._obs_high)
-        if self._obs_extra:
-            nw = self._n_walk_obs
-            for i in ok.tolist():
-                self._obs[i, nw:] = envs[i]._observation_extra()
-        terminated[rows] = failed[rows] | ~alive[rows]
-        if self.max_episode_steps is not None:
-            truncated[rows] = self._steps[rows] >= self.max_episode_steps
-        ended = (terminated | truncated).tolist()
-        obs = self._obs.copy()  # rows of a fresh array: each env's _last_obs (and a fresh `a`: _prev_action)
-        for i in rows_l:
-            e = envs[i]
-            st = steps[i]
-            e._prev_action = a[i]
-            if err[i] is None:
-                e._last_obs = obs[i]
-            else:
-                self._obs[i] = e._last_obs
-            # the single env's refreshes, and GaitMetricsAtEpisodeEnd's at the time limit
-            if ended[i] or st % e.metrics_every == 0 or st == e._time_limit:
-                e._refresh_metrics()
-                self._gm.put(i, e._metrics)
-        extras: dict[str, list] = {}
-        if self._has_step_extra:  # a derived env's own reward term and infos (the knee's), as its step adds them
-            extra_r = np.zeros(n)
-            for i in rows_l:
-                extra_r[i], extra = envs[i]._step_extra()
-                for key, val in extra.items():
-                    extras.setdefault(key, []).append((i, val))
-            rewards[rows] += extra_r[rows]
-        mask = np.zeros(n, bool)
-        mask[rows] = True
-        info: dict[str, Any] = {}
-        for k, key in enumerate(REWARD_KEYS):
-            info[key] = parts[:, k].copy()
-        for key, vals in extras.items():
-            info[key] = info_column(vals, n)
-        info.update(
-            fell=fell, physics_error=errors, time_s=time_s, speed_m_s=terms[:, 1].copy(),
-            target_speed_m_s=self._v_target.copy(), stump_decel_g=terms[:, 2].copy(),
-            beta_n_s_m=dev[:, 2].copy(), k_n_m=dev[:, 0].copy(), beta_command_n_s_m=cmd[:, 0].copy(),
-            k_command_n_m=cmd[:, 1].copy(), heel_strike=hs, step_length_si=si_len, step_time_si=si_time,
-        )
-        info = {key: val for k, v in info.items() for key, val in ((k, v), (f"_{k}", mask.copy()))}
-        info["gait_metrics"] = self._gm.copy(mask)
-        info["_gait_metrics"] = mask.copy()
-        gm_time = np.full(n, None, dtype=object)
-        for i in rows_l:
-            t = envs[i]._metrics_time
-            if t is not None:
-                gm_time[i] = np.float64(t)
-        info["gait_metrics_time_s"] = gm_time
-        info["_gait_metrics_time_s"] = mask.copy()
-        return info
+        rows_l = rows.tolist()
+        return BatchedInfos(res, self.num_envs, {i: envs[i]._metrics for i in rows_l}, self._metrics_cache)
+
+    def __setstate__(self, state):
+        # a copy's walkers are its own: its batch takes their state again, row by row
+        self.__dict__.update(state)
+        self._metrics_cache = {}
+        for i, e in enumerate(self.envs):
+            if e.walker is not None:
+                self._physics.bind(i, e.walker)
 
 
 class ProsthesisKneeVectorEnv(ProsthesisWalkVectorEnv):
@@ -266,40 +115,3 @@ class ProsthesisKneeVectorEnv(ProsthesisWalkVectorEnv):
 
     env_class = ProsthesisKneeEnv
     env_ids = {"v0": "ProsthesisKnee-v0"}  # the knee env stays on the v0 gait (knee_env's Version History)
-
-
-class _RowInfos:
-    """A batched info dict (leaves: object arrays, ``_key`` masks) whose rows are replaced one
-    env at a time: each env's last gait metrics, which change every few hundred steps."""
-
-    def __init__(self, n: int):
-        self.n = n
-        self.tree: dict[str, Any] = {}
-
-    def put(self, i: int, d: dict) -> None:
-        _clear_row(self.tree, i)
-        _put_row(self.tree, i, d, self.n)
-
-    def copy(self, mask: np.ndarray) -> dict:
-        return with_mask(self.tree, mask)
-
-
-def _clear_row(tree: dict, i: int) -> None:
-    for key, val in tree.items():
-        if key.startswith("_"):
-            val[i] = False
-        elif isinstance(val, dict):
-            _clear_row(val, i)
-        else:
-            val[i] = None
-
-
-def _put_row(tree: dict, i: int, d: dict, n: int) -> None:
-    for key, val in d.items():
-        if key.startswith("_"):
-            continue  # the env's own bookkeeping (_nested)
-        if isinstance(val, dict):
-            _put_row(tree.setdefault(key, {}), i, val, n)
-        else:
-            tree.setdefault(key, np.full(n, None, dtype=object))[i] = val
-        tree.setdefault(f"_{key}", np.zeros(n, bool))[i] = True
