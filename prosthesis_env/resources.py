@@ -16,10 +16,14 @@ import contextlib
 import pathlib
 from importlib import resources
 
-__all__ = ["CONFIG_KINDS", "GAITS", "config_path", "default_walk_config_path", "gait_config_path"]
+__all__ = ["CONFIG_KINDS", "GAITS", "config_path", "default_walk_config_path", "gait_config_path", "run_config_path"]
 
 #: the package's default configs, by kind: ``configs/<kind>/default.yaml`` inside the package
 CONFIG_KINDS = ("gait", "patient", "controllers")
+#: the package's run configs (``configs/training/<name>``): the ones a command defaults to, shipped so
+#: that an installed wheel runs them from any folder; the checkout's ``configs/envs/<name>`` is a
+#: link to the same file
+RUN_CONFIGS = "training"
 
 # keeps files extracted from a zipped install alive until the interpreter exits
 _EXTRACTED = contextlib.ExitStack()
@@ -33,8 +37,8 @@ def config_path(kind: str, name: str = "default.yaml") -> pathlib.Path:
     ``FileNotFoundError`` when the file is missing (a broken install: the defaults are never
     silently replaced by built-in values).
     """
-    if kind not in CONFIG_KINDS:
-        raise ValueError(f"config kind: expected one of {', '.join(CONFIG_KINDS)}, got {kind!r}")
+    if kind not in (*CONFIG_KINDS, RUN_CONFIGS):
+        raise ValueError(f"config kind: expected one of {', '.join((*CONFIG_KINDS, RUN_CONFIGS))}, got {kind!r}")
     res = resources.files(__package__).joinpath("configs", kind, name)
     if not res.is_file():
         raise FileNotFoundError(f"prosthesis_env/configs/{kind}/{name} is not in the installed package")
@@ -60,3 +64,9 @@ def default_walk_config_path() -> str:
     """Path of the tuned gait (``prosthesis_env/configs/gait/default.yaml``): the default walk
     config of ``prosthesis walk`` and the ``-v1`` walking envs."""
     return gait_config_path("default")
+
+
+def run_config_path(name: str = "quickstart.yaml") -> pathlib.Path:
+    """Path of the packaged run config ``prosthesis_env/configs/training/<name>`` (``quickstart.yaml``:
+    ``prosthesis quickstart``'s default, the checkout's ``configs/envs/quickstart.yaml``)."""
+    return config_path(RUN_CONFIGS, name)

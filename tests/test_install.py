@@ -3,7 +3,8 @@
 A wheel built from a copy of the checkout is installed into a fresh virtual environment that borrows
 the dependencies already installed (a ``.pth`` line pointing at this interpreter's site-packages, so
 nothing is downloaded) and, from a folder outside the checkout, the patient walks 15 s without a
-fall and every registered env id is made, reset and stepped.
+fall, every registered env id is made, reset and stepped, and ``prosthesis quickstart`` finds its
+packaged run config and hyperparameters, shows its whole ``--help`` and runs on a tiny budget.
 """
 
 from __future__ import annotations
@@ -19,7 +20,7 @@ import sysconfig
 
 import pytest
 
-from prosthesis_env.resources import CONFIG_KINDS, config_path
+from prosthesis_env.resources import CONFIG_KINDS, config_path, run_config_path
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 _NOT_SOURCES = (".git", ".venv", "runs", "build", "dist", "*.egg-info", "__pycache__", ".pytest_cache",
@@ -81,6 +82,8 @@ def test_wheel_installed_outside_the_checkout_walks_and_makes_every_env(tmp_path
                            text=True, check=True).stdout
     for kind in CONFIG_KINDS:
         assert f"prosthesis_env/configs/{kind}/default.yaml" in names
+    for name in ("quickstart.yaml", "ppo.yaml"):  # prosthesis quickstart's defaults
+        assert f"prosthesis_env/configs/training/{name}" in names
     assert "dist-info/licenses/LICENSE" in names  # PEP 639: license-files
     assert "prosthesis_agents/train.py" in names
     assert not [n for n in names.split() if n.startswith("agents/")]  # no generic top-level name
@@ -122,3 +125,31 @@ def test_wheel_installed_outside_the_checkout_walks_and_makes_every_env(tmp_path
     made = _run([str(py), "-c", code], cwd=work, env=env)
     ids = {"ProsthesisDrop-v0", "ProsthesisWalk-v0", "ProsthesisWalk-v1", "ProsthesisKnee-v0"}
     assert ids <= set(made.stdout.split())
+
+    # prosthesis quickstart from the wheel, outside the checkout: its whole --help; the packaged run
+    # config stands in for configs/envs/quickstart.yaml, trained with the packaged ppo.yaml's entry
+    prosthesis = str(venv / "bin" / "prosthesis")
+    helped = _run([prosthesis, "quickstart", "--help"], cwd=work, env=env)
+    assert "--config" in helped.stdout and "--episodes" in helped.stdout
+    code = ("from prosthesis_env.cli import build_parser, _packaged_defaults\n"
+            "args = build_parser().parse_args(['quickstart']); _packaged_defaults(args); print(args.config)\n")
+    default = pathlib.Path(_run([str(py), "-c", code], cwd=work, env=env).stdout.strip())
+    assert default.is_file() and default.resolve().is_relative_to(venv.resolve())
+    assert default.read_bytes() == run_config_path("quickstart.yaml").read_bytes()
+    pytest.importorskip("stable_baselines3")
+    code = ("import sys; from prosthesis_agents.run_config import load_run_config\n"
+            "cfg, notes = load_run_config(sys.argv[1]); print(list(cfg.ppo.net_arch)); print(*notes, sep='\\n')\n")
+    loaded = _run([str(py), "-c", code, str(default)], cwd=work, env=env).stdout
+    assert loaded.startswith("[128, 128]") and str(default.parent / "ppo.yaml") in loaded, loaded
+
+    import yaml
+
+    tiny = yaml.safe_load(default.read_text(encoding="utf-8"))
+    tiny.update(n_envs=2, total_timesteps=512, eval_freq=512, eval_episodes=1, checkpoint_freq=512)
+    tiny["ppo"].update(n_steps=256, batch_size=256, n_epochs=1)
+    (work / "tiny.yaml").write_text(yaml.safe_dump(tiny), encoding="utf-8")
+    quick = _run([prosthesis, "quickstart", "--config", "tiny.yaml", "--out", "run", "--episodes", "1"],
+                 cwd=work, env=env)
+    summary = json.loads((work / "run" / "summary.json").read_text(encoding="utf-8"))
+    assert summary["episodes"] == 1 and set(summary["controllers"]) == {"policy", "constant", "fsm"}
+    assert "next:" in quick.stdout

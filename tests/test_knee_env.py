@@ -154,8 +154,45 @@ def test_bench_measures_the_knee_env():
     assert r["steps_per_s"] > 0 and r["sim_s_per_wall_s"] == pytest.approx(r["steps_per_s"] * 0.01)
 
 
+@pytest.mark.slow  # ~25 s on a cold numba cache: the batched knee env compiles serial and parallel
 def test_bench_measures_the_batched_knee_env():
+    import math
+
     from prosthesis_env.commands.bench import SCENARIOS
 
-    r = SCENARIOS["knee_vector_env"](n_envs=(2,), env_steps=20, repeats=1, sb3=False)
-    assert r["n2"]["serial"] > 0 and r["n2"]["parallel"] > 0
+    r = SCENARIOS["knee_vector_env"](n_envs=(2, 3), env_steps=30, repeats=1, sb3=False)
+    assert set(r) == {"cpu_count", "n2", "n3"} and r["cpu_count"] >= 1
+    for n in ("n2", "n3"):  # both contenders measured, finite, and nothing else without SB3
+        assert set(r[n]) == {"serial", "parallel"}, r[n]
+        assert all(math.isfinite(v) and v > 0 for v in r[n].values()), r[n]
+
+
+@pytest.mark.slow
+def test_the_fsm_knee_walks_the_patient_within_the_measured_gait():
+    """Three 20-s episodes under the finite-state knee (measured on the v0 gait, seeds 0-2: speed
+    1.09-1.11 m/s against the 1.2 m/s target, 16 strides, prosthetic peak swing knee flexion
+    70.2-72.5 deg, stance 69-71 % of the prosthetic stride and 59-60 % of the sound one, step-length
+    SI +0.16..+0.22, stump 0.86-0.91 g); the bars sit a little outside."""
+    env = gym.make(ENV_ID)
+    pytest.importorskip("stable_baselines3")
+    from prosthesis_agents.baselines import make_baseline
+
+    pol = make_baseline("fsm", env)
+    for seed in (0, 1, 2):
+        obs, info = env.reset(seed=seed)
+        pol.reset()
+        for _ in range(2000):
+            obs, _, term, trunc, info = env.step(pol.predict(obs)[0])
+            if term or trunc:
+                break
+        g = info["gait_metrics"]
+        assert trunc and not info["fell"] and g["seconds"] == pytest.approx(20.0), seed
+        assert abs(g["speed_m_s"] / info["target_speed_m_s"] - 1.0) < 0.12, g["speed_m_s"]
+        assert g["strides"] >= 14
+        assert 65.0 < g["peak_knee_flexion_deg_r_mean"] < 78.0
+        stance_r = g["stance_time_r_s"] / (g["stance_time_r_s"] + g["swing_time_r_s"])
+        stance_l = g["stance_time_l_s"] / (g["stance_time_l_s"] + g["swing_time_l_s"])
+        assert 0.65 < stance_r < 0.75 and 0.55 < stance_l < 0.65, (stance_r, stance_l)
+        assert 0.10 < g["step_length_si"] < 0.30  # the fsm knee's longer prosthetic step (README, docs/results)
+        assert 0.80 < g["peak_stump_decel_g_mean"] < 0.97
+    env.close()
