@@ -129,8 +129,9 @@ def plot_walk(walker, frames, path, t_start=0.0):
                      "relandings / stance", fontsize=9)
         ax.set_xlabel("% stance")
         ax.set_xlim(0, 100)
+        ax.set_ylim(0, 1.55 * ax.get_ylim()[1])  # head-room: the legend above the curves
         ax.grid(alpha=0.3)
-        ax.legend(fontsize=7)
+        ax.legend(fontsize=6.5, loc="upper center")
 
     # the stump's axial deceleration over the prosthetic stride, the loading window shaded
     ax = fig.add_subplot(gs[3, 2])
@@ -158,7 +159,7 @@ def plot_walk(walker, frames, path, t_start=0.0):
                      f"t = {tt[i]:.2f} s", fontsize=9)
     ax.set_xlabel("t (s)")
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=7, loc="lower right")
+    ax.legend(fontsize=7, loc="upper right")
 
     # toe clearance over swing, mid-swing shaded
     ax = fig.add_subplot(gs[4, 1])

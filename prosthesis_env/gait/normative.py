@@ -19,9 +19,10 @@ body weights).  Adults walking at their natural cadence (about 1.3–1.4 m/s, ~1
 below are entered from knowledge of those publications at the curves' events — initial contact,
 the loading-response peaks, mid-stance, the push-off, toe off near 60 %, the swing peaks — each
 within the published ranges, and joined at every 2 % by a monotone piecewise-cubic (PCHIP)
-interpolant, so they are *not* a digit-by-digit transcription of Winter's 2 % table: check them
-against the book (the page ranges are in docs/physics.md, "Normative data") before quoting a
-digit.  What they reproduce (the figures the cycle analysis is compared on):
+interpolant, so they are *not* a digit-by-digit transcription of Winter's 2 % table, and the
+tables' numbers and pages could not be checked here (docs/physics.md, "Normative data"): check the
+values against the book before quoting a digit.  What they reproduce (the figures the cycle
+analysis is compared on):
 
 * knee: 4° at initial contact, a loading-response flexion to 18.5° at 14 % (+14.5° after
   contact), 5° at 38 % (mid/terminal stance), 37° at toe off (60 %), the swing peak 63° at 72 %;
