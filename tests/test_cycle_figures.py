@@ -252,10 +252,30 @@ def test_walk_json_has_the_new_figures_with_units(tmp_path):
         assert k in out, k
         assert isinstance(out[k], (int, float)) and np.isfinite(out[k]), (k, out[k])
         assert UNIT.search(k), k
-    assert 0 <= out["at_torque_limit_hip_pct_r"] <= 100 and 0 < out["mech_cot_patient"] < 1
-    assert out["min_total_vgrf_bw"] <= min(out["grf_valley_bw_r"], out["grf_valley_bw_l"]) + 1e-9
-    assert out["min_toe_clearance_m_l"] > 0.005  # the powered walk's sound foot clears the ground
-    assert out["relandings_per_stance_l"] == 0 and out["cycle_strides_r"] >= 2
+    # invariants of any walk, not of today's gait
+    assert out["cycle_strides_r"] >= 2 and 0 < out["mech_cot_patient"] < 1
+    limits = {"hip": 2.0, "knee": 1.5, "ankle": 2.5}  # the default config's (N·m/kg)
+    for s in ("r", "l"):
+        for k in ("early_unloading_pct", "swing_ground_contact_pct"):
+            assert 0 <= out[f"{k}_{s}"] <= 100
+        assert out[f"knee_stance_peak_deg_{s}"] == pytest.approx(
+            out[f"knee_at_contact_deg_{s}"] + out[f"knee_loading_flexion_deg_{s}"], abs=1e-9)
+        assert out[f"knee_loading_flexion_deg_{s}"] >= 0
+        for j, lim in limits.items():
+            assert 0 <= out[f"at_torque_limit_{j}_pct_{s}"] <= 100
+            assert out[f"peak_torque_{j}_nm_per_kg_{s}"] <= lim + 1e-9  # every actuated joint is bounded
+            assert out[f"max_torque_change_5ms_{j}_nm_per_kg_{s}"] <= 2 * out[f"peak_torque_{j}_nm_per_kg_{s}"] + 1e-9
+    assert out["min_total_vgrf_bw"] > -0.05  # (below 0 only by the 50-Hz filter's undershoot)
     with open(csv) as fh:
         header = fh.readline().strip().split(",")
     assert header[-2:] == ["toe_clearance_r", "toe_clearance_l"]
+    # the series' clearance columns give the JSON's figure back (the body weight: the model's total
+    # mass × g, as `prosthesis walk` takes it; the figures from 1.5 s, a quarter of the walk)
+    from prosthesis_env.commands.walk import default_walk_config_path
+    from prosthesis_env.gait.series import cycle_from_csv
+    from prosthesis_env.gait.walker import WalkConfig, Walker
+
+    bw = Walker(WalkConfig.load(default_walk_config_path()), max_seconds=1).model.total_mass * 9.81
+    c = cycle_from_csv(csv, bw, t_start=1.5).figures
+    for s in ("r", "l"):
+        assert c[f"min_toe_clearance_m_{s}"] == pytest.approx(out[f"min_toe_clearance_m_{s}"], rel=1e-6, abs=1e-9)
