@@ -100,6 +100,33 @@ def test_torchrl_default_info_reader_with_no_keys_named_through_numeric_info(env
     env.close()
 
 
+def python_blocks(path: pathlib.Path, containing: str = "") -> list[str]:
+    """The fenced ``python`` code blocks of a Markdown file (those that contain ``containing``)."""
+    text = path.read_text(encoding="utf-8")
+    return [b for b in re.findall(r"^```python\n(.*?)^```", text, flags=re.S | re.M) if containing in b]
+
+
+TORCHRL_RECIPE_PAGES = (ROOT / "README.md", ROOT / "docs" / "ecosystem.md")
+
+
+def test_the_torchrl_recipes_are_there():
+    blocks = [b for page in TORCHRL_RECIPE_PAGES for b in python_blocks(page, "torchrl")]
+    assert len(blocks) >= 3 and all("check_env_specs(env)" in b for b in blocks)
+
+
+@pytest.mark.parametrize("page, index", [(page, i) for page in TORCHRL_RECIPE_PAGES
+                                         for i in range(len(python_blocks(page, "torchrl")))],
+                         ids=lambda v: v.name if isinstance(v, pathlib.Path) else str(v))
+def test_the_torchrl_recipes_pass_check_env_specs_as_written(page, index):
+    """The README's and docs/ecosystem.md's torchrl recipes, run as written (in a fresh interpreter:
+    torchrl's GymEnv changes Gymnasium's registry for the rest of a process)."""
+    pytest.importorskip("torchrl")
+    code = python_blocks(page, "torchrl")[index]
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300, cwd=ROOT)
+    assert out.returncode == 0, f"{page.name} block {index}:\n{code}\n{out.stderr[-3000:]}"
+    assert "check_env_specs succeeded" in out.stdout + out.stderr
+
+
 def test_numeric_info_mapping():
     from prosthesis_env.envs.numeric_info import numeric_info
 
