@@ -157,9 +157,9 @@ def plot_walk(walker, frames, path, t_start=0.0):
             ax.plot(tt[i], tot[i], "o", color="tab:red", ms=5, label="minimum")
         ax.set_title(f"total vGRF (BW); min over the span {F['min_total_vgrf_bw']:.2f} BW at "
                      f"t = {tt[i]:.2f} s", fontsize=9)
+        ax.legend(fontsize=7, loc="upper right")
     ax.set_xlabel("t (s)")
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=7, loc="upper right")
 
     # toe clearance over swing, mid-swing shaded
     ax = fig.add_subplot(gs[4, 1])

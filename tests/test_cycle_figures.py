@@ -279,3 +279,18 @@ def test_walk_json_has_the_new_figures_with_units(tmp_path):
     c = cycle_from_csv(csv, bw, t_start=1.5).figures
     for s in ("r", "l"):
         assert c[f"min_toe_clearance_m_{s}"] == pytest.approx(out[f"min_toe_clearance_m_{s}"], rel=1e-6, abs=1e-9)
+
+
+@pytest.mark.parametrize("seconds", [0.5, 6.0])
+def test_walk_figure_is_drawn_with_and_without_complete_strides(tmp_path, seconds):
+    import warnings
+
+    from prosthesis_env.commands.walk import metrics_start, run_walk
+    from prosthesis_env.plots import plot_walk
+
+    _, w, _, frames = run_walk(seconds, record_frames=True)
+    path = tmp_path / "walk.png"
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # no empty legend, no NaN formatting trouble
+        plot_walk(w, frames, path, t_start=metrics_start(seconds))
+    assert path.stat().st_size > 50_000
