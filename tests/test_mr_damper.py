@@ -13,8 +13,8 @@ from prosthesis_env.devices.mr_damper import (
     MRDamperParams,
     action_to_value,
     damper_force,
+    damper_step,
     first_order_lag,
-    rate_limit,
 )
 
 
@@ -105,7 +105,7 @@ def test_variable_stiffness_and_rate_limit():
         d.command(0.0, action_k=float("nan"))
     with pytest.raises(ValueError, match="action_k"):
         MRDamper().command(0.0, action_k=0.5)  # no variable stiffness
-    assert rate_limit(0.0, 10.0, 0.1, None) == 10.0
+    assert damper_step(0.0, 0.0, 0.0, 10.0, 0.1, 0.0, 0.0, math.inf, math.inf) == (0.0, 10.0)  # no rate limit
 
 
 @pytest.mark.parametrize(

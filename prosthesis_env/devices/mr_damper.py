@@ -23,7 +23,7 @@ choice (soft, for a smooth stump) and well above it (overdamped, stops the stump
 paper's β at action ≈ -1/3.  ``MRDamperParams.for_load`` sizes the same rule for another load.
 τ = 15 ms is the middle of the 10–20 ms of real devices.
 
-The pure functions (:func:`action_to_value`, :func:`rate_limit`, :func:`damper_force`) work on
+The pure functions (:func:`action_to_value`, :func:`damper_force`) work on
 floats or arrays and can be used anywhere; :func:`first_order_lag` is compiled (numba, scalars) so
 that the walking loop's sub-steps run the device's own lag, and :func:`damper_step` (the lag, the
 bounds and the stiffness's rate limit: what :meth:`MRDamper.step` runs) so that the drop env's
@@ -48,7 +48,6 @@ __all__ = [
     "value_to_action",
     "first_order_lag",
     "damper_step",
-    "rate_limit",
     "damper_force",
     "DEFAULT_BETA_MAX_FACTOR",
     "DEFAULT_ON_OFF_RATIO",
@@ -103,14 +102,13 @@ def first_order_lag(value, target, dt, tau):
 def damper_step(beta, beta_target, k, k_target, dt, tau, beta_min, beta_max, k_rate):
     """One step of ``dt`` of the damper's state: β by :func:`first_order_lag` toward ``beta_target``,
     then bounded to [``beta_min``, ``beta_max``]; k toward ``k_target`` by at most ``k_rate * dt``
-    (:func:`rate_limit`; ``k_rate = inf``: at once, ``rate=None`` there).  Returns (β, k).
+    (``k_rate = inf``: at once).  Returns (β, k).
 
-    Compiled (scalars): :meth:`MRDamper.step` and the drop env's compiled control period run it."""
+    Compiled (scalars): :meth:`MRDamper.step`, the drop env's compiled control period and the walking
+    loop (:func:`~prosthesis_env.devices.device_state.device_substep`) run it."""
     beta = first_order_lag(beta, beta_target, dt, tau)
     beta = min(max(beta, beta_min), beta_max)
-    if k_rate == math.inf:
-        return beta, k_target + 0.0 * k
-    step = k_rate * dt
+    step = k_rate * dt  # inf: no bound
     dk = k_target - k
     if dk < -step:
         dk = -step
@@ -118,13 +116,6 @@ def damper_step(beta, beta_target, k, k_target, dt, tau, beta_min, beta_max, k_r
         dk = step
     return beta, k + dk
 
-
-def rate_limit(value, target, dt, rate):
-    """Move ``value`` toward ``target`` by at most ``rate * dt`` (``rate=None``: jump to target)."""
-    if rate is None:
-        return target + 0.0 * value
-    step = rate * dt
-    return value + np.clip(target - value, -step, step)
 
 
 def damper_force(x_rel, v_rel, k, beta):

@@ -17,7 +17,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from ..devices.mr_damper import first_order_lag
+from ..devices.device_state import DEV_BETA, DEV_K, DEV_KNEE_B, DEV_REST, device_substep
 from ..physics.dynamics import com_position, forward_kinematics, point_jacobian, point_world
 from ..physics.stepper import FAILED, model_views, step_kernel, ws_views
 from ..signals import biquad_step
@@ -82,10 +82,6 @@ SIG = ("time", "acc_axial", "acc_vertical", "socket_force", "pylon_rate", "com_x
 SIG_Q = 17  # column of the first coordinate
 SIG_GRF = 27  # column of grf_x_r
 NSIG = len(SIG)
-# the device state ``dev``: pylon stiffness now/target, damping now/target, spring rest length,
-# damper lag, stiffness rate limit; then the semi-active knee's damping now/target and its lag
-DEV_KNEE_B, DEV_KNEE_B_TARGET, DEV_KNEE_TAU = 7, 8, 9
-NDEV = 10
 # event types
 HEEL_STRIKE, TOE_OFF = 0, 1
 ACT = (3, 5, 6, 7, 8, 9)  # the actuated sound and prosthetic joints (not the pylon)
@@ -119,20 +115,15 @@ def pre_step(model, pos, ang, q, v, gp, cs, dev, h, first, tau, K, B, qref):
         tau[j] = 0.0
         K[j] = 0.0
         B[j] = 0.0
-    # the prosthesis device: lagged damping (the MR damper model's own lag), rate-limited stiffness
-    dev[2] = first_order_lag(dev[2], dev[3], h, dev[5])
-    dk = dev[1] - dev[0]
-    if abs(dk) > dev[6] * h:
-        dk = dev[6] * h if dk > 0.0 else -dev[6] * h
-    dev[0] += dk
-    if gp[I_SEMI_ACTIVE] > 0.0:
-        # the MR knee: its damping follows the command through the same lag as the pylon's damper
-        dev[DEV_KNEE_B] = first_order_lag(dev[DEV_KNEE_B], dev[DEV_KNEE_B_TARGET], h, dev[DEV_KNEE_TAU])
+    # the prosthesis device (devices/device_state.py): the pylon's damper, the MR knee's
+    semi_active = gp[I_SEMI_ACTIVE] > 0.0
+    device_substep(dev, h, semi_active)
+    if semi_active:
         semi_active_joints(gp, q, dev[DEV_KNEE_B], tau, K, B, qref)
     tau[PYL] = 0.0
-    K[PYL] = dev[0]
-    B[PYL] = dev[2]
-    qref[PYL] = dev[4]
+    K[PYL] = dev[DEV_K]
+    B[PYL] = dev[DEV_BETA]
+    qref[PYL] = dev[DEV_REST]
 
 
 @njit(cache=True)
@@ -238,7 +229,7 @@ def post_step(model, pos, ang, Jx, Jy, q, v, gp, cs, dev, h, pn_out, pt_out, fil
     sig[s, 0] = cs[S_TIME]
     sig[s, 1] = f_ax
     sig[s, 2] = f_vy
-    sig[s, 3] = dev[0] * (dev[4] - q[PYL]) - dev[2] * v[PYL]
+    sig[s, 3] = dev[DEV_K] * (dev[DEV_REST] - q[PYL]) - dev[DEV_BETA] * v[PYL]
     sig[s, 4] = v[PYL]
     sig[s, 5] = cx
     sig[s, 6] = cs[S_VCOM]
@@ -269,13 +260,12 @@ def walk_kernel(mf, mi, wsf, wsi, q, v, gp, cs, dev, nsteps, h, gap_tol, erp,
                 pn_out, pt_out, plim_out, tau, K, B, qref, vref, counts, socket_local):
     """Walk ``nsteps`` sub-steps on the LCP stepper.  Returns (status, steps done).
 
-    dev (7,): the prosthesis device over the call: [k0, k_target, beta0, beta_target, rest, tau_s,
-    k_rate]: β follows its target through the MR damper's first-order lag (exact exponential, time
-    constant tau_s; 0 = no lag) and k moves toward its target at most k_rate N/m/s; dev[0], dev[2]
-    hold the values reached.  sock (4,): socket point velocity of the previous step and a primed
-    flag; fstate (2, 2): accelerometer filter states; sig (nsteps, NSIG): signals; events (m, 4):
-    (time, type, side, x) appended at cs[S_NEVENTS].  Stops early on a fall (cs[S_FELL] = 1) or a
-    solver failure.
+    dev (NDEV,): the prosthesis device over the call, its slots named in
+    :data:`~prosthesis_env.devices.device_state.DEV` (advanced each sub-step by ``device_substep``:
+    β lagged, k rate-limited, the MR knee's damping lagged); it holds the values reached.  sock
+    (4,): socket point velocity of the previous step and a primed flag; fstate (2, 2):
+    accelerometer filter states; sig (nsteps, NSIG): signals; events (m, 4): (time, type, side, x)
+    appended at cs[S_NEVENTS].  Stops early on a fall (cs[S_FELL] = 1) or a solver failure.
     """
     model = model_views(mf, mi)
     ws = ws_views(wsf, wsi)

@@ -13,6 +13,8 @@ from dataclasses import dataclass, field, fields
 
 import numpy as np
 
+from ..devices.device_state import DEV_BETA, DEV_K, DEV_KNEE_B, NDEV, load_period
+from ..devices.device_state import start_device as _start_device
 from ..model.biped import IDX, BipedConfig, knee_fit_factors
 from ..model.config import ConfigError, check_positive, load_config
 from ..physics.backend import PhysicsError
@@ -39,7 +41,7 @@ from .controller import (
     S_TSW,
     S_VCOM,
 )
-from .walk_kernel import DEV_KNEE_B, DEV_KNEE_B_TARGET, DEV_KNEE_TAU, NDEV, NSIG, SIG, walk_kernel
+from .walk_kernel import NSIG, SIG, walk_kernel
 
 _SIG_COL = {name: i for i, name in enumerate(SIG)}
 
@@ -173,7 +175,7 @@ class GaitParams:
             if name in gc.MODEL_PARAMS:
                 continue
             val = getattr(self, name)
-            if name.startswith(("kp_", "kd_")) or name in ("pushoff_torque", "pushoff_speed_gain"):
+            if name.startswith(("kp_", "kd_")) or name in ("pushoff_torque", "speed_gain"):
                 val *= scale
             if name.endswith("_torque_limit") or name == "heelrise_moment":
                 val *= mass_kg
@@ -393,19 +395,16 @@ class Walker:
             return False
         dev = self._dev
         if not self._dev_started:
-            dev[0], dev[2] = k, beta
+            _start_device(dev, k, beta)
             self._dev_started = True
-        dev[1], dev[3], dev[4], dev[5], dev[6] = k, beta, rest, damper_tau, k_rate
+        knee_b = None
         if self.semi_active:
             lo, hi = self.knee_damping_range
             b = 0.5 * (lo + hi) if knee_damping is None else float(knee_damping)
             if not np.isfinite(b):
                 raise ValueError(f"knee damping must be finite, got {knee_damping!r}")
-            b = min(hi, max(lo, b))
-            if dev[DEV_KNEE_B] == 0.0:  # the first period (b >= b_min > 0 after it): start there
-                dev[DEV_KNEE_B] = b
-            dev[DEV_KNEE_B_TARGET] = b
-            dev[DEV_KNEE_TAU] = self.config.biped.prosthesis.knee_damper_tau_s
+            knee_b = min(hi, max(lo, b))
+        load_period(dev, k, beta, rest, damper_tau, k_rate, knee_b, self.config.biped.prosthesis.knee_damper_tau_s)
         return True
 
     def period_buffer(self):
@@ -451,7 +450,7 @@ class Walker:
     def device_state(self):
         """(k, beta) of the prosthesis device now (after its lag); (0, 0) until it has started
         (:attr:`device_started`)."""
-        return float(self._dev[0]), float(self._dev[2])
+        return float(self._dev[DEV_K]), float(self._dev[DEV_BETA])
 
     @property
     def device_started(self) -> bool:
@@ -467,9 +466,7 @@ class Walker:
         k, beta = float(k), float(beta)
         if not (np.isfinite(k) and np.isfinite(beta)) or k < 0 or beta < 0:
             raise ValueError(f"prosthesis impedance must be finite and >= 0, got k={k!r}, beta={beta!r}")
-        dev = self._dev
-        dev[0] = dev[1] = k
-        dev[2] = dev[3] = beta
+        _start_device(self._dev, k, beta)
         self._dev_started = True
 
     @property

@@ -36,6 +36,7 @@ import math
 from dataclasses import dataclass, field
 from typing import Optional
 
+from ..devices import design
 from .config import ConfigError, check_nonnegative, check_positive, check_range, load_config
 from .multibody import Body, ContactVertex, Joint, MultibodyModel
 
@@ -263,14 +264,14 @@ class BipedConfig:
         p = self.prosthesis
         if p.stiffness_n_m is not None:
             return p.stiffness_n_m
-        return self.design_load_kg * self.gravity / (p.design_compression * p.rest_length_m)
+        return design.spring_stiffness(self.design_load_kg, p.rest_length_m, self.gravity, p.design_compression)
 
     @property
     def spring_damping(self) -> float:
         p = self.prosthesis
         if p.damping_n_s_m is not None:
             return p.damping_n_s_m
-        return 2.0 * p.design_damping_ratio * math.sqrt(self.design_load_kg * self.spring_stiffness)
+        return design.damping_coefficient(self.design_load_kg, self.spring_stiffness, p.design_damping_ratio)
 
     def build(self) -> MultibodyModel:
         return build_biped(self)

@@ -1,0 +1,62 @@
+"""Every packed array is laid out once, by name: the order of each layout is pinned here, so a
+slot moved in one place and not in its readers fails a test instead of a walk."""
+
+import numpy as np
+import pytest
+
+from prosthesis_env.devices import device_state as ds
+from prosthesis_env.gait import controller as gc
+from prosthesis_env.gait.walker import GaitParams, Walker, WalkConfig
+
+
+def test_device_slots_are_named_in_order():
+    assert ds.DEV == ("k", "k_target", "beta", "beta_target", "rest", "tau", "k_rate", "knee_b", "knee_b_target",
+                      "knee_tau")
+    for i, name in enumerate(ds.DEV):
+        assert getattr(ds, f"DEV_{name.upper()}") == i
+    assert ds.NDEV == len(ds.DEV)
+
+
+def test_the_walker_loads_its_device_through_the_named_slots():
+    w = Walker(WalkConfig.load(overrides={"biped.prosthesis.kind": "semi_active"}))
+    w.reset()
+    w.start_device(12000.0, 900.0)
+    assert w.device_state == (12000.0, 900.0)
+    w.step(13000.0, 1000.0, damper_tau=0.015, k_rate=5.0e4, knee_damping=2.0)
+    dev = w._dev
+    assert dev[ds.DEV_K_TARGET] == 13000.0 and dev[ds.DEV_BETA_TARGET] == 1000.0
+    assert dev[ds.DEV_TAU] == 0.015 and dev[ds.DEV_K_RATE] == 5.0e4
+    # 10 sub-steps of 1 ms: k moved 10 x 50 N/m; beta lagged toward its command; the knee at its command
+    assert dev[ds.DEV_K] == pytest.approx(12500.0)
+    assert 900.0 < dev[ds.DEV_BETA] < 1000.0
+    assert dev[ds.DEV_KNEE_B_TARGET] == 2.0 and dev[ds.DEV_KNEE_B] == 2.0
+    assert w.device_state == (dev[ds.DEV_K], dev[ds.DEV_BETA]) and w.knee_damping == 2.0
+
+
+def test_the_speed_gain_scales_with_the_patient_as_the_other_gains():
+    """``speed_gain`` (N·m per m/s) is a gain like the PD gains: × mass × height² of the 75 kg / 1.75 m
+    reference (a field of another name was scaled in its place, so it never was)."""
+    g = GaitParams()
+    ref = g.vector(75.0, 1.75, 9.81, 0.08, 0.9, 0.4)
+    big = g.vector(150.0, 1.75, 9.81, 0.08, 0.9, 0.4)
+    i, k = gc.P["speed_gain"], gc.P["kp_trunk"]
+    assert ref[i] == g.speed_gain
+    assert big[i] == pytest.approx(2.0 * g.speed_gain)
+    assert big[k] / ref[k] == pytest.approx(big[i] / ref[i])
+
+
+def test_the_gait_parameter_vector_follows_the_dataclass():
+    """The packed gait vector's named slots (controller.P) are the dataclass's fields, each put where
+    its name says (a value written to the wrong slot fails here)."""
+    from dataclasses import fields
+
+    names = [f.name for f in fields(GaitParams)]
+    assert set(names) <= set(gc.P), sorted(set(names) - set(gc.P))
+    g = GaitParams()
+    vec = g.vector(75.0, 1.75, 9.81, 0.08, 0.9, 0.4)
+    for name in names:
+        if not name.startswith(("kp_", "kd_")) and name not in ("pushoff_torque", "speed_gain") \
+                and not name.endswith("_torque_limit") and name != "heelrise_moment":
+            assert vec[gc.P[name]] == getattr(g, name), name
+    assert len(set(gc.P.values())) == len(gc.P)  # no two names share a slot
+    assert np.isfinite(vec).all()
