@@ -32,18 +32,21 @@ def run_stand(seconds: float = 2.0, backend: str = "lcp", overrides=None, config
     fallbacks = regularized = 0
     error = None
     t0 = time.perf_counter()
+    timed_from = (t0, sim.time)  # the speed is timed from the end of the first chunk: its call compiles
     for i in range(nchunks):
         try:
             info = sim.step(tau, K, B, qref, nsteps=chunk)
         except PhysicsError as exc:
             error = str(exc)
             break
+        if i == 0 and nchunks > 1:
+            timed_from = (time.perf_counter(), sim.time)
         fallbacks += info.fallbacks
         regularized += info.regularized
         max_pen = max(max_pen, -float(sim.vertex_positions()[:, 1].min()))
         if i >= nchunks // 2:
             support.append(float(info.normal_force.sum()))
-    wall = time.perf_counter() - t0
+    wall, timed_sim = time.perf_counter() - timed_from[0], sim.time - timed_from[1]
     weight = model.total_mass * model.gravity
     out = {
         "backend": backend,
@@ -56,7 +59,8 @@ def run_stand(seconds: float = 2.0, backend: str = "lcp", overrides=None, config
         "support_force_n": float(np.mean(support)) if support else float("nan"),
         "weight_n": weight,
         "support_over_weight": float(np.mean(support)) / weight if support else float("nan"),
-        "sim_s_per_wall_s": sim.time / wall if wall > 0 else float("inf"),
+        # numba's compile (a cold cache) excluded: the first 10-ms chunk is not timed
+        "sim_s_per_wall_s": timed_sim / wall if wall > 0 else float("inf"),
         "physics_error": error,
     }
     return out
