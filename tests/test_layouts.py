@@ -50,7 +50,7 @@ def test_the_gait_parameter_vector_follows_the_dataclass():
     its name says (a value written to the wrong slot fails here)."""
     from dataclasses import fields
 
-    names = [f.name for f in fields(GaitParams)]
+    names = [f.name for f in fields(GaitParams) if f.name not in GaitParams.CONFIG_ONLY]
     assert set(names) <= set(gc.P), sorted(set(names) - set(gc.P))
     g = GaitParams()
     vec = g.vector(75.0, 1.75, 9.81, 0.08, 0.9, 0.4)

@@ -3,6 +3,7 @@ from a classical controller (constant, as the paper's passive device, or finite-
 
 from __future__ import annotations
 
+import math
 import time
 
 import numpy as np
@@ -45,18 +46,20 @@ def walk_controllers(w, controller="constant", controller_config=None):
 
 
 def run_walk(seconds=20.0, controller="constant", overrides=None, config=None, controller_config=None,
-             record_frames=False, seed=None, angle_noise=0.0, speed_noise=0.0, backend="lcp", prosthesis=None):
+             record_frames=False, seed=None, angle_noise=0.0, speed_noise=0.0, backend="lcp", prosthesis=None,
+             speed=None, speed_profile=()):
     """Walk and return (metrics dict, walker, controller, frames).
 
     ``backend``: "lcp" (the in-house compiled loop) or "pybullet" (the same gait controller on
     Bullet, :mod:`prosthesis_env.gait.walker_pybullet`; many times slower).  ``prosthesis``:
     "powered" or "semi_active" (``prosthesis.kind``; default: the config's).  On a semi-active
     prosthesis ``controller`` is the knee's (:mod:`prosthesis_env.controllers.knee`) and the pylon
-    keeps the paper's constant impedance."""
+    keeps the paper's constant impedance.  ``speed``: the commanded walking speed (m/s; default the
+    gait's ``v_target``); ``speed_profile``: (time s, speed m/s) pairs, each commanded from its time on."""
     from ..devices.mr_damper import MRDamperParams
     from ..gait.cycle import gait_cycle
     from ..gait.metrics import gait_metrics
-    from ..gait.walker import WalkConfig
+    from ..gait.walker import WalkConfig, check_speed
     from ..gait.walker_pybullet import make_walker
 
     overrides = dict(overrides or {})
@@ -73,9 +76,18 @@ def run_walk(seconds=20.0, controller="constant", overrides=None, config=None, c
     dp = MRDamperParams()
     rng = np.random.default_rng(seed) if seed is not None else None
     w.reset(rng=rng, angle_noise=angle_noise, speed_noise=speed_noise)
+    if speed is not None:
+        w.set_speed(speed)
+    profile = sorted((float(t), check_speed(v)) for t, v in speed_profile)  # checked before the walk starts
     ctrl.reset()
     frames = []
-    keep = (lambda walker: frames.append((walker.time, walker.sim.q.copy()))) if record_frames else None
+
+    def each_period(walker):
+        while profile and walker.time >= profile[0][0] - 1e-9:
+            walker.set_speed(profile.pop(0)[1])
+        if record_frames:
+            frames.append((walker.time, walker.sim.q.copy()))
+    keep = each_period if (record_frames or profile) else None
     t0 = time.perf_counter()
     error = None
     from ..physics.backend import PhysicsError
@@ -163,6 +175,10 @@ def add_cli(sub):
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                    help="dotted override, e.g. patient.mass_kg=95 (= biped.patient.mass_kg) or gait.v_target=1.0 "
                         "(repeatable)")
+    p.add_argument("--speed", type=_speed, default=None, metavar="V",
+                   help="commanded walking speed, m/s (default: the gait's v_target)")
+    p.add_argument("--speed-profile", type=_speed_profile, default=(), metavar="T:V,T:V,...",
+                   help="change the commanded speed during the walk: V m/s from T s on, e.g. 5:1.4,10:0.9")
     p.add_argument("--seed", type=args.seed, default=None,
                    help="perturb the start (±0.05 rad, ±5 %% speed) with this seed (>= 0)")
     p.add_argument("--plot", type=args.figure_file, default=None, metavar="FILE.png",
@@ -171,6 +187,34 @@ def add_cli(sub):
                    help="write the time series, one row per physics step (columns below)")
     p.add_argument("--json", action="store_true", help="print strict JSON (undefined values are null)")
     p.set_defaults(func=_run)
+
+
+def _speed(text: str) -> float:
+    import argparse
+
+    from ..gait.walker import check_speed
+
+    try:
+        return check_speed(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
+
+def _speed_profile(text: str) -> tuple:
+    """``T:V,T:V,...`` as ((T, V), ...): V m/s commanded from T s on."""
+    import argparse
+
+    out = []
+    for item in text.split(","):
+        t, sep, v = item.partition(":")
+        try:
+            t_s = float(t)
+        except ValueError:
+            t_s = math.nan
+        if not sep or not (math.isfinite(t_s) and t_s >= 0.0):
+            raise argparse.ArgumentTypeError(f"{item!r}: expected T:V, a time T >= 0 s and a speed V in m/s")
+        out.append((t_s, _speed(v)))
+    return tuple(out)
 
 
 def _run(args) -> int:
@@ -182,7 +226,8 @@ def _run(args) -> int:
         out, w, ctrl, frames = run_walk(args.seconds, args.controller, parse_assignments(args.overrides),
                                         args.config, args.controller_config, record_frames=bool(args.plot),
                                         seed=args.seed, angle_noise=noise[0], speed_noise=noise[1],
-                                        backend=args.backend, prosthesis=args.prosthesis)
+                                        backend=args.backend, prosthesis=args.prosthesis, speed=args.speed,
+                                        speed_profile=args.speed_profile)
     except ImportError as exc:  # the pybullet extra is not installed
         if args.backend == "lcp":
             raise

@@ -80,6 +80,23 @@ _START_CONTACT_S = 0.05
 _ONE_WALKER = OneWalker()
 
 
+def _speed_range(speed) -> Optional[tuple[float, float]]:
+    """The env argument ``speed``: None, a speed (m/s) or a range [lo, hi] drawn at each reset."""
+    from prosthesis_env.gait.walker import check_speed
+
+    if speed is None:
+        return None
+    if isinstance(speed, (list, tuple, np.ndarray)):
+        if len(speed) != 2:
+            raise ValueError(f"speed: a speed in m/s or a range [lo, hi], got {speed!r}")
+        lo, hi = check_speed(speed[0]), check_speed(speed[1])
+        if lo > hi:
+            raise ValueError(f"speed: the range's low end exceeds its high end, got {speed!r}")
+        return lo, hi
+    v = check_speed(speed)
+    return v, v
+
+
 class ProsthesisWalkEnv(ProsthesisEnv):
     r"""
     ## Description
@@ -270,7 +287,8 @@ class ProsthesisWalkEnv(ProsthesisEnv):
     | `config`                | str, dict, WalkConfig | `None`      | walk config (below) |
     | `gait`                  | str                 | `"default"`   | the package gait a None or mapping `config` starts from (below) |
     | `backend`               | str                 | `"lcp"`       | `"lcp"` (in-house, compiled loop) or `"pybullet"` (Backends, below) |
-    | `target_speed`          | float or None       | `None`        | m/s; None: the config's `gait.v_target` |
+    | `target_speed`          | float or None       | `None`        | m/s, the reward's; None: the commanded speed |
+    | `speed`                 | float, [lo, hi], None | `None`      | m/s commanded to the patient's gait (a range: drawn uniformly at each reset, after the patient); None: the config's `gait.v_target` |
     | `alive_weight`          | float               | `1.0`         | per step |
     | `speed_weight`          | float               | `1.0`         | per (m/s)² |
     | `deceleration_weight`   | float               | `1.0`         | per g² |
@@ -362,6 +380,7 @@ class ProsthesisWalkEnv(ProsthesisEnv):
         gait: str = "default",
         backend: str = "lcp",
         target_speed: Optional[float] = None,
+        speed: Any = None,
         alive_weight: float = 1.0,
         speed_weight: float = 1.0,
         deceleration_weight: float = 1.0,
@@ -399,6 +418,7 @@ class ProsthesisWalkEnv(ProsthesisEnv):
         self.gait = gait
         self.config, cfg_randomize = _load_config(config, gait)
         self.target_speed = None if target_speed is None else finite("target_speed", target_speed)
+        self.speed = _speed_range(speed)
         self.alive_weight = finite("alive_weight", alive_weight)
         self.speed_weight = nonnegative("speed_weight", speed_weight)
         self.deceleration_weight = nonnegative("deceleration_weight", deceleration_weight)
@@ -504,6 +524,12 @@ class ProsthesisWalkEnv(ProsthesisEnv):
         self._step_time = float(cfg.gait.step_time)
 
         w.reset(rng=self.np_random, angle_noise=self.reset_angle_noise, speed_noise=self.reset_speed_noise)
+        if self.speed is not None:  # the commanded speed, drawn after everything else (None: no draw)
+            lo, hi = self.speed
+            v = lo if lo == hi else float(self.np_random.uniform(lo, hi))
+            w.set_speed(v)
+            if self.target_speed is None:
+                self._v_target = v
         w.start_device(self._k_hold, self._beta_hold)  # the first command is lagged like every other
         self._prev_action = self._action_of_commands()
         self._steps = 0

@@ -8,6 +8,7 @@ or an agent's.  Signals and gait events are kept for :mod:`prosthesis_env.gait.m
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field, fields
 
@@ -126,6 +127,15 @@ class GaitParams:
     # the placement target committed once the swing has lasted this many swing_times (0: never, the v0
     # gait): a swing delayed past its plan keeps its target instead of chasing the body (docs/walking.md)
     place_commit: float = 0.0
+    # how the parameters above, the reference patient's (75 kg, 1.75 m, v_ref), carry over to another
+    # patient and speed (docs/walking.md, "One gait for every patient"): 0, the gains × mass × height²
+    # and nothing else (the v0 and v1 gaits); 1, dynamic similarity (Hof 1996): with s the height
+    # ratio and r the mass ratio to the reference, times × √s, lengths × s, PD stiffnesses and torques
+    # × r·s (m·g·L), dampings × r·s^1.5, the speed gain × r·√s, c_d / s, c_v / √s, torque limits per
+    # kg × s; then times × (v_ref / v_target)^cadence_exponent, so that cadence rises with speed
+    similarity: float = 0.0
+    v_ref: float = 1.2
+    cadence_exponent: float = 0.0
 
     def __post_init__(self):
         for name in ("step_time", "swing_time", "hip_torque_limit", "knee_torque_limit", "ankle_torque_limit",
@@ -165,6 +175,8 @@ class GaitParams:
         """The packed parameters for this patient, with the model's geometry the controller plans
         with (the model description's ``meta``): the ankle's height above the ground with the foot
         flat, the sound leg's length, the prosthesis spring's nominal (loaded) length."""
+        if self.similarity:
+            return self._similar_vector(mass_kg, height_m, gravity, ankle_height_m, leg_length_m, spring_nominal_m)
         scale = (mass_kg / 75.0) * (height_m / 1.75) ** 2
         vec = np.zeros(gc.NPARAM)
         vec[gc.I_GRAVITY] = gravity
@@ -179,6 +191,44 @@ class GaitParams:
                 val *= scale
             if name.endswith("_torque_limit") or name == "heelrise_moment":
                 val *= mass_kg
+            vec[idx] = val
+        return vec
+
+    #: dynamic similarity's exponents of each dimensioned field: (of the mass ratio r, of the height
+    #: ratio s); times also take the cadence factor
+    #: the fields that say how the others are applied, not packed into the controller's vector
+    CONFIG_ONLY = ("similarity", "v_ref", "cadence_exponent")
+    _TIMES = ("step_time", "swing_time", "max_loading_time", "max_preswing_time")
+    _LENGTHS = ("swing_clearance", "pushoff_distance")
+
+    def _similar_vector(self, mass_kg, height_m, gravity, ankle_height_m, leg_length_m, spring_nominal_m):
+        r, s = mass_kg / 75.0, height_m / 1.75
+        cadence = (self.v_ref / max(self.v_target, 0.1)) ** self.cadence_exponent
+        vec = np.zeros(gc.NPARAM)
+        vec[gc.I_GRAVITY] = gravity
+        vec[gc.I_ANKLE_HEIGHT] = ankle_height_m
+        vec[gc.I_LEG_LENGTH] = leg_length_m
+        vec[gc.I_SPRING_NOMINAL] = spring_nominal_m
+        for name, idx in gc.P.items():
+            if name in gc.MODEL_PARAMS:
+                continue
+            val = getattr(self, name)
+            if name in self._TIMES:  # noqa: SIM114
+                val *= math.sqrt(s) * cadence
+            elif name in self._LENGTHS:
+                val *= s
+            elif name.startswith("kp_") or name == "pushoff_torque":
+                val *= r * s
+            elif name.startswith("kd_"):
+                val *= r * s ** 1.5
+            elif name == "speed_gain":
+                val *= r * math.sqrt(s)
+            elif name == "c_d":
+                val /= s
+            elif name == "c_v":
+                val /= math.sqrt(s)
+            elif name.endswith("_torque_limit") or name == "heelrise_moment":
+                val *= mass_kg * s
             vec[idx] = val
         return vec
 
@@ -209,6 +259,22 @@ class WalkConfig:
         biped = {f.name for f in fields(BipedConfig)}
         overrides = {(f"biped.{k}" if k.split(".")[0] in biped else k): v for k, v in (overrides or {}).items()}
         return load_config(cls, path, overrides)
+
+
+#: m/s: the commanded walking speeds a walker takes (:meth:`Walker.set_speed`)
+SPEED_RANGE = (0.3, 2.5)
+
+
+def check_speed(v) -> float:
+    """``v`` as a commanded walking speed (m/s), or a ValueError naming the range."""
+    try:
+        x = float(v)
+    except (TypeError, ValueError):
+        x = math.nan
+    lo, hi = SPEED_RANGE
+    if not (math.isfinite(x) and lo <= x <= hi):
+        raise ValueError(f"speed: the commanded walking speed must be a number in [{lo}, {hi}] m/s, got {v!r}")
+    return x
 
 
 class Walker:
@@ -360,6 +426,26 @@ class Walker:
         cs[S_CONTACT_L] = float(min(low[2], low[3]) < 1e-3)
         cs[S_TOUCH_R] = -np.inf
         return q, v
+
+    # ---- the commanded speed -------------------------------------------------------------------
+    def set_speed(self, v: float) -> None:
+        """Command the walking speed ``v`` (m/s) from now on: the gait controller's target speed
+        and, under ``gait.similarity`` with a ``cadence_exponent``, its timing (cadence rises with
+        speed).  Kept through a pickle (it lives in the packed parameters)."""
+        v = check_speed(v)
+        cfg = self.config
+        P = cfg.biped.patient
+        gait = dataclasses.replace(cfg.gait, v_target=v)
+        vec = gait.vector(P.mass_kg, P.height_m, cfg.biped.gravity, self.model.meta["foot_height_m"],
+                          self.model.meta["leg_length_m"], self.model.meta["q2_nominal_m"])
+        for name, idx in gc.P.items():
+            if name not in gc.MODEL_PARAMS:  # the gait's own slots, not the model's or the device fit's
+                self.gp[idx] = vec[idx]
+
+    @property
+    def speed_command(self) -> float:
+        """m/s, the commanded walking speed now."""
+        return float(self.gp[gc.P["v_target"]])
 
     # ---- run ---------------------------------------------------------------------------------
     def step(self, k: float | None = None, beta: float | None = None, rest: float | None = None,
