@@ -7,8 +7,12 @@ out-of-range values, unreadable or corrupt files and run folders that cannot be 
 
 from __future__ import annotations
 
-__all__ = ["UsageError"]
+__all__ = ["UsageError", "ConfigError"]
 
 
 class UsageError(ValueError):
     """An input the user can fix: the message names the argument, field or file and what is wrong."""
+
+
+class ConfigError(UsageError):
+    """A configuration file or override is invalid; the message names the offending field."""

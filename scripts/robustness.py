@@ -83,7 +83,7 @@ def main(argv=None):
     ap.add_argument("--markdown", action="store_true", help="print a Markdown table (for docs/walking.md)")
     ap.add_argument("--controller", choices=("constant", "fsm"), default="constant",
                     help="the prosthesis controller (on a semi-active prosthesis: the knee's), gains fixed")
-    ap.add_argument("--prosthesis", choices=("powered", "semi_active"), default=None)
+    ap.add_argument("--prosthesis", choices=("ideal", "powered", "semi_active"), default=None)
     ap.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                     help="dotted override applied to every scenario, as `prosthesis walk --set` takes it "
                          "(e.g. gait.heelrise_moment=1.0; repeatable)")

@@ -292,7 +292,7 @@ def main(argv=None):
     ap.add_argument("--perturbed-falls-only", action="store_true",
                     help="score the perturbed starts on their falls alone (0 when they walk)")
     ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--prosthesis", choices=("powered", "semi_active"), default="powered",
+    ap.add_argument("--prosthesis", choices=("ideal", "powered", "semi_active"), default="ideal",
                     help="semi_active: tune the gait on the MR-damper knee under its fsm controller")
     ap.add_argument("--sigma", type=float, default=0.08, help="initial step, fraction of each range")
     ap.add_argument("--toe-off-weight", type=float, default=3.0,

@@ -35,7 +35,7 @@ def test_bad_prosthesis_config_is_refused():
         make_knee_controller("pid", 700.0)
 
 
-def test_powered_default_has_no_semi_active_entries():
+def test_ideal_default_has_no_semi_active_entries():
     w = Walker(WalkConfig.load(default_walk_config_path()), max_seconds=1)
     assert not w.semi_active
     from prosthesis_env.gait import controller as gc

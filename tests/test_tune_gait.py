@@ -40,7 +40,7 @@ def default_gait():
 
 def test_scenarios_run_their_device_and_prosthesis(tune_gait):
     gait = default_gait()
-    model = {"biped.prosthesis.kind": "powered"}
+    model = {"biped.prosthesis.kind": "ideal"}
     scores = {}
     for name in ("default", "fsm_device", "semi_active"):
         pen, m = tune_gait.score_walk(gait, {**model, **tune_gait.SCENARIOS[name]}, 6.0)
@@ -52,7 +52,7 @@ def test_scenarios_run_their_device_and_prosthesis(tune_gait):
 
 def test_default_20s_scenario_walks_the_tests_20_s_whatever_the_search_seconds(tune_gait):
     gait = default_gait()
-    model = {"biped.prosthesis.kind": "powered"}
+    model = {"biped.prosthesis.kind": "ideal"}
     pen20, m20 = tune_gait.score_walk(gait, {**model, **tune_gait.SCENARIOS["default_20s"]}, 6.0)
     pen, m = tune_gait.score_walk(gait, model, 20.0)
     assert "fell_at" not in m20 and pen20 == pen and m20["strides"] == m["strides"]
@@ -72,7 +72,7 @@ def test_log_aggregate_weighs_a_bad_scenario_by_its_factor_not_its_size(tune_gai
 
 def test_semi_active_scenario_scores_its_knee_curve_and_fsm_10s_its_test_walk(tune_gait):
     gait = default_gait()
-    model = {"biped.prosthesis.kind": "powered"}
+    model = {"biped.prosthesis.kind": "ideal"}
     pen, m = tune_gait.score_walk(gait, {**model, **tune_gait.SCENARIOS["semi_active"]}, 8.0)
     assert "corr_knee_r" in m and "rom_knee_deg_r" in m
     # a curve off its bar costs; inside it, nothing
@@ -114,7 +114,7 @@ def test_start_scenarios_start_the_walk_at_their_speed(tune_gait):
 
 def test_falls_only_start_costs_nothing_when_it_walks_and_a_fall_when_it_does_not(tune_gait):
     gait = default_gait()
-    model = {"biped.prosthesis.kind": "powered"}
+    model = {"biped.prosthesis.kind": "ideal"}
     pen, _ = tune_gait.score_walk(gait, {**model, "_seconds": 3.0, "_falls_only": True}, 60.0, seed=1000)
     full, m = tune_gait.score_walk(gait, {**model, "_seconds": 3.0}, 60.0, seed=1000)
     assert pen == 0.0 and full > 0.0 and "fell_at" not in m

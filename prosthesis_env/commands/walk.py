@@ -30,7 +30,7 @@ def torque_limits(cfg) -> dict:
 def walk_controllers(w, controller="constant", controller_config=None):
     """(pylon, knee) controllers of walker ``w``'s walk: on a semi-active prosthesis ``controller`` is
     the knee's (:mod:`prosthesis_env.controllers.knee`, fitted to the patient, reset) and the pylon
-    keeps the paper's constant impedance; on a powered one it is the pylon's and the knee is None."""
+    keeps the paper's constant impedance; on the others it is the pylon's and the knee is None."""
     from ..controllers.impedance import make_controller
 
     cfg = w.config
@@ -52,7 +52,7 @@ def run_walk(seconds=20.0, controller="constant", overrides=None, config=None, c
 
     ``backend``: "lcp" (the in-house compiled loop) or "pybullet" (the same gait controller on
     Bullet, :mod:`prosthesis_env.gait.walker_pybullet`; many times slower).  ``prosthesis``:
-    "powered" or "semi_active" (``prosthesis.kind``; default: the config's).  On a semi-active
+    "ideal", "powered" or "semi_active" (``prosthesis.kind``; default: the config's).  On a semi-active
     prosthesis ``controller`` is the knee's (:mod:`prosthesis_env.controllers.knee`) and the pylon
     keeps the paper's constant impedance.  ``speed``: the commanded walking speed (m/s; default the
     gait's ``v_target``); ``speed_profile``: (time s, speed m/s) pairs, each commanded from its time on."""
@@ -162,9 +162,10 @@ def add_cli(sub):
     p.add_argument("--controller", choices=("constant", "fsm"), default="constant",
                    help="prosthesis impedance: constant (the paper's) or fsm (finite-state); on a semi-active "
                         "prosthesis, the knee damping's")
-    p.add_argument("--prosthesis", choices=("powered", "semi_active"), default=None,
-                   help="powered (the paper's: knee and ankle under the gait controller) or semi_active (an "
-                        "MR-damper knee driven by --controller, on a passive foot); default: the config's")
+    p.add_argument("--prosthesis", choices=("ideal", "powered", "semi_active"), default=None,
+                   help="ideal (the paper's: knee and ankle under the gait controller), powered (a powered "
+                        "knee-ankle under its own per-phase impedance controller) or semi_active (an MR-damper "
+                        "knee driven by --controller, on a passive foot); default: the config's")
     p.add_argument("--backend", choices=available_backends(), default="lcp",
                    help="physics backend: lcp (in-house, default) or pybullet (needs the pybullet extra; "
                         "~1 simulated s per wall s)")

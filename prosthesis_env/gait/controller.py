@@ -53,6 +53,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from ..devices.powered_knee_ankle import FSM_NAMES
+
 # ---- parameter vector layout (GaitParams packs into this order) ----------------------------
 PARAM_NAMES = (
     "v_target", "step_time", "swing_time", "min_swing_fraction",
@@ -73,11 +75,12 @@ PARAM_NAMES = (
     "heelrise_pushoff", "prosthetic_heelrise_scale", "prosthetic_preswing_scale",
     "sound_preswing_ankle_gain", "sound_preswing_pushoff", "place_commit",
     "gravity", "ankle_height", "leg_length", "spring_nominal",
-    "semi_active", "knee_assist", "foot_stiffness", "foot_damping",
-)
+    "semi_active", "knee_assist", "foot_stiffness", "foot_damping", "powered",
+) + tuple(f"fsm_{name}" for name in FSM_NAMES)  # the powered device's (devices/powered_knee_ankle.py)
 #: entries of the vector that come from the model description, not from GaitParams
 MODEL_PARAMS = ("gravity", "ankle_height", "leg_length", "spring_nominal",
-                "semi_active", "knee_assist", "foot_stiffness", "foot_damping")
+                "semi_active", "knee_assist", "foot_stiffness", "foot_damping", "powered",
+                ) + tuple(f"fsm_{name}" for name in FSM_NAMES)
 P = {name: i for i, name in enumerate(PARAM_NAMES)}
 NPARAM = len(PARAM_NAMES)
 (I_V_TARGET, I_STEP_TIME, I_SWING_TIME, I_MIN_SWING_FRACTION,
@@ -98,7 +101,8 @@ NPARAM = len(PARAM_NAMES)
  I_HEELRISE_PUSHOFF, I_PROSTHETIC_HEELRISE_SCALE, I_PROSTHETIC_PRESWING_SCALE,
  I_SOUND_PRESWING_ANKLE_GAIN, I_SOUND_PRESWING_PUSHOFF, I_PLACE_COMMIT,
  I_GRAVITY, I_ANKLE_HEIGHT, I_LEG_LENGTH, I_SPRING_NOMINAL,
- I_SEMI_ACTIVE, I_KNEE_ASSIST, I_FOOT_STIFFNESS, I_FOOT_DAMPING) = range(NPARAM)
+ I_SEMI_ACTIVE, I_KNEE_ASSIST, I_FOOT_STIFFNESS, I_FOOT_DAMPING, I_POWERED) = range(NPARAM - len(FSM_NAMES))
+I_FSM = P[f"fsm_{FSM_NAMES[0]}"]  # the first of the powered device's slots
 
 # ---- controller state slots ----------------------------------------------------------------
 # S_STANCE: the leg that holds the trunk (0 right, 1 left); S_T: time since its heel strike (in

@@ -76,7 +76,7 @@ Definitions (per side X ∈ {r, l}; r is the prosthetic side):
   joints — the sound hip, knee and ankle and the residual-limb hip (``hip_r``) — over the span
   divided by body weight × the centre of mass's forward travel (dimensionless; people ≈ 0.05);
   ``mech_cot_prosthesis``: the same of the prosthetic knee and ankle (the device's, or the gait
-  controller's on the powered kind); the pylon's passive spring–damper is in neither.
+  controller's on the ideal kind); the pylon's passive spring–damper is in neither.
 """
 
 from __future__ import annotations

@@ -17,23 +17,28 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from ..devices.device_state import DEV_BETA, DEV_K, DEV_KNEE_B, DEV_REST, device_substep
+from ..devices.device_state import DEV_BETA, DEV_FSM_PHASE, DEV_K, DEV_KNEE_B, DEV_REST, device_substep
+from ..devices.powered_knee_ankle import I_FSM_ANKLE_LIMIT, I_FSM_KNEE_LIMIT, fsm_phase_step, powered_joints
 from ..physics.dynamics import com_position, forward_kinematics, point_jacobian, point_world
 from ..physics.stepper import FAILED, model_views, step_kernel, ws_views
 from ..signals import biquad_step
 from .controller import (
+    ANK_R,
     BY,
     I_ANKLE_TORQUE_LIMIT,
+    I_FSM,
     I_HANDOVER_FRACTION,
     I_HIP_TORQUE_LIMIT,
     I_KNEE_TORQUE_LIMIT,
     I_MAX_LOADING_TIME,
     I_MIN_SWING_FRACTION,
+    I_POWERED,
     I_SEMI_ACTIVE,
     I_SPEED_INTEGRAL_GAIN,
     I_SPEED_INTEGRAL_LIMIT,
     I_SWING_TIME,
     I_V_TARGET,
+    KNEE_R,
     PEL,
     PH_LOADING,
     PH_PRESWING,
@@ -89,10 +94,17 @@ ACT = (3, 5, 6, 7, 8, 9)  # the actuated sound and prosthetic joints (not the py
 
 @njit(cache=True)
 def torque_limits(gp, limits):
+    """The actuated joints' torque limits (N·m): the patient's, and a powered device's own."""
+    powered = gp[I_POWERED] > 0.0
     for jj in range(6):
         j = ACT[jj]
-        limits[jj] = gp[I_HIP_TORQUE_LIMIT] if (j == 3 or j == 7) else (
-            gp[I_KNEE_TORQUE_LIMIT] if (j == 5 or j == 8) else gp[I_ANKLE_TORQUE_LIMIT])
+        if powered and j == 5:
+            limits[jj] = gp[I_FSM + I_FSM_KNEE_LIMIT]
+        elif powered and j == 6:
+            limits[jj] = gp[I_FSM + I_FSM_ANKLE_LIMIT]
+        else:
+            limits[jj] = gp[I_HIP_TORQUE_LIMIT] if (j == 3 or j == 7) else (
+                gp[I_KNEE_TORQUE_LIMIT] if (j == 5 or j == 8) else gp[I_ANKLE_TORQUE_LIMIT])
 
 
 @njit(cache=True)
@@ -120,6 +132,13 @@ def pre_step(model, pos, ang, q, v, gp, cs, dev, h, first, tau, K, B, qref):
     device_substep(dev, h, semi_active)
     if semi_active:
         semi_active_joints(gp, q, dev[DEV_KNEE_B], tau, K, B, qref)
+    elif gp[I_POWERED] > 0.0:
+        # the powered knee-ankle's own controller: its phase from the pylon's load cell and the joint
+        # angles, then that phase's impedance at the knee and the ankle
+        load = dev[DEV_K] * (dev[DEV_REST] - q[PYL]) - dev[DEV_BETA] * v[PYL]
+        dev[DEV_FSM_PHASE] = fsm_phase_step(gp, I_FSM, int(dev[DEV_FSM_PHASE]), load, -q[KNEE_R], -v[KNEE_R],
+                                            q[ANK_R])
+        powered_joints(gp, I_FSM, dev[DEV_FSM_PHASE], KNEE_R, ANK_R, tau, K, B, qref)
     tau[PYL] = 0.0
     K[PYL] = dev[DEV_K]
     B[PYL] = dev[DEV_BETA]

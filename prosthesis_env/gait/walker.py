@@ -16,6 +16,7 @@ import numpy as np
 
 from ..devices.device_state import DEV_BETA, DEV_K, DEV_KNEE_B, NDEV, load_period
 from ..devices.device_state import start_device as _start_device
+from ..devices.powered_knee_ankle import NFSM
 from ..model.biped import IDX, BipedConfig, knee_fit_factors
 from ..model.config import ConfigError, check_positive, load_config
 from ..physics.backend import PhysicsError
@@ -319,6 +320,10 @@ class Walker:
             self.gp[gc.I_KNEE_ASSIST] = R.knee_extension_assist_n_m_rad * spring_fit
             self.gp[gc.I_FOOT_STIFFNESS] = R.foot_stiffness_n_m_rad_kg * P.mass_kg
             self.gp[gc.I_FOOT_DAMPING] = R.foot_damping_n_m_s_rad
+        if R.kind == "powered":  # the powered knee-ankle's own controller, fitted to the patient
+            self.gp[gc.I_POWERED] = 1.0
+            bw = self.model.total_mass * cfg.biped.gravity
+            self.gp[gc.I_FSM:gc.I_FSM + NFSM] = R.fsm.vector(P.mass_kg, P.height_m, bw)
         #: the MR knee's damping range (N·m·s/rad; semi-active prosthesis only)
         self.knee_damping_range = (R.knee_damping_min, R.knee_damping_max)
         self.cs = np.zeros(NSTATE)
@@ -460,7 +465,7 @@ class Walker:
 
         knee_damping (N·m·s/rad): the semi-active knee's damping command, clipped to
         ``knee_damping_range`` and followed through the knee damper's own lag (default: the middle
-        of its range); ignored by a powered prosthesis.
+        of its range); ignored by the other kinds.
         """
         if not self.begin_period(k, beta, rest, damper_tau, k_rate, knee_damping):
             return False
@@ -529,7 +534,7 @@ class Walker:
 
     @property
     def knee_damping(self) -> float:
-        """The semi-active knee's damping now, after its lag (N·m·s/rad; 0 for a powered knee)."""
+        """The semi-active knee's damping now, after its lag (N·m·s/rad; 0 for the other kinds)."""
         return float(self._dev[DEV_KNEE_B])
 
     @property
@@ -634,7 +639,7 @@ class Walker:
         k_n_m, beta_n_s_m      the device's stiffness and damping now                      SI
         knee_angle_rad         prosthetic knee angle (flexion −), as its encoder reads it  rad
         knee_velocity_rad_s    its rate                                                    rad/s
-        knee_damping           the semi-active knee's damping now (0: powered)             N·m·s/rad
+        knee_damping           the semi-active knee's damping now (0: others)              N·m·s/rad
         =====================  ==========================================================  =====
         """
         from .controller import S_CONTACT_L, S_CONTACT_R, S_T

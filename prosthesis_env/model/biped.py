@@ -37,6 +37,7 @@ from dataclasses import dataclass, field
 from typing import Optional
 
 from ..devices import design
+from ..devices.powered_knee_ankle import ImpedanceFSM
 from .config import ConfigError, check_nonnegative, check_positive, check_range, load_config
 from .multibody import Body, ContactVertex, Joint, MultibodyModel
 
@@ -104,7 +105,7 @@ class PatientParams:
 
 
 #: what drives the prosthetic knee and ankle (ProsthesisParams.kind)
-PROSTHESIS_KINDS = ("powered", "semi_active")
+PROSTHESIS_KINDS = ("ideal", "powered", "semi_active")
 
 #: the patient the semi-active knee's settings are given for (the default patient)
 REFERENCE_MASS_KG = 75.0
@@ -148,9 +149,12 @@ class ProsthesisParams:
     shank_gyration_fraction: float = 0.30
     foot_mass_kg: float = 0.7
     # what drives the prosthetic knee and ankle (docs/physics.md, "The semi-active prosthesis"):
-    # "powered" (the paper's §4 model: the gait controller's PD loops, as for the sound leg) or
-    # "semi_active" (an MR-damper knee, tau = -b(t)·dtheta/dt, over a passive spring-damper foot)
-    kind: str = "powered"
+    # "ideal" (the paper's §4 model: the gait controller's PD loops drive them, as the sound leg's),
+    # "powered" (a powered knee-ankle under its own per-phase impedance controller, ``fsm``:
+    # devices/powered_knee_ankle.py) or "semi_active" (an MR-damper knee, tau = -b(t)·dtheta/dt,
+    # over a passive spring-damper foot)
+    kind: str = "ideal"
+    fsm: ImpedanceFSM = field(default_factory=ImpedanceFSM)
     knee_damping_min: float = 0.5  # N·m·s/rad, the MR knee's field-off damping
     knee_damping_max: float = 40.0  # N·m·s/rad, saturated
     knee_damper_tau_s: float = 0.01  # the MR knee's first-order lag (s)

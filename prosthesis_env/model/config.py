@@ -18,7 +18,7 @@ from typing import Any
 
 import yaml
 
-from prosthesis_env.errors import UsageError
+from prosthesis_env.errors import ConfigError, UsageError  # noqa: F401  (ConfigError: re-exported)
 
 __all__ = [
     "ConfigError",
@@ -34,10 +34,6 @@ __all__ = [
     "check_finite",
     "check_range",
 ]
-
-
-class ConfigError(UsageError):
-    """A configuration file or override is invalid; the message names the offending field."""
 
 
 def parse_value(text: str) -> Any:
