@@ -4,12 +4,13 @@ Both the evaluation and the checkpoint happen at the *start* of a rollout, i.e. 
 update: the parameters are then exactly those reached after ``num_timesteps`` env steps, so a
 checkpoint's step counter and model agree and ``--resume`` loses nothing but the steps since it.
 
-A checkpoint is three files written in this order, each atomically:
-``checkpoints/ckpt_<step>.zip`` (the model, its optimizer state and ``num_timesteps``),
-``checkpoints/ckpt_<step>_vecnormalize.pkl`` (the running statistics), then the manifest
-``checkpoints/latest.json`` naming them.  A kill at any moment leaves the manifest pointing at the
-previous complete checkpoint; older checkpoints beyond ``keep_checkpoints`` are deleted only after
-the manifest moved on.
+A checkpoint is written in this order, each file atomically: the running statistics
+(``checkpoints/ckpt_<step>_vecnormalize.npz``, and SB3's pickle ``..._vecnormalize.pkl``), the model
+(``checkpoints/ckpt_<step>.pt``: its weights, optimizer state and ``num_timesteps`` as data; and
+SB3's ``ckpt_<step>.zip``), then the manifest ``checkpoints/latest.json`` naming them
+(:mod:`prosthesis_agents.safe_format`; a resume loads only the data files).  A kill at any moment
+leaves the manifest pointing at the previous complete checkpoint; older checkpoints beyond
+``keep_checkpoints`` are deleted only after the manifest moved on.
 
 The evaluation runs :func:`prosthesis_agents.evaluate.run_episodes` (the code path of ``prosthesis evaluate``)
 on a separate, un-normalised env with the training VecNormalize's observation statistics copied
@@ -33,6 +34,7 @@ from stable_baselines3.common.callbacks import BaseCallback
 from .config import RunConfig, RunPaths, atomic_save, atomic_write_json, atomic_write_text, seed_at
 from .episodes import run_episodes, summarize
 from .policies import ObsNormalizer, SB3Policy
+from .safe_format import save_statistics, save_weights, statistics_file, weights_file
 
 __all__ = ["RunCallback", "save_checkpoint", "write_evaluations", "plot_training_curve"]
 
@@ -56,9 +58,14 @@ def _vecnormalize_of(env):
 
 
 def _save_model_and_stats(model, model_path, vn_path) -> None:
+    """The model and its statistics, each as data (``.pt``, ``.npz``: what this package loads,
+    :mod:`prosthesis_agents.safe_format`) and in SB3's own pickled form (``.zip``, ``.pkl``: for
+    ``PPO.load``); the ``.zip`` last (a finished run's marker)."""
     vn = _vecnormalize_of(model.get_env())
     if vn is not None and vn_path is not None:
+        save_statistics(vn, statistics_file(vn_path))
         atomic_save(vn_path, lambda fh: pickle.dump(vn, fh))
+    save_weights(model, weights_file(model_path))
     atomic_save(model_path, lambda fh: model.save(fh))
 
 
@@ -71,6 +78,8 @@ def save_checkpoint(model, paths: RunPaths, keep: int, extra: Optional[dict[str,
     _save_model_and_stats(model, zip_path, vn_path if has_vn else None)
     manifest = {
         "step": step,
+        "weights": weights_file(zip_path).name,
+        "statistics": statistics_file(vn_path).name if has_vn else None,
         "model": zip_path.name,
         "vecnormalize": vn_path.name if has_vn else None,
         "time": time.strftime("%Y-%m-%dT%H:%M:%S"),
@@ -78,13 +87,14 @@ def save_checkpoint(model, paths: RunPaths, keep: int, extra: Optional[dict[str,
     }
     atomic_write_json(paths.latest_checkpoint, manifest)
     # prune: keep the newest `keep` complete checkpoints (never the one the manifest names)
-    ckpts = sorted(p for p in paths.checkpoints.glob("ckpt_*.zip"))
-    for old in ckpts[:-keep]:
-        if old.name == manifest["model"]:
+    stems = sorted({p.stem for p in paths.checkpoints.glob("ckpt_*.zip")}
+                   | {p.stem for p in paths.checkpoints.glob("ckpt_*.pt")})
+    for stem in stems[:-keep]:
+        if stem == zip_path.stem:
             continue
-        for f in (old, old.with_name(old.stem + "_vecnormalize.pkl")):
+        for suffix in (".zip", ".pt", "_vecnormalize.pkl", "_vecnormalize.npz"):
             try:
-                f.unlink()
+                (paths.checkpoints / f"{stem}{suffix}").unlink()
             except FileNotFoundError:
                 pass
     for stray in paths.checkpoints.glob(".*.tmp"):  # temporaries of a killed run

@@ -48,7 +48,7 @@ from .episodes import (
     run_episodes,
     summarize,
 )
-from .media import plot_evaluation, record_video
+from .media import check_writable, plot_evaluation, record_video
 from .policies import (
     LoadedPolicy,
     ObsNormalizer,
@@ -57,6 +57,7 @@ from .policies import (
     load_policy,
     load_vecnormalize,
 )
+from .safe_format import TRUST_FLAG
 
 __all__ = [
     "EPISODE_END_KEYS",
@@ -123,6 +124,10 @@ def add_cli(subparsers) -> None:
                    help="per-episode returns and episode 0's action and stump signal vs time")
     p.add_argument("--video", default=None, metavar="FILE.mp4",
                    help="render episode 0 of the first policy (envs with render_mode='rgb_array')")
+    p.add_argument(TRUST_FLAG, dest="trust_pickles", action="store_true",
+                   help="load an older run folder that holds only SB3's pickles (model.zip, vecnormalize.pkl); "
+                        "loading a pickle can run any code it carries, so only for a folder you trust "
+                        "(docs/run_folders.md)")
     p.set_defaults(func=run)
 
 
@@ -155,7 +160,11 @@ def run(args: argparse.Namespace) -> int:
                           f"seeds), got {args.seed}")
     import prosthesis_env  # noqa: F401  (registers the env ids)
 
-    loaded = [load_policy(t, args.load, normalize=args.normalize) for t in args.runs]
+    for option, path in (("--plot", args.plot), ("--video", args.video)):
+        if path:  # before the evaluation runs: a figure that cannot be written is known now
+            check_writable(option, path)
+    trust = bool(getattr(args, "trust_pickles", False))
+    loaded = [load_policy(t, args.load, normalize=args.normalize, trust_pickles=trust) for t in args.runs]
     # the environment: --env, else the runs' (they must agree), else the drop env
     env_id, env_kwargs = args.env, {}
     run_envs = {(lp.config or {}).get("env_id") for lp in loaded} - {None}
@@ -225,7 +234,12 @@ def run(args: argparse.Namespace) -> int:
     sys.stdout.flush()
     out = sys.stderr if args.json else sys.stdout
     if args.plot:
-        plot_evaluation(results, args.plot, title=f"{env_id}")
+        try:
+            plot_evaluation(results, args.plot, title=f"{env_id}")
+        except OSError as exc:  # a disk that filled up or went read-only during the evaluation
+            print(f"prosthesis evaluate: cannot write the plot {args.plot}: {exc.strerror or exc}; the results "
+                  "above stand", file=sys.stderr, flush=True)
+            return 1
         print(f"plot: {args.plot}", file=out, flush=True)
     if args.video:
         label, policy = policies[0]

@@ -21,6 +21,32 @@ PLOT_SIGNALS = ("stump_decel_g", "stump_accel_axial_g", "stump_accel_g", "compre
 _atomic_path = atomic_path  # the shared implementation (prosthesis_env.atomic)
 
 
+def check_writable(option: str, path) -> None:
+    """``path`` can be written: its folder exists, is a folder and takes a new file (tried: a
+    read-only mount is found even where ``os.access`` says yes), and ``path`` is no folder; else a
+    ConfigError naming ``option``, before anything is computed."""
+    import errno
+    import os
+    import tempfile
+
+    from prosthesis_env.model.config import ConfigError
+
+    p = pathlib.Path(path)
+    if str(path).endswith(os.sep) or p.is_dir():
+        raise ConfigError(f"{option}: {path} is a folder, not a file name")
+    parent = p.parent if str(p.parent) else pathlib.Path(".")
+    if not parent.is_dir():
+        what = "is a file, not a folder" if parent.exists() else "does not exist"
+        raise ConfigError(f"{option}: cannot write {path}: its folder {parent} {what}")
+    try:
+        fd, probe = tempfile.mkstemp(prefix=".probe.", dir=parent)
+        os.close(fd)
+        os.unlink(probe)
+    except OSError as exc:
+        why = "is read-only" if exc.errno == errno.EROFS else f"cannot be written ({exc.strerror})"
+        raise ConfigError(f"{option}: cannot write {path}: its folder {parent} {why}") from None
+
+
 def plot_evaluation(results: Mapping[str, Sequence[EpisodeResult]], path, title: str = "") -> None:
     """Per-episode returns (bars per policy) and, for the first (recorded) episode of each policy,
     the action and the key signal (:data:`PLOT_SIGNALS`) against time."""

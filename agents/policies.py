@@ -1,4 +1,8 @@
-"""Trained policies, loaded: a stable-baselines3 PPO model and its frozen VecNormalize statistics as a policy.
+"""Trained policies, loaded: a stable-baselines3 PPO policy and its frozen VecNormalize statistics as a policy.
+
+Only the run folder's safe files are loaded (``.pt`` weights, ``.npz`` statistics:
+:mod:`prosthesis_agents.safe_format`); SB3's pickles (``model.zip``, ``vecnormalize.pkl``) only with
+``trust_pickles`` (``--trust-pickles``), for folders written before the safe files existed.
 
 A run trained with VecNormalize is refused when its statistics are missing or do not match
 (:func:`load_policy`); ``normalize=False`` (``prosthesis evaluate --no-normalize``) evaluates it on
@@ -21,6 +25,15 @@ from prosthesis_env.model.config import ConfigError
 
 from .run_config import load_yaml
 from .run_files import RunPaths
+from .safe_format import (
+    architecture_of_config,
+    build_policy,
+    legacy_refusal,
+    load_statistics,
+    load_weights,
+    statistics_file,
+    weights_file,
+)
 
 
 class ObsNormalizer:
@@ -73,12 +86,14 @@ class LoadedPolicy:
 
 
 def _vecnormalize_for(model_path: pathlib.Path, in_run: bool) -> pathlib.Path:
-    """The statistics file saved with ``model_path``; outside a run folder (``in_run`` false) a
-    ``vecnormalize.pkl`` beside a model that has no file of its own."""
+    """The statistics file (``.pkl``; its safe twin is the same name in ``.npz``) saved with
+    ``model_path`` (``.zip`` or ``.pt``); outside a run folder (``in_run`` false) a
+    ``vecnormalize.*`` beside a model that has no file of its own."""
     stem, d = model_path.stem, model_path.parent
     own = {"model": d / "vecnormalize.pkl", "best_model": d / "best_vecnormalize.pkl"}.get(
         stem, d / f"{stem}_vecnormalize.pkl")
-    if in_run or own.is_file() or not (d / "vecnormalize.pkl").is_file():
+    has = lambda p: p.is_file() or p.with_suffix(".npz").is_file()  # noqa: E731
+    if in_run or has(own) or not has(d / "vecnormalize.pkl"):
         return own
     return d / "vecnormalize.pkl"
 
@@ -125,18 +140,21 @@ def load_vecnormalize(path: pathlib.Path, obs_shape: tuple[int, ...]):
 
 
 def _model_file(target: pathlib.Path, which: str) -> tuple[pathlib.Path, str]:
+    """The model ``.zip`` (its weights: the ``.pt`` of the same name) of a run folder or a file."""
     if target.is_file():
         return target, target.stem
     if not target.is_dir():
-        raise ConfigError(f"evaluate: {target} is neither a run folder nor a model .zip")
+        raise ConfigError(f"evaluate: {target} is neither a run folder nor a model .zip / .pt")
     paths = RunPaths(target)
-    latest = paths.read_latest_checkpoint()
-    ckpt = paths.checkpoints / latest["model"] if latest else None
-    if which == "best" and paths.best_model.is_file():
+    latest = paths.read_latest_checkpoint() or paths.read_manifest()
+    ckpt = paths.in_checkpoints(latest.get("model")) if latest else None
+    exists = lambda p: p is not None and (p.is_file() or weights_file(p).is_file())  # noqa: E731
+    ckpt = ckpt if exists(ckpt) else None
+    if which == "best" and exists(paths.best_model):
         return paths.best_model, f"{target.name}[best]"
     if which == "checkpoint" and ckpt is not None:
         return ckpt, f"{target.name}[step {latest['step']}]"
-    if which in ("final", "best") and paths.model.is_file():
+    if which in ("final", "best") and exists(paths.model):
         if which == "best":
             print(f"evaluate: {target} has no best_model.zip; using model.zip", file=sys.stderr)
         return paths.model, target.name
@@ -147,28 +165,63 @@ def _model_file(target: pathlib.Path, which: str) -> tuple[pathlib.Path, str]:
     raise ConfigError(f"evaluate: {target} holds no model (model.zip, best_model.zip or a checkpoint)")
 
 
-def load_policy(target: str | os.PathLike, which: str = "final", normalize: bool = True) -> LoadedPolicy:
+def _safe_policy(weights: pathlib.Path, config: Optional[dict[str, Any]]):
+    """The policy of a weights file, on the network of the run's config (else the file's own)."""
+    data = load_weights(weights)
+    arch = None
+    if config is not None and isinstance(config.get("ppo"), dict):
+        try:
+            from .run_config import PPOConfig, apply_mapping
+
+            arch = architecture_of_config(apply_mapping(PPOConfig(), config["ppo"], prefix="ppo."))
+        except ConfigError as exc:
+            raise UsageError(f"evaluate: {weights}: the run's config.yaml: {exc}") from None
+        if arch != data["architecture"]:
+            raise UsageError(f"evaluate: {weights}: its network {data['architecture']} is not the one of the run's "
+                             f"config.yaml {arch}")
+    try:
+        return build_policy(data, arch)
+    except UsageError as exc:
+        raise UsageError(f"{weights}: {exc}") from None
+
+
+def load_policy(target: str | os.PathLike, which: str = "final", normalize: bool = True,
+                trust_pickles: bool = False) -> LoadedPolicy:
     """A run folder (``which``: final model.zip, best best_model.zip, checkpoint: the last one) or a
-    model ``.zip``, with the VecNormalize statistics saved with it.
+    model file, with the VecNormalize statistics saved with it, loaded from the safe files only
+    (``X.pt`` and ``Y.npz``, :mod:`prosthesis_agents.safe_format`: no code runs).  A model that has
+    only SB3's pickles (an older run folder) is refused with one line, unless ``trust_pickles``.
 
     In a run folder whose ``config.yaml`` says ``vecnormalize.enabled: true`` the statistics must be
-    there and match (:func:`load_vecnormalize`); a bare model ``.zip`` uses a statistics file beside
-    it when there is one.  ``normalize=False`` evaluates on raw observations on purpose."""
+    there and match; a bare model file uses a statistics file beside it when there is one.
+    ``normalize=False`` evaluates on raw observations on purpose."""
     model_path, label = _model_file(pathlib.Path(target), which)
     config = _config_for(model_path)
-    model = load_model(model_path, device="cpu")
-    vn_path = _vecnormalize_for(model_path, in_run=config is not None)
-    enabled = ((config.get("vecnormalize") or {}).get("enabled", True) if config is not None
-               else vn_path.is_file())
-    normalizer = None
-    if not normalize:
-        vn_path = None
-    elif enabled:
-        if not vn_path.is_file():
-            raise UsageError(f"evaluate: {vn_path} is missing, and the run was trained with VecNormalize "
-                             "(config.yaml: vecnormalize.enabled true); restore it, or pass --no-normalize "
-                             "to evaluate on raw observations")
-        normalizer = ObsNormalizer.from_vecnormalize(load_vecnormalize(vn_path, model.observation_space.shape))
+    weights = weights_file(model_path)
+    safe = weights.is_file()
+    if not safe and not trust_pickles:
+        raise UsageError(f"evaluate: {legacy_refusal(model_path, model_path.parent)}")
+    if safe:
+        model = _safe_policy(weights, config)
+        model_path = weights
     else:
-        vn_path = None
-    return LoadedPolicy(SB3Policy(model, normalizer, name=label), label, model_path, vn_path, config)
+        model = load_model(model_path, device="cpu")
+    vn_path = _vecnormalize_for(model_path, in_run=config is not None)
+    vn_safe = statistics_file(vn_path)
+    present = vn_safe.is_file() if safe else vn_path.is_file()
+    enabled = ((config.get("vecnormalize") or {}).get("enabled", True) if config is not None else present)
+    normalizer = None
+    if not normalize or not enabled:
+        return LoadedPolicy(SB3Policy(model, None, name=label), label, model_path, None, config)
+    shown = vn_safe if safe else vn_path
+    if not present:
+        raise UsageError(f"evaluate: {shown} is missing, and the run was trained with VecNormalize "
+                         "(config.yaml: vecnormalize.enabled true); restore it, or pass --no-normalize "
+                         "to evaluate on raw observations")
+    if safe:
+        stats = load_statistics(vn_safe, model.observation_space.shape)
+        if stats["norm_obs"]:
+            normalizer = ObsNormalizer(stats["obs_mean"], stats["obs_var"], stats["epsilon"], stats["clip_obs"])
+    else:
+        normalizer = ObsNormalizer.from_vecnormalize(load_vecnormalize(vn_path, model.observation_space.shape))
+    return LoadedPolicy(SB3Policy(model, normalizer, name=label), label, model_path, shown, config)

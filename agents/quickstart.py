@@ -215,7 +215,8 @@ def _stored(paths: cfgmod.RunPaths, config: str, episodes: int, seed: int) -> di
     if not isinstance(s, dict):
         return None
     cfg = pathlib.Path(config)
-    same = (s.get("model_sha256") == _sha256(paths.model) and cfg.is_file()
+    weights = paths.model.with_suffix(".pt")  # the policy as loaded (prosthesis_agents.safe_format)
+    same = (weights.is_file() and s.get("model_sha256") == _sha256(weights) and cfg.is_file()
             and s.get("config_sha256") == _sha256(cfg) and s.get("episodes") == episodes
             and s.get("seed") == seed and (paths.root / "quickstart.png").is_file())
     return s if same else None

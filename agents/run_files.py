@@ -89,17 +89,48 @@ class RunPaths:
         stem = f"ckpt_{step:010d}"
         return self.checkpoints / f"{stem}.zip", self.checkpoints / f"{stem}_vecnormalize.pkl"
 
-    def read_latest_checkpoint(self) -> Optional[dict[str, Any]]:
-        """The manifest of the last complete checkpoint (its files exist), or None."""
+    def in_checkpoints(self, name: Any) -> Optional[pathlib.Path]:
+        """``checkpoints/NAME`` for a manifest's entry ``name`` that is a plain file name there (no
+        folder part, no ``..``, not hidden), else None: a manifest never points outside its folder."""
+        if not isinstance(name, str) or not name or name.startswith(".") or pathlib.PurePath(name).name != name:
+            return None
+        if "/" in name or "\\" in name or "\x00" in name:
+            return None
+        return self.checkpoints / name
+
+    def read_manifest(self) -> Optional[dict[str, Any]]:
+        """``checkpoints/latest.json`` if it is a well-formed manifest (a mapping, a step >= 0, file
+        names inside ``checkpoints/``), else None; whether its files exist is not checked."""
         try:
             manifest = json.loads(self.latest_checkpoint.read_text(encoding="utf-8"))
-        except (OSError, ValueError):
+        except (OSError, ValueError, RecursionError):
             return None
-        model = self.checkpoints / manifest.get("model", "")
-        if not model.is_file():
+        if not isinstance(manifest, dict):
             return None
-        vn = manifest.get("vecnormalize")
-        if vn is not None and not (self.checkpoints / vn).is_file():
+        step = manifest.get("step")
+        if isinstance(step, bool) or not isinstance(step, int) or step < 0:
+            return None
+        for key in ("model", "weights", "vecnormalize", "statistics"):
+            value = manifest.get(key)
+            if (value is not None or key in ("model", "weights")) and self.in_checkpoints(value) is None:
+                if key == "weights" and value is None and "model" in manifest:
+                    continue  # an older manifest (pickles only): see prosthesis_agents.checkpoints
+                return None
+        return manifest
+
+    def read_latest_checkpoint(self) -> Optional[dict[str, Any]]:
+        """The manifest of the last complete checkpoint in the safe format (its weights and, when it
+        has them, its statistics exist), or None (see :mod:`prosthesis_agents.checkpoints` for the
+        resume's fallback to a scan of the folder)."""
+        manifest = self.read_manifest()
+        if manifest is None or not manifest.get("weights"):
+            return None
+        if not (self.checkpoints / manifest["weights"]).is_file():
+            return None
+        stats = manifest.get("statistics")
+        if stats is not None and not (self.checkpoints / stats).is_file():
+            return None
+        if manifest.get("vecnormalize") is not None and stats is None:
             return None
         return manifest
 

@@ -64,6 +64,7 @@ from typing import Any, Optional
 from prosthesis_env.errors import UsageError
 from prosthesis_env.model.config import ConfigError
 
+from .checkpoints import ResumePoint, find_resume_point
 from .config import (
     RESUMABLE_PPO,
     RunConfig,
@@ -83,6 +84,14 @@ from .config import (
     validate_env,
 )
 from .runlock import RunLock
+from .safe_format import (
+    TRUST_FLAG,
+    apply_statistics,
+    architecture_of_config,
+    load_statistics,
+    load_weights,
+    space_of,
+)
 
 __all__ = ["add_cli", "run", "train", "build_vec_env", "ppo_kwargs"]
 
@@ -128,6 +137,10 @@ def add_cli(subparsers) -> None:
     p.add_argument("--total-timesteps", type=int, default=None, metavar="N",
                    help="training budget in env steps (overrides total_timesteps; with --resume: the new total)")
     p.add_argument("--seed", type=int, default=None, metavar="S", help="overrides seed")
+    p.add_argument(TRUST_FLAG, dest="trust_pickles", action="store_true",
+                   help="--resume an older run folder that holds only SB3's pickles (model.zip, vecnormalize.pkl); "
+                        "loading a pickle can run any code it carries, so only for a folder you trust "
+                        "(docs/run_folders.md); the resumed run writes the safe files")
     p.set_defaults(func=run)
 
 
@@ -147,65 +160,71 @@ def _command_line(args: argparse.Namespace, out: pathlib.Path) -> str:
     return shlex.join(parts)
 
 
-def _saved_model_file(paths: RunPaths, manifest: Optional[dict[str, Any]]) -> Optional[pathlib.Path]:
-    """The model a ``--resume`` continues (the last complete checkpoint), else ``model.zip``."""
-    if manifest is not None:
-        return paths.checkpoints / manifest["model"]
-    return paths.model if paths.model.is_file() else None
-
-
-def _check_resume(cfg: RunConfig, paths: RunPaths, stored: Optional[dict[str, Any]],
-                  spaces) -> dict[str, tuple[Any, Any]]:
+def _check_resume(cfg: RunConfig, paths: RunPaths, stored: Optional[dict[str, Any]], spaces,
+                  point: Optional[ResumePoint]) -> dict[str, tuple[Any, Any]]:
     """Read-only checks of a ``--resume`` against what the run folder holds: the config changes
     allowed (:data:`~prosthesis_agents.config.RESUMABLE_KEYS`), the env's spaces and the network
-    against the saved model, VecNormalize on or off and its statistics' shape.  Returns the changes
-    (``{key: (old, new)}``); raises ConfigError naming every difference that is refused."""
-    from stable_baselines3.common.save_util import load_from_zip_file
-
-    from .policies import load_vecnormalize
-
+    against the checkpoint it continues (``point``), VecNormalize on or off and its statistics'
+    shape.  Returns the changes (``{key: (old, new)}``); raises ConfigError naming every difference
+    that is refused.  Only the safe files are read (no pickle), unless ``point`` is a trusted
+    pickle-only checkpoint."""
     changes = config_changes(stored, cfg.to_dict()) if stored is not None else {}
     refused = refused_on_resume(changes)
     if refused:
         raise ConfigError(f"--resume: {paths.root} was trained with other settings; these cannot change on a "
                           f"resume: {'; '.join(refused)} (start a new run with another --out)")
-    manifest = paths.read_latest_checkpoint()
-    model_file = _saved_model_file(paths, manifest)
-    if model_file is None:
+    if point is None:
         return changes
-    try:
-        data, _, _ = load_from_zip_file(model_file, device="cpu", load_data=True)
-        saved_obs, saved_act, saved_kwargs = data["observation_space"], data["action_space"], data["policy_kwargs"]
-    except Exception as exc:  # a truncated or foreign zip fails anywhere inside zipfile / torch / pickle
-        raise ConfigError(f"--resume: {model_file}: not a loadable stable-baselines3 model "
-                          f"({type(exc).__name__}: {str(exc)[:120]})") from None
+    if point.legacy:
+        saved_obs, saved_act, saved_arch = _legacy_saved(point.model_zip)
+    else:
+        data = load_weights(point.weights)
+        saved_obs, saved_act = space_of(data["observation_space"]), space_of(data["action_space"])
+        saved_arch = data["architecture"]
     env_changes = [f"{k}: {o!r} -> {n!r}" for k, (o, n) in changes.items() if k.startswith("env_kwargs")]
     because = f" (env_kwargs changed: {'; '.join(env_changes)})" if env_changes else ""
     obs_space, act_space = spaces
     for what, saved, new in (("observation", saved_obs, obs_space), ("action", saved_act, act_space)):
         if saved != new:
             raise ConfigError(f"--resume: {cfg.env_id}'s {what} space is {new}, the saved model "
-                              f"{model_file.name} was trained on {saved}{because}")
-    arch = ppo_kwargs(cfg)["policy_kwargs"]
-    arch_diffs = [f"policy_kwargs.{k}: saved {saved_kwargs.get(k)!r}, config {arch.get(k)!r}"
-                  for k in sorted(set(arch) | set(saved_kwargs)) if saved_kwargs.get(k) != arch.get(k)]
-    if arch_diffs:
-        raise ConfigError(f"--resume: the saved model {model_file.name} has another network: {'; '.join(arch_diffs)}")
-    has_vn = bool(manifest.get("vecnormalize")) if manifest is not None else paths.vecnormalize.is_file()
+                              f"{point.name} was trained on {saved}{because}")
+    arch = architecture_of_config(cfg.ppo)
+    if saved_arch is not None:
+        diffs = [f"{k}: saved {saved_arch.get(k)!r}, config {arch.get(k)!r}"
+                 for k in sorted(set(arch) | set(saved_arch)) if saved_arch.get(k) != arch.get(k)]
+        if diffs:
+            raise ConfigError(f"--resume: the saved model {point.name} has another network: {'; '.join(diffs)}")
+    has_vn = point.statistics is not None if not point.legacy else point.vecnormalize_pkl is not None
     if has_vn != cfg.vecnormalize.enabled:
         raise ConfigError(f"--resume: vecnormalize.enabled is {str(cfg.vecnormalize.enabled).lower()}, but the "
-                          f"saved model {model_file.name} was trained {'with' if has_vn else 'without'} VecNormalize")
+                          f"saved model {point.name} was trained {'with' if has_vn else 'without'} VecNormalize")
     if has_vn:
-        vn_file = paths.checkpoints / manifest["vecnormalize"] if manifest is not None else paths.vecnormalize
         try:
-            load_vecnormalize(vn_file, obs_space.shape)
+            if point.legacy:
+                from .policies import load_vecnormalize
+
+                load_vecnormalize(point.vecnormalize_pkl, obs_space.shape)
+            else:
+                load_statistics(point.statistics, obs_space.shape)
         except UsageError as exc:
             raise ConfigError(f"--resume: {exc}") from None
     return changes
 
 
+def _legacy_saved(model_zip: pathlib.Path):
+    """The spaces of a trusted pickle-only checkpoint (``--trust-pickles``: this unpickles it)."""
+    from stable_baselines3.common.save_util import load_from_zip_file
+
+    try:
+        data, _, _ = load_from_zip_file(model_zip, device="cpu", load_data=True)
+        return data["observation_space"], data["action_space"], None
+    except Exception as exc:  # a truncated or foreign zip fails anywhere inside zipfile / torch / pickle
+        raise ConfigError(f"--resume: {model_zip}: not a loadable stable-baselines3 model "
+                          f"({type(exc).__name__}: {str(exc)[:120]})") from None
+
+
 def _record(paths: RunPaths, cfg: RunConfig, notes: list[str], command: str, resume: bool,
-            changes: dict[str, tuple[Any, Any]]) -> None:
+            changes: dict[str, tuple[Any, Any]], point: Optional[ResumePoint] = None) -> None:
     """The run's own account of this command: ``config.yaml`` (a fresh run, or a resume that changed
     allowed keys: it then describes the run from here on), ``command.txt`` and ``history.json``."""
     if not resume or changes:
@@ -218,11 +237,10 @@ def _record(paths: RunPaths, cfg: RunConfig, notes: list[str], command: str, res
         atomic_write_yaml(paths.config, resolved, header=header)
     previous = paths.command.read_text(encoding="utf-8") if paths.command.is_file() else ""
     atomic_write_text(paths.command, previous + command + "\n")
-    manifest = paths.read_latest_checkpoint() if resume else None
     history = read_json(paths.history)
     entry = {"time": time.strftime("%Y-%m-%dT%H:%M:%S%z"), "command": command, "pid": os.getpid(),
              "host": socket.gethostname(), "resume": resume,
-             "from_step": int(manifest["step"]) if manifest else 0,
+             "from_step": point.step if point is not None else 0,
              "changed": {k: {"from": old, "to": new} for k, (old, new) in changes.items()}}
     atomic_write_json(paths.history, (history if isinstance(history, list) else []) + [entry])
     if changes:
@@ -245,6 +263,7 @@ def run(args: argparse.Namespace) -> int:
     if args.out is not None and pathlib.Path(args.out).exists() and not pathlib.Path(args.out).is_dir():
         raise ConfigError(f"--out: {args.out} is a file, not a run folder")
 
+    trust = bool(getattr(args, "trust_pickles", False))
     stored: Optional[dict[str, Any]] = None
     if args.resume:
         paths = RunPaths(pathlib.Path(args.out))
@@ -268,7 +287,11 @@ def run(args: argparse.Namespace) -> int:
             raise ConfigError(f"--out: {paths.root} already holds a run; continue it with --resume or choose "
                               "another --out")
         spaces = validate_env(cfg.env_id, cfg.env_kwargs)
-        changes = _check_resume(cfg, paths, stored, spaces) if args.resume else {}
+        point = (find_resume_point(paths, cfg.vecnormalize.enabled, trust_pickles=trust)
+                 if args.resume else None)
+        if point is not None and point.note:
+            print(f"train --resume: {point.note}", file=sys.stderr, flush=True)
+        changes = _check_resume(cfg, paths, stored, spaces, point) if args.resume else {}
         if not existed:
             try:
                 paths.root.mkdir(parents=True, exist_ok=True)
@@ -277,9 +300,9 @@ def run(args: argparse.Namespace) -> int:
             lock.acquire(command)
             if paths.has_run():  # another trainer came and went between the checks and the lock
                 raise ConfigError(f"--out: {paths.root} already holds a run; continue it with --resume")
-        _record(paths, cfg, notes, command, args.resume, changes)
+        _record(paths, cfg, notes, command, args.resume, changes, point)
         with lock.sigterm_interrupts():
-            return train(cfg, paths, resume=args.resume)
+            return train(cfg, paths, resume=args.resume, point=point)
     except KeyboardInterrupt:  # Ctrl-C or SIGTERM: the last complete checkpoint stands
         print(f"\ntrain: interrupted; continue with: prosthesis train --out {paths.root} --resume", file=sys.stderr)
         return 130
@@ -430,8 +453,9 @@ def _remove_stale_temporaries(paths: RunPaths) -> None:
                 pass
 
 
-def train(cfg: RunConfig, paths: RunPaths, resume: bool = False) -> int:
-    """Train (or continue) the run in ``paths`` to ``cfg.total_timesteps``; returns 0."""
+def train(cfg: RunConfig, paths: RunPaths, resume: bool = False, point: Optional[ResumePoint] = None) -> int:
+    """Train (or continue from ``point``, :func:`~prosthesis_agents.checkpoints.find_resume_point`)
+    the run in ``paths`` to ``cfg.total_timesteps``; returns 0."""
     import torch
     from stable_baselines3 import PPO
     from stable_baselines3.common.logger import Logger
@@ -444,10 +468,10 @@ def train(cfg: RunConfig, paths: RunPaths, resume: bool = False) -> int:
         torch.set_num_threads(cfg.torch_threads)
     if resume:
         _remove_stale_temporaries(paths)
-    manifest = paths.read_latest_checkpoint() if resume else None
-    if resume and manifest is None:
-        print(f"train --resume: {paths.root} has no complete checkpoint; starting from step 0", flush=True)
-    start = int(manifest["step"]) if manifest else 0
+    if resume and point is None:
+        print(f"train --resume: {paths.root} has no checkpoint and no trained model yet; starting from step 0",
+              flush=True)
+    start = point.step if point is not None else 0
     history: list[dict[str, Any]] = []
     best_mean: Optional[float] = None
     if resume:
@@ -462,23 +486,34 @@ def train(cfg: RunConfig, paths: RunPaths, resume: bool = False) -> int:
     venv = TimedVecEnv(build_vec_env(cfg, seed_at(cfg.seed, start)))  # the envs' share of the rollouts
     vn_cfg = cfg.vecnormalize
     if vn_cfg.enabled:
-        if manifest and manifest.get("vecnormalize"):
-            venv = VecNormalize.load(str(paths.checkpoints / manifest["vecnormalize"]), venv)
+        if point is not None and point.legacy and point.vecnormalize_pkl is not None:  # --trust-pickles
+            venv = VecNormalize.load(str(point.vecnormalize_pkl), venv)
             venv.training = True
         else:
             venv = VecNormalize(venv, norm_obs=vn_cfg.norm_obs, norm_reward=vn_cfg.norm_reward,
                                 clip_obs=vn_cfg.clip_obs, clip_reward=vn_cfg.clip_reward,
                                 gamma=cfg.ppo.gamma, epsilon=vn_cfg.epsilon)
-    if manifest:
+            if point is not None and point.statistics is not None:
+                apply_statistics(venv, load_statistics(point.statistics, venv.observation_space.shape))
+    if point is not None and point.legacy:  # --trust-pickles: SB3's own loader
         from .policies import load_model
 
         kw = ppo_kwargs(cfg)  # the optimiser's schedule of the config (a resume may change it)
-        model = load_model(paths.checkpoints / manifest["model"], env=venv, device=cfg.device,
+        model = load_model(point.model_zip, env=venv, device=cfg.device,
                            **{k: kw[k] for k in RESUMABLE_PPO if k in kw})
-        print(f"train: resuming {paths.root} from step {model.num_timesteps} "
-              f"(checkpoint {manifest['model']})", flush=True)
     else:
-        model = PPO(cfg.ppo.policy, venv, seed=cfg.seed, device=cfg.device, verbose=0, **ppo_kwargs(cfg))
+        # the model of the config (its network, its optimiser's schedule: a resume may change that),
+        # then a checkpoint's weights, optimiser state and step counter, read as data
+        model = PPO(cfg.ppo.policy, venv, seed=seed_at(cfg.seed, start), device=cfg.device, verbose=0,
+                    **ppo_kwargs(cfg))
+        if point is not None:
+            data = load_weights(point.weights)
+            model.policy.load_state_dict(data["policy"])
+            model.policy.optimizer.load_state_dict(data["optimizer"])
+            model.num_timesteps = point.step
+            model._n_updates = int(data.get("n_updates", 0))
+    if point is not None:
+        print(f"train: resuming {paths.root} from step {model.num_timesteps} (checkpoint {point.name})", flush=True)
     formats = []
     if importlib.util.find_spec("tensorboard") is not None:
         from stable_baselines3.common.logger import TensorBoardOutputFormat
@@ -502,7 +537,7 @@ def train(cfg: RunConfig, paths: RunPaths, resume: bool = False) -> int:
     learn_seconds = 0.0
     try:
         if remaining > 0:
-            model.learn(total_timesteps=remaining, callback=cb, reset_num_timesteps=manifest is None,
+            model.learn(total_timesteps=remaining, callback=cb, reset_num_timesteps=point is None,
                         progress_bar=bar, tb_log_name="ppo")
             learn_seconds = time.time() - t0
         if getattr(cb, "model", None) is None:  # nothing learnt (SB3 sets .model in init_callback): evaluate, save

@@ -78,6 +78,13 @@ def _check_files_intact(root: pathlib.Path, allow_temporaries: bool = False) -> 
         elif p.suffix == ".pkl":
             with open(p, "rb") as fh:
                 pickle.load(fh)
+        elif p.suffix == ".pt":  # the safe form: data only (prosthesis_agents.safe_format)
+            from prosthesis_agents.safe_format import load_weights
+
+            load_weights(p)
+        elif p.suffix == ".npz":
+            with np.load(p, allow_pickle=False) as z:
+                assert "obs_mean" in z.files, p
         elif p.suffix in (".yaml", ".csv", ".txt"):
             p.read_text()
         elif p.suffix == ".png":
@@ -523,12 +530,12 @@ def test_a_refused_resume_leaves_the_folder_as_it_was(trained_run, tmp_path, arg
     assert _folder_hashes(run) == before
     if args[0] == "--config" and "walk" in str(args[1]):
         rc, out, err = _main("evaluate", run, "--episodes", 1)  # the folder still evaluates
-        assert rc == 0 and f"{run / 'model.zip'} + vecnormalize.pkl" in out, err
+        assert rc == 0 and f"{run / 'model.pt'} + vecnormalize.npz" in out, err
         # without config.yaml the saved model itself is the reference: its observation space
         (run / "config.yaml").unlink()
         before = _folder_hashes(run)
         rc, _, err = _main("train", "--out", run, "--resume", *args)
-        assert rc == 2 and "observation space" in err and "ckpt_0000000384.zip" in err, err
+        assert rc == 2 and "observation space" in err and "ckpt_0000000384.pt" in err, err
         assert _folder_hashes(run) == before
 
 
@@ -648,7 +655,20 @@ def _pickle_to(path: pathlib.Path, obj) -> None:
 def _other_shape_statistics(path: pathlib.Path) -> None:
     from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
-    _pickle_to(path, VecNormalize(DummyVecEnv([_FakeWalk])))  # observations of shape (2,)
+    from prosthesis_agents.safe_format import save_statistics
+
+    save_statistics(VecNormalize(DummyVecEnv([_FakeWalk])), path)  # observations of shape (2,)
+
+
+def _each(run: pathlib.Path, pattern: str, damage) -> None:
+    for p in sorted((run / "checkpoints").glob(pattern)):
+        damage(p)
+
+
+def _pickles_only(run: pathlib.Path) -> None:
+    """The run folder as an older version wrote it: SB3's pickles only."""
+    for p in list(run.rglob("*.pt")) + list(run.rglob("*.npz")):
+        p.unlink()
 
 
 def _ckpt(run: pathlib.Path, suffix: str) -> pathlib.Path:
@@ -689,21 +709,31 @@ BAD_INPUTS = [
      "seed: must be >= 0"),
     ("fresh-on-a-run", None, ["train", "--config", "TMP/tiny.yaml", "--out", "RUN"], "already holds a run"),
     ("resume-missing-folder", None, ["train", "--out", "TMP/nowhere", "--resume"], "no such run folder"),
-    ("resume-truncated-zip", lambda run, tmp: _truncate(_ckpt(run, ".zip")),
-     ["train", "--out", "RUN", "--resume"], "ckpt_0000000384.zip: not a loadable stable-baselines3 model"),
-    ("resume-corrupt-pkl", lambda run, tmp: _ckpt(run, "_vecnormalize.pkl").write_bytes(b"\x80\x04garbage"),
-     ["train", "--out", "RUN", "--resume"], "ckpt_0000000384_vecnormalize.pkl: not readable VecNormalize"),
+    # a checkpoint that does not load is skipped for an older one (tests/test_run_folder_safety.py);
+    # when none loads the resume is refused: it never starts over on a folder with trained work
+    ("resume-truncated-weights", lambda run, tmp: _each(run, "ckpt_*.pt", _truncate),
+     ["train", "--out", "RUN", "--resume"], "holds trained work but no checkpoint that loads (tried "
+                                            "ckpt_0000000384.pt, ckpt_0000000256.pt; "),
+    ("resume-corrupt-statistics", lambda run, tmp: _each(run, "*.npz", lambda p: p.write_bytes(b"PK\x03garbage")),
+     ["train", "--out", "RUN", "--resume"], "ckpt_0000000384_vecnormalize.npz: not readable VecNormalize"),
+    ("resume-pickles-only", lambda run, tmp: _pickles_only(run), ["train", "--out", "RUN", "--resume"],
+     "ckpt_0000000384.zip: written before run folders held their models as data: only pickles, and loading a "
+     "pickle can run any code it carries; if you trust where"),
+    ("eval-pickles-only", lambda run, tmp: _pickles_only(run), ["evaluate", "RUN", "--episodes", "1"],
+     "model.zip: written before run folders held their models as data"),
     ("resume-corrupt-config", lambda run, tmp: (run / "config.yaml").write_bytes(b"\xff\xfe\x00"),
      ["train", "--out", "RUN", "--resume"], "config.yaml: not a text (UTF-8) YAML file"),
-    ("eval-truncated-zip", lambda run, tmp: _truncate(run / "model.zip"),
-     ["evaluate", "RUN", "--episodes", "1"], "model.zip: not a loadable stable-baselines3 PPO model"),
-    ("eval-corrupt-pkl", lambda run, tmp: (run / "vecnormalize.pkl").write_bytes(b"not a pickle"),
-     ["evaluate", "RUN", "--episodes", "1"], "vecnormalize.pkl: not readable VecNormalize statistics"),
-    ("eval-not-vecnormalize", lambda run, tmp: _pickle_to(run / "vecnormalize.pkl", {"mean": [0.0]}),
-     ["evaluate", "RUN", "--episodes", "1"], "vecnormalize.pkl: holds a dict, not VecNormalize statistics"),
-    ("eval-missing-pkl", lambda run, tmp: (run / "vecnormalize.pkl").unlink(),
-     ["evaluate", "RUN", "--episodes", "1"], "vecnormalize.pkl is missing, and the run was trained with VecNormalize"),
-    ("eval-other-shape", lambda run, tmp: _other_shape_statistics(run / "best_vecnormalize.pkl"),
+    ("eval-truncated-weights", lambda run, tmp: _truncate(run / "model.pt"),
+     ["evaluate", "RUN", "--episodes", "1"], "model.pt: not a loadable weights file"),
+    ("eval-pickled-weights", lambda run, tmp: _pickle_to(run / "model.pt", {"format": "x"}),
+     ["evaluate", "RUN", "--episodes", "1"], "model.pt: not a loadable weights file"),
+    ("eval-corrupt-statistics", lambda run, tmp: (run / "vecnormalize.npz").write_bytes(b"not an npz"),
+     ["evaluate", "RUN", "--episodes", "1"], "vecnormalize.npz: not readable VecNormalize statistics"),
+    ("eval-not-vecnormalize", lambda run, tmp: np.savez(run / "vecnormalize.npz", mean=[0.0]),
+     ["evaluate", "RUN", "--episodes", "1"], "vecnormalize.npz: holds no VecNormalize statistics of this package"),
+    ("eval-missing-statistics", lambda run, tmp: (run / "vecnormalize.npz").unlink(),
+     ["evaluate", "RUN", "--episodes", "1"], "vecnormalize.npz is missing, and the run was trained with VecNormalize"),
+    ("eval-other-shape", lambda run, tmp: _other_shape_statistics(run / "best_vecnormalize.npz"),
      ["evaluate", "RUN", "--load", "best", "--episodes", "1"],
      "observation statistics of shape (2,), the model's observations are (13,)"),
     ("eval-zero-episodes", None, ["evaluate", "RUN", "--episodes", "0"], "--episodes: must be >= 1, got 0"),
@@ -770,15 +800,15 @@ def test_evaluate_without_normalisation_only_on_purpose(trained_run, tmp_path):
     shutil.copytree(trained_run, run)
     rc, normal, err = _main("evaluate", run, "--episodes", 2, "--json")
     assert rc == 0, err
-    (run / "vecnormalize.pkl").unlink()
+    (run / "vecnormalize.npz").unlink()
     rc, _, err = _main("evaluate", run, "--episodes", 2)
     assert rc == 2 and "--no-normalize" in err, err
     rc, out, err = _main("evaluate", run, "--episodes", 2, "--no-normalize")
     assert rc == 0, err
-    assert "model.zip on raw observations (--no-normalize" in out and "+ vecnormalize.pkl" not in out
+    assert "model.pt on raw observations (--no-normalize" in out and "+ vecnormalize" not in out
     rc, raw, err = _main("evaluate", run, "--episodes", 2, "--no-normalize", "--json")
     raw, normal = json.loads(raw), json.loads(normal)
-    assert raw["sources"]["run"] == {"model": str(run / "model.zip"), "vecnormalize": None, "normalized": False}
+    assert raw["sources"]["run"] == {"model": str(run / "model.pt"), "vecnormalize": None, "normalized": False}
     assert normal["sources"]["run"]["normalized"] is True
     assert raw["policies"]["run"]["return"]["mean"] != normal["policies"]["run"]["return"]["mean"]
 

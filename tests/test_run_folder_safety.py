@@ -53,3 +53,189 @@ def test_an_unreadable_lock_is_stale_after_a_minute(tmp_path, capsys):
     assert json.loads(path.read_text())["pid"] == os.getpid()
     lock.release()
     assert not path.exists()
+
+
+# ---- a run folder holds data, not code -----------------------------------------------------------
+
+import base64  # noqa: E402
+import contextlib  # noqa: E402
+import hashlib  # noqa: E402
+import io  # noqa: E402
+import pathlib  # noqa: E402
+import pickle  # noqa: E402
+import shutil  # noqa: E402
+import subprocess  # noqa: E402
+import sys  # noqa: E402
+import zipfile  # noqa: E402
+
+import yaml  # noqa: E402
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+# 2 workers x 64 steps = 128 steps per rollout; 3 rollouts; a checkpoint and an evaluation each 128
+TINY = {"env_id": "ProsthesisDrop-v0", "n_envs": 2, "total_timesteps": 384, "seed": 3, "eval_freq": 128,
+        "eval_episodes": 2, "checkpoint_freq": 128, "keep_checkpoints": 2,
+        "ppo": {"n_steps": 64, "batch_size": 64, "n_epochs": 2}}
+
+
+def _cli(*args, timeout=180) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "prosthesis_env.cli", *map(str, args)], cwd=ROOT,
+                          capture_output=True, text=True, timeout=timeout)
+
+
+def _main(*args) -> tuple[int, str, str]:
+    from prosthesis_env.cli import main
+
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        try:
+            rc = main([str(a) for a in args])
+        except SystemExit as exc:
+            rc = exc.code
+    return rc, out.getvalue(), err.getvalue()
+
+
+def _hashes(root: pathlib.Path) -> dict[str, str]:
+    return {str(p.relative_to(root)): ("dir" if p.is_dir() else hashlib.sha256(p.read_bytes()).hexdigest())
+            for p in sorted(root.rglob("*"))}
+
+
+@pytest.fixture(scope="module")
+def trained(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("safety")
+    (tmp / "tiny.yaml").write_text(yaml.safe_dump(TINY))
+    run = tmp / "run"
+    r = _cli("train", "--config", tmp / "tiny.yaml", "--out", run)
+    assert r.returncode == 0, r.stdout + r.stderr
+    return run
+
+
+class _Payload:
+    """Unpickling this creates the file ``marker`` (code a run folder must never run)."""
+
+    def __init__(self, marker):
+        self.marker = str(marker)
+
+    def __reduce__(self):
+        return (open, (self.marker, "w"))
+
+
+def _plant_pickle(path: pathlib.Path, marker) -> None:
+    path.write_bytes(pickle.dumps(_Payload(marker)))
+
+
+def _plant_zip(path: pathlib.Path, marker) -> None:
+    """Replace the cloudpickled entries of an SB3 ``model.zip``'s ``data`` (clip_range, lr_schedule, ...)."""
+    with zipfile.ZipFile(path) as z:
+        members = {name: z.read(name) for name in z.namelist()}
+    data = json.loads(members["data"])
+    planted = base64.b64encode(pickle.dumps(_Payload(marker))).decode()
+    n = 0
+    for value in data.values():
+        if isinstance(value, dict) and ":serialized:" in value:
+            value[":serialized:"] = planted
+            n += 1
+    assert n >= 2, "no cloudpickled entry to plant into"
+    members["data"] = json.dumps(data).encode()
+    with zipfile.ZipFile(path, "w") as z:
+        for name, content in members.items():
+            z.writestr(name, content)
+
+
+def test_a_planted_payload_never_runs_on_evaluate_or_resume(trained, tmp_path):
+    """The issue's case: a ``__reduce__`` payload planted into every pickle of a run folder
+    (vecnormalize.pkl and model.zip's data entries, the best model's and the checkpoints') never
+    runs on evaluate nor on --resume; the folder evaluates and resumes from its safe files."""
+    run = tmp_path / "run"
+    shutil.copytree(trained, run)
+    marker = tmp_path / "PAYLOAD_RAN"
+    for p in run.rglob("*.pkl"):
+        _plant_pickle(p, marker)
+    for p in run.rglob("*.zip"):
+        _plant_zip(p, marker)
+    probe = tmp_path / "probe"  # the planted files are live: unpickling one runs the payload
+    _plant_pickle(tmp_path / "live.pkl", probe)
+    pickle.loads((tmp_path / "live.pkl").read_bytes())
+    assert probe.exists()
+
+    for load in ("final", "best", "checkpoint"):
+        rc, out, err = _main("evaluate", run, "--episodes", 1, "--load", load)
+        assert not marker.exists(), f"evaluate --load {load} ran the planted payload"
+        assert rc == 0, err
+    r = _cli("train", "--out", run, "--resume", "--total-timesteps", 512)
+    assert not marker.exists(), "--resume ran the planted payload"
+    assert r.returncode == 0 and "from step 384" in r.stdout, r.stdout + r.stderr
+    rc, out, err = _main("evaluate", run, "--episodes", 1)
+    assert rc == 0 and not marker.exists(), err
+
+
+# ---- resume never loses work ---------------------------------------------------------------------
+
+
+def _weights_step(path: pathlib.Path) -> int:
+    from prosthesis_agents.safe_format import load_weights
+
+    return load_weights(path)["num_timesteps"]
+
+
+ESCAPE = {"step": 999, "weights": "../../otherrun/checkpoints/ckpt_0000000999.pt",
+          "statistics": "../../otherrun/checkpoints/ckpt_0000000999_vecnormalize.npz",
+          "model": "../../otherrun/checkpoints/ckpt_0000000999.zip"}
+
+
+@pytest.mark.parametrize("manifest, why", [
+    ('{"step": 3', "not a valid manifest"),                 # the issue's truncated manifest
+    ("[1, 2]", "not a valid manifest"),                     # was an AttributeError traceback
+    (json.dumps(ESCAPE), "not a valid manifest"),           # was followed outside the folder
+    ('{"step": 384, "weights": "ckpt_0000000384.pt", "statistics": "gone.npz", "model": "x.zip"}', "does not load"),
+    (None, "is missing"),
+], ids=["truncated", "a-list", "escaping", "missing-file", "no-manifest"])
+def test_a_bad_manifest_resumes_from_the_newest_checkpoint_that_loads(trained, tmp_path, manifest, why):
+    run = tmp_path / "run"
+    shutil.copytree(trained, run)
+    other = tmp_path / "otherrun" / "checkpoints"  # what the escaping manifest names: never read
+    other.mkdir(parents=True)
+    (other / "ckpt_0000000999.pt").write_bytes(b"not to be read")
+    latest = run / "checkpoints" / "latest.json"
+    if manifest is None:
+        latest.unlink()
+    else:
+        latest.write_text(manifest)
+    best = (run / "best_model.pt").read_bytes()
+    r = _cli("train", "--out", run, "--resume", "--total-timesteps", 512)
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert "Traceback" not in r.stderr and why in r.stderr, r.stderr
+    assert "resuming from the newest checkpoint that loads, ckpt_0000000384.pt" in r.stderr, r.stderr
+    assert "from step 384" in r.stdout and "starting from step 0" not in r.stdout, r.stdout
+    assert _weights_step(run / "model.pt") == 512
+    assert json.loads(latest.read_text())["step"] == 512
+    steps = [e["timesteps"] for e in json.loads((run / "evaluations.json").read_text())]
+    assert steps == [0, 128, 256, 384, 512]
+    if (run / "best_model.pt").read_bytes() != best:  # replaced only by a better evaluation after 384
+        assert json.loads((run / "best_model.json").read_text())["timesteps"] == 512
+    assert os.listdir(other) == ["ckpt_0000000999.pt"]
+
+
+def test_a_damaged_newest_checkpoint_falls_back_to_the_one_before(trained, tmp_path):
+    run = tmp_path / "run"
+    shutil.copytree(trained, run)
+    newest = run / "checkpoints" / "ckpt_0000000384.pt"
+    newest.write_bytes(newest.read_bytes()[:100])
+    r = _cli("train", "--out", run, "--resume", "--total-timesteps", 384)
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert "ckpt_0000000384.pt, which does not load" in r.stderr and "from step 256" in r.stdout, r.stdout + r.stderr
+    assert _weights_step(run / "model.pt") == 384
+
+
+def test_a_run_with_the_largest_seed_resumes(tmp_path):
+    """The issue's case: seed 2**32 - 1 trained, but --resume crashed at seed + start (and had
+    changed config.yaml and history.json first): seed + offset is taken modulo 2**32."""
+    cfg = tmp_path / "one.yaml"
+    cfg.write_text(yaml.safe_dump({**TINY, "n_envs": 1, "total_timesteps": 64, "eval_freq": 0, "eval_episodes": 1,
+                                   "checkpoint_freq": 64, "ppo": {"n_steps": 64, "batch_size": 32, "n_epochs": 1}}))
+    run = tmp_path / "run"
+    r = _cli("train", "--config", cfg, "--out", run, "--seed", 2**32 - 1)
+    assert r.returncode == 0, r.stdout + r.stderr
+    r = _cli("train", "--out", run, "--resume", "--total-timesteps", 128)
+    assert r.returncode == 0 and "from step 64" in r.stdout, r.stdout + r.stderr
+    assert yaml.safe_load((run / "config.yaml").read_text())["seed"] == 2**32 - 1
+    assert [h["from_step"] for h in json.loads((run / "history.json").read_text())] == [0, 64]
