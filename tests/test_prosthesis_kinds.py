@@ -75,19 +75,23 @@ def test_the_device_is_fitted_to_its_patient_and_validated():
 
 
 def test_a_powered_walker_runs_its_device_phases():
-    """On kind powered the walker packs the fitted device and its phase advances from early stance
+    """On kind powered the walker packs the fitted device, starts it in early swing (the walk starts
+    with the prosthetic leg swinging) and its phases follow their order through the first stride
     (the patient does not walk on it yet: docs/walking.md, "The powered knee-ankle")."""
     w = Walker(WalkConfig.load(overrides={"biped.prosthesis.kind": "powered"}))
     assert w.gp[gc.I_POWERED] == 1.0
     f = w.gp[gc.I_FSM:gc.I_FSM + pka.NFSM]
     assert f[pka.FSM_NAMES.index("body_weight")] == pytest.approx(w.model.total_mass * 9.81)
     w.reset()
-    seen = set()
-    for _ in range(40):
+    assert w._dev[DEV_FSM_PHASE] == pka.EARLY_SWING
+    order = [pka.EARLY_SWING]
+    for _ in range(150):
         if not w.step():
             break
-        seen.add(int(w._dev[DEV_FSM_PHASE]))
-    assert {pka.LATE_STANCE, pka.EARLY_SWING} <= seen
+        ph = int(w._dev[DEV_FSM_PHASE])
+        if ph != order[-1]:
+            order.append(ph)
+    assert order[:5] == [pka.EARLY_SWING, pka.LATE_SWING, pka.EARLY_STANCE, pka.LATE_STANCE, pka.EARLY_SWING]
 
 
 def test_the_semi_active_knee_never_adds_energy():

@@ -14,9 +14,9 @@ from dataclasses import dataclass, field, fields
 
 import numpy as np
 
-from ..devices.device_state import DEV_BETA, DEV_K, DEV_KNEE_B, NDEV, load_period
+from ..devices.device_state import DEV_BETA, DEV_FSM_PHASE, DEV_K, DEV_KNEE_B, NDEV, load_period
 from ..devices.device_state import start_device as _start_device
-from ..devices.powered_knee_ankle import NFSM
+from ..devices.powered_knee_ankle import EARLY_SWING, NFSM
 from ..model.biped import IDX, BipedConfig, knee_fit_factors
 from ..model.config import ConfigError, check_positive, load_config
 from ..physics.backend import PhysicsError
@@ -423,6 +423,8 @@ class Walker:
         self.counts[:] = 0
         self.status = "solved"
         self._dev[:] = 0.0
+        if self.gp[gc.I_POWERED] > 0.0:  # the device's phase where the walk starts: its leg in early swing
+            self._dev[DEV_FSM_PHASE] = EARLY_SWING
         self._dev_started = False
         self._last_sig = None
         # feet that start on the ground are in contact: no heel strike is logged for them at t = 0
