@@ -35,8 +35,8 @@ def test_each_miss_is_named_with_its_value():
     got = misses(hop, "ideal")
     assert any(m.startswith("no fall") for m in got)
     assert "total vGRF never below 0.6 BW: 0.11" in got
-    assert "step-length |SI| <= 5 %: 30.0" in got
-    assert "step-length |SI| <= 5 %: 30.0" not in misses(hop, "semi_active")
+    assert "step-length SI within ±5 %: 30.0" in got
+    assert "step-length SI within ±5 %: 30.0" not in misses(hop, "semi_active")
     # a figure the walk could not measure is a miss, not a pass
     assert any(m.startswith("sound knee r") for m in misses({**PERSON, "corr_knee_l": math.nan}, "ideal"))
     assert any(m.startswith("sound knee r") for m in misses({k: v for k, v in PERSON.items() if k != "corr_knee_l"},

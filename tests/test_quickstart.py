@@ -119,9 +119,13 @@ def test_the_kept_quickstart_run_reproduces_its_summary(kept, env_id):
     assert s["episodes"] == 20 and s["policy_falls"] == 0
     assert s["reduction_vs_constant"] >= 0.15  # the target: >= 15 % below the constant device
     again, _ = evaluate_quickstart(kept, 2, s["seed"])
-    for name in ("policy", "constant"):
+    # the constant device reproduces to the bit; the policy's episodes to ~1e-6: its float32 forward
+    # pass differs in the last bits across library builds (stable-baselines3 2.9.2 / numpy 2.4.6 /
+    # torch 2.13.0: 3e-8 on -v1, 1.5e-6 on -v0, from a run kept on an earlier build) and 20 s of
+    # walking carries such a difference on
+    for name, rel in (("policy", 1e-5), ("constant", 1e-9)):
         want = s["controllers"][name]
         got = again["controllers"][name]
         assert got["per_episode_peak_stump_decel_g"] == pytest.approx(want["per_episode_peak_stump_decel_g"][:2],
-                                                                      rel=1e-9)
-        assert got["per_episode_return"] == pytest.approx(want["per_episode_return"][:2], rel=1e-9)
+                                                                      rel=rel)
+        assert got["per_episode_return"] == pytest.approx(want["per_episode_return"][:2], rel=rel)

@@ -75,11 +75,11 @@ PARAM_NAMES = (
     "heelrise_pushoff", "prosthetic_heelrise_scale", "prosthetic_preswing_scale",
     "sound_preswing_ankle_gain", "sound_preswing_pushoff", "place_commit",
     "gravity", "ankle_height", "leg_length", "spring_nominal",
-    "semi_active", "knee_assist", "foot_stiffness", "foot_damping", "powered",
+    "semi_active", "knee_assist", "foot_stiffness", "foot_damping", "powered", "motor_noise",
 ) + tuple(f"fsm_{name}" for name in FSM_NAMES)  # the powered device's (devices/powered_knee_ankle.py)
 #: entries of the vector that come from the model description, not from GaitParams
 MODEL_PARAMS = ("gravity", "ankle_height", "leg_length", "spring_nominal",
-                "semi_active", "knee_assist", "foot_stiffness", "foot_damping", "powered",
+                "semi_active", "knee_assist", "foot_stiffness", "foot_damping", "powered", "motor_noise",
                 ) + tuple(f"fsm_{name}" for name in FSM_NAMES)
 P = {name: i for i, name in enumerate(PARAM_NAMES)}
 NPARAM = len(PARAM_NAMES)
@@ -101,7 +101,8 @@ NPARAM = len(PARAM_NAMES)
  I_HEELRISE_PUSHOFF, I_PROSTHETIC_HEELRISE_SCALE, I_PROSTHETIC_PRESWING_SCALE,
  I_SOUND_PRESWING_ANKLE_GAIN, I_SOUND_PRESWING_PUSHOFF, I_PLACE_COMMIT,
  I_GRAVITY, I_ANKLE_HEIGHT, I_LEG_LENGTH, I_SPRING_NOMINAL,
- I_SEMI_ACTIVE, I_KNEE_ASSIST, I_FOOT_STIFFNESS, I_FOOT_DAMPING, I_POWERED) = range(NPARAM - len(FSM_NAMES))
+ I_SEMI_ACTIVE, I_KNEE_ASSIST, I_FOOT_STIFFNESS, I_FOOT_DAMPING, I_POWERED, I_MOTOR_NOISE) = range(
+     NPARAM - len(FSM_NAMES))
 I_FSM = P[f"fsm_{FSM_NAMES[0]}"]  # the first of the powered device's slots
 
 # ---- controller state slots ----------------------------------------------------------------
@@ -115,7 +116,9 @@ S_PHASE, S_TSW, S_TPH, S_LIFT_A, S_HOLD, S_LOAD_R, S_LOAD_L = 15, 16, 17, 18, 19
 S_PRE_KNEE, S_PRE_THIGH = 22, 23  # the trailing leg's knee and world thigh angle at the hand-over
 S_TOUCH_R = 24  # time of the prosthetic foot's latest touchdown (-inf before the first)
 S_TRAIL_T = 25  # the trailing leg's time from its own heel strike to the leading leg's (heel rise)
-NSTATE = 26
+S_NOISE_SEED, S_NOISE_STEP = 26, 27  # the motor noise's seed and sub-step count (gait/motor_noise.py)
+S_NOISE = 28  # its four joints' filtered states, S_NOISE .. S_NOISE + 3
+NSTATE = 32
 # phases of a step (docs/walking.md): single support (the other leg swings), double support
 # before the trunk is handed to the leading leg (loading response), and after it (pre-swing)
 PH_SINGLE, PH_LOADING, PH_PRESWING = 0, 1, 2

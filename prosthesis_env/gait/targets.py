@@ -91,8 +91,8 @@ TARGETS = (
     Target("mechanical cost of transport <= 0.10", "mech_cot_patient", hi=0.10),
     Target("no patient joint > 1 % of the time at its torque limit", "at_torque_limit_max_pct", hi=1.0),
     Target("no patient torque change > 0.5 N·m/kg within 5 ms", "torque_change_5ms_max_nm_per_kg", hi=0.5),
-    Target("step-length |SI| <= 5 %", "abs_step_length_si_pct", hi=5.0, kinds=_POWERED),
-    Target("step-time |SI| <= 5 %", "abs_step_time_si_pct", hi=5.0, kinds=_POWERED),
+    Target("step-length SI within ±5 %", "abs_step_length_si_pct", hi=5.0, kinds=_POWERED),
+    Target("step-time SI within ±5 %", "abs_step_time_si_pct", hi=5.0, kinds=_POWERED),
 )
 
 

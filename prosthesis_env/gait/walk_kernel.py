@@ -32,6 +32,7 @@ from .controller import (
     I_KNEE_TORQUE_LIMIT,
     I_MAX_LOADING_TIME,
     I_MIN_SWING_FRACTION,
+    I_MOTOR_NOISE,
     I_POWERED,
     I_SEMI_ACTIVE,
     I_SPEED_INTEGRAL_GAIN,
@@ -54,6 +55,9 @@ from .controller import (
     S_LOAD_L,
     S_LOAD_R,
     S_NEVENTS,
+    S_NOISE,
+    S_NOISE_SEED,
+    S_NOISE_STEP,
     S_PHASE,
     S_PRE_KNEE,
     S_PRE_THIGH,
@@ -73,6 +77,7 @@ from .controller import (
     preswing_time,
     semi_active_joints,
 )
+from .motor_noise import noise_torques
 
 # recorded signals per sub-step (columns of ``sig``)
 # pylon_rate: the spring–damper's rate q̇2 (m/s), the velocity the damper resists (its length is q_pylon)
@@ -123,6 +128,9 @@ def pre_step(model, pos, ang, q, v, gp, cs, dev, h, first, tau, K, B, qref):
     cs[S_COMX] = cx
     cs[S_VCOM] = vcom
     gait_control(gp, cs, q, v, pos, ang, mass, com, cx, vcom, h, tau, K, B, qref)
+    if gp[I_MOTOR_NOISE] > 0.0:  # the patient's motor noise (gait/motor_noise.py)
+        noise_torques(cs[S_NOISE_SEED], cs[S_NOISE_STEP], gp[I_MOTOR_NOISE], h, cs[S_NOISE:S_NOISE + 4], tau)
+        cs[S_NOISE_STEP] += 1.0
     for j in range(3):  # the floating base is not actuated
         tau[j] = 0.0
         K[j] = 0.0

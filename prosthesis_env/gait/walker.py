@@ -320,6 +320,8 @@ class Walker:
             self.gp[gc.I_KNEE_ASSIST] = R.knee_extension_assist_n_m_rad * spring_fit
             self.gp[gc.I_FOOT_STIFFNESS] = R.foot_stiffness_n_m_rad_kg * P.mass_kg
             self.gp[gc.I_FOOT_DAMPING] = R.foot_damping_n_m_s_rad
+        # the motor noise's standing deviation, N·m: patient.motor_noise in units of m·g·L
+        self.gp[gc.I_MOTOR_NOISE] = P.motor_noise * P.mass_kg * cfg.biped.gravity * self.model.meta["leg_length_m"]
         if R.kind == "powered":  # the powered knee-ankle's own controller, fitted to the patient
             self.gp[gc.I_POWERED] = 1.0
             bw = self.model.total_mass * cfg.biped.gravity
@@ -406,6 +408,8 @@ class Walker:
         cs = self.cs
         cs[:] = 0.0
         cs[S_STANCE] = 1.0  # left (sound) stance first, the prosthetic leg in early swing
+        if self.gp[gc.I_MOTOR_NOISE] > 0.0:  # the noise's seed: the reset's (a draw only with noise on)
+            cs[gc.S_NOISE_SEED] = float(rng.integers(1, 2 ** 52)) if rng is not None else 1.0
         cs[S_COMX] = np.nan
         cs[S_VCOM] = float(v[IDX["base_x"]])
         cs[S_STEP_X] = self.sim.center_of_mass(q)[0]

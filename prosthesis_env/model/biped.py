@@ -94,9 +94,13 @@ class PatientParams:
     stump_length_fraction: float = 0.55  # residual limb, fraction of thigh length
     stump_mass_fraction: float = 0.65  # fraction of the intact thigh's mass left in the stump
     segments: SegmentFractions = field(default_factory=SegmentFractions)
+    # the standing deviation of a band-limited noise torque at each of the patient's joints, in
+    # units of m·g·L (gait/motor_noise.py): stride-to-stride variability; 0: none
+    motor_noise: float = 0.0
 
     def __post_init__(self):
         check_range("mass_kg", self.mass_kg, *MASS_RANGE_KG, unit="kg")
+        check_range("motor_noise", self.motor_noise, 0.0, 0.1)
         check_range("height_m", self.height_m, *HEIGHT_RANGE_M, unit="m")
         if not (0.1 <= self.stump_length_fraction <= 0.8):
             raise ConfigError(f"stump_length_fraction: must be in [0.1, 0.8], got {self.stump_length_fraction!r}")
