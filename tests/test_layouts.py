@@ -6,7 +6,7 @@ import pytest
 
 from prosthesis_env.devices import device_state as ds
 from prosthesis_env.gait import controller as gc
-from prosthesis_env.gait.walker import GaitParams, Walker, WalkConfig
+from prosthesis_env.gait.walker import GaitParams, WalkConfig, Walker
 
 
 def test_device_slots_are_named_in_order():
