@@ -5,7 +5,7 @@ holds: a manifest that is missing, not JSON, not a mapping, or names a file outs
 ``checkpoints/`` (``../../otherrun``) is ignored, and so is one whose files do not load.  Then the
 folder is scanned: the checkpoints' weights files (``ckpt_<step>.pt``, newest first) are tried
 until one loads with its statistics (:mod:`prosthesis_agents.safe_format`).  Only a folder with no
-trained work at all (no checkpoint, no final model, no best model past step 0) starts from step 0;
+checkpoint and no final model starts from step 0 (its best model is kept until beaten);
 one that has work but nothing that loads is refused, so a resume never replaces the models and
 checkpoints of a run by a run that started over.  No torch at import.
 """
@@ -19,7 +19,7 @@ from typing import Optional
 
 from prosthesis_env.errors import UsageError
 
-from .run_files import RunPaths, read_json
+from .run_files import RunPaths
 from .safe_format import legacy_refusal, load_statistics, load_weights, space_of
 
 __all__ = ["ResumePoint", "find_resume_point", "has_trained_work"]
@@ -71,16 +71,11 @@ def _loads(point: ResumePoint, needs_statistics: bool) -> Optional[str]:
 
 
 def has_trained_work(paths: RunPaths) -> bool:
-    """Whether the folder holds anything a fresh start would replace: a checkpoint, a final model,
-    or a best model past step 0."""
+    """Whether the folder holds work a fresh start would replace: a checkpoint or a final model.
+    (A best model is not: a start from step 0 keeps it until an evaluation beats its return.)"""
     if paths.checkpoints.is_dir() and any(_CKPT.match(p.name) for p in paths.checkpoints.iterdir()):
         return True
-    if paths.model.exists() or paths.model.with_suffix(".pt").exists():
-        return True
-    if paths.best_model.exists() or paths.best_model.with_suffix(".pt").exists():
-        best = read_json(paths.best_info)
-        return not (isinstance(best, dict) and best.get("timesteps") == 0)
-    return False
+    return paths.model.exists() or paths.model.with_suffix(".pt").exists()
 
 
 def find_resume_point(paths: RunPaths, needs_statistics: bool, trust_pickles: bool = False) -> Optional[ResumePoint]:

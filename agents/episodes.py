@@ -24,6 +24,8 @@ from typing import Any, Optional
 
 import numpy as np
 
+from .runlock import check_stop
+
 #: Scalars of the final ``info`` reported per episode when present.
 EPISODE_END_KEYS = ("peak_stump_decel_g", "max_compression_fraction")
 #: Dicts of numeric episode metrics an env may put in the final ``info``.
@@ -100,6 +102,7 @@ def run_episode(env, policy, seed: int, deterministic: bool = True, record: bool
     traj: Optional[dict[str, Any]] = {"time": [], "action": [], "reward": [], "signals": {}} if record else None
     dt = float(getattr(env.unwrapped, "control_period_s", getattr(env.unwrapped, "dt", 1.0)))
     while True:
+        check_stop()  # a stop signal while training (prosthesis_agents.runlock): a safe point
         action, _ = policy.predict(obs, deterministic=deterministic)
         obs, reward, terminated, truncated, info = env.step(action)
         ret += float(reward)

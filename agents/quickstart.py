@@ -24,6 +24,7 @@ from __future__ import annotations
 import argparse
 import hashlib
 import pathlib
+import shlex
 import sys
 import textwrap
 import time
@@ -197,9 +198,11 @@ def plot_quickstart(figure: dict[str, Any], path: pathlib.Path, title: str) -> N
 
 
 def _next_steps(out: pathlib.Path) -> str:
+    evaluate = shlex.join(["prosthesis", "evaluate", str(out), "--controller", "constant", "--controller", "fsm",
+                           "--video", str(out / "walk.mp4")])
     return "\n".join([
         "next:",
-        f"  prosthesis evaluate {out} --controller constant --controller fsm --video {out}/walk.mp4",
+        f"  {evaluate}",
         "  prosthesis train --config configs/envs/walk_result_fast.yaml      # the longer result config",
         "  prosthesis sweep --config configs/envs/walk_headline.yaml --seeds 5 --out runs/headline  # seeds, CIs",
     ])

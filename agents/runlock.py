@@ -14,7 +14,8 @@ host's processes cannot be seen from here.
 
 The lock is released (the file removed, if it is still ours) by :meth:`RunLock.release`, which
 ``prosthesis train`` calls in a ``finally``: on a normal exit, an exception, Ctrl-C, and SIGTERM
-(turned into KeyboardInterrupt by :meth:`RunLock.sigterm_interrupts` while training).
+(turned into KeyboardInterrupt by :func:`stop_signals` while training, never in the middle of an
+exchange with the env workers: :func:`defer_stop`).
 
 No torch here.
 """
@@ -36,7 +37,8 @@ from typing import Any, Optional
 
 from prosthesis_env.errors import UsageError
 
-__all__ = ["RunLock", "RunLockedError", "UNREADABLE_GRACE_S", "pid_alive"]
+__all__ = ["RunLock", "RunLockedError", "UNREADABLE_GRACE_S", "pid_alive", "stop_signals", "defer_stop",
+           "check_stop", "stop_requested"]
 
 #: A lock file that is empty or not JSON, and older than this, is stale (this module writes the lock's
 #: content before the lock appears, so only a foreign or damaged file is ever unreadable).
@@ -203,17 +205,73 @@ class RunLock:
 
     @contextlib.contextmanager
     def sigterm_interrupts(self) -> Iterator[None]:
-        """Within the block SIGTERM raises KeyboardInterrupt, so the trainer stops the way Ctrl-C stops it
-        and its ``finally`` releases the lock (the default action would kill it with the lock held)."""
-        if threading.current_thread() is not threading.main_thread():
+        """Within the block SIGTERM (and SIGINT) stops the trainer the way Ctrl-C stops it, so its
+        ``finally`` releases the lock (the default action would kill it with the lock held):
+        :func:`stop_signals`."""
+        with stop_signals():
             yield
-            return
 
-        def interrupt(signum, frame):
-            raise KeyboardInterrupt(f"signal {signum}")
 
-        previous = signal.signal(signal.SIGTERM, interrupt)
-        try:
-            yield
-        finally:
-            signal.signal(signal.SIGTERM, previous)
+# ---- stopping on a signal, at safe points only ---------------------------------------------------
+
+_state = {"defer": 0, "pending": None, "stopping": False, "count": 0}
+
+
+def _on_signal(signum, frame):
+    # Never raise here: a signal handler runs between any two bytecodes, inside a __del__ or a
+    # weakref callback too (where an exception is printed and lost), or in the middle of an
+    # exchange with the env workers (which a raise would leave half done: the trainer then waits
+    # forever on a pipe no worker writes).  The stop is raised at the next safe point (check_stop).
+    _state["count"] += 1
+    if _state["count"] >= 3:  # a third signal: the user insists, the default action (the lock stays)
+        signal.signal(signum, signal.SIG_DFL)
+        os.kill(os.getpid(), signum)
+    if not _state["stopping"]:
+        _state["pending"] = signum
+
+
+def check_stop() -> None:
+    """A safe point: raise KeyboardInterrupt if a stop signal arrived (:func:`stop_signals`),
+    unless inside :func:`defer_stop`.  A stop already raised is raised again (something swallowed it)."""
+    if _state["defer"] == 0 and (_state["pending"] is not None or _state["stopping"]):
+        signum, _state["pending"] = _state["pending"], None
+        _state["stopping"] = True
+        raise KeyboardInterrupt(f"signal {signum or 'again'}")
+
+
+@contextlib.contextmanager
+def stop_signals() -> Iterator[None]:
+    """Within the block SIGTERM and SIGINT stop the trainer with a KeyboardInterrupt raised at the next
+    safe point (:func:`check_stop`: every exchange with the envs, every forward pass of a torch module
+    while training, every step of an evaluation episode), never in the middle of an exchange with the
+    env workers (:func:`defer_stop`).  Main thread only."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = {s: signal.signal(s, _on_signal) for s in (signal.SIGTERM, signal.SIGINT)}
+    saved = dict(_state)
+    _state.update(defer=0, pending=None, stopping=False, count=0)
+    try:
+        yield
+    finally:
+        for s, handler in previous.items():
+            signal.signal(s, handler)
+        _state.update(saved)
+
+
+@contextlib.contextmanager
+def defer_stop(raise_pending: bool = True) -> Iterator[None]:
+    """No stop is raised within the block (one exchange with the envs); at its end, a stop signal that
+    arrived is raised (``raise_pending``), or left for the next safe point."""
+    _state["defer"] += 1
+    try:
+        yield
+    finally:
+        _state["defer"] -= 1
+    if raise_pending:
+        check_stop()
+
+
+def stop_requested() -> bool:
+    """Whether a stop signal arrived (:func:`stop_signals`)."""
+    return _state["pending"] is not None or _state["stopping"]

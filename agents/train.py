@@ -16,18 +16,22 @@ when 1) wrapped in ``VecNormalize``; evaluation, the best model and rolling chec
 ``command.txt``             every command line that wrote to the run, one per line
 ``history.json``            one entry per command: time, pid, host, from which step, what changed
 ``train.lock``              while a trainer runs: its pid, host and start (:mod:`prosthesis_agents.runlock`)
-``model.zip``               the final policy; ``vecnormalize.pkl`` its normalisation statistics
-``best_model.zip``          the best periodic evaluation's policy (+ ``best_vecnormalize.pkl``,
-                            ``best_model.json``)
+``model.pt``                the final policy as data (``model.zip``: SB3's pickled form of it);
+                            ``vecnormalize.npz`` its normalisation statistics (``.pkl``: pickled)
+``best_model.pt``           the best periodic evaluation's policy (+ ``best_vecnormalize.npz``,
+                            ``best_model.json``, and the pickled ``.zip`` / ``.pkl``)
 ``checkpoints/``            the last ``keep_checkpoints`` checkpoints + ``latest.json``
 ``evaluations.json/.csv``   the evaluation history; ``training_curve.png`` its plot
 ``baselines.json``          the paper's constant controller on the same evaluation episodes
 ``tensorboard/``            TensorBoard logs (when tensorboard is installed)
 ==========================  =================================================================
 
-Every file is written atomically; ``--resume`` continues from the last complete checkpoint (model,
-optimizer, VecNormalize statistics, step counter; ``reset_num_timesteps=False``), so a run killed at
-any moment (even ``kill -9``) loses at most one checkpoint interval.  The seed fixes torch, numpy,
+Every file is written atomically; ``--resume`` continues from the newest checkpoint that loads
+(model, optimizer, VecNormalize statistics, step counter; ``reset_num_timesteps=False``;
+:mod:`prosthesis_agents.checkpoints`: a damaged ``latest.json`` falls back to a scan of the folder),
+so a run killed at any moment (even ``kill -9``) loses at most one checkpoint interval.  Only the
+data files (``.pt``, ``.npz``: :mod:`prosthesis_agents.safe_format`) are loaded: a run folder runs
+no code (docs/run_folders.md); one that holds only pickles needs ``--trust-pickles``.  The seed fixes torch, numpy,
 the env seeds (env ``i`` of a run started at step ``s`` is seeded ``seed + s + i``) and the
 evaluation episodes.
 
@@ -41,7 +45,9 @@ written, under the folder's lock.  A ``--resume`` may change only
 ``ppo.vf_coef``, ``ppo.max_grad_norm``, ``ppo.target_kl``, applied to the loaded model) — and
 ``env_kwargs`` that keep the env's spaces; those changes are written to ``config.yaml`` and
 recorded in ``history.json``.  Any other change is refused naming it, the folder left byte for
-byte as it was.  Ctrl-C and SIGTERM stop a run at exit status 130, its lock released.
+byte as it was.  Ctrl-C and SIGTERM stop a run within seconds at exit status 130, its lock
+released (:func:`prosthesis_agents.runlock.stop_signals`); a full disk ends it with one line and
+exit status 1, the folder consistent.
 """
 
 from __future__ import annotations
@@ -83,7 +89,7 @@ from .config import (
     seed_at,
     validate_env,
 )
-from .runlock import RunLock
+from .runlock import RunLock, check_stop
 from .safe_format import (
     TRUST_FLAG,
     apply_statistics,
@@ -304,8 +310,19 @@ def run(args: argparse.Namespace) -> int:
         with lock.sigterm_interrupts():
             return train(cfg, paths, resume=args.resume, point=point)
     except KeyboardInterrupt:  # Ctrl-C or SIGTERM: the last complete checkpoint stands
-        print(f"\ntrain: interrupted; continue with: prosthesis train --out {paths.root} --resume", file=sys.stderr)
+        again = shlex.join(["prosthesis", "train", "--out", str(paths.root), "--resume"])
+        print(f"\ntrain: interrupted; continue with: {again}", file=sys.stderr, flush=True)
         return 130
+    except OSError as exc:  # a full disk, a folder gone read-only: every file is atomic, the run stands
+        if not (paths.root.is_dir() and lock.held):
+            raise
+        again = shlex.join(["prosthesis", "train", "--out", str(paths.root), "--resume"])
+        manifest = paths.read_latest_checkpoint()
+        kept = f"its last complete checkpoint is step {manifest['step']}" if manifest else "it has no checkpoint yet"
+        print(f"prosthesis train: error: cannot write {exc.filename or paths.root}: {exc.strerror or exc}; the "
+              f"run folder is consistent ({kept}); make room, then continue with: {again}", file=sys.stderr,
+              flush=True)
+        return 1
     finally:
         lock.release()
 
@@ -333,14 +350,20 @@ def _die_with_parent(parent_pid: int) -> bool:
     return True
 
 
-def _make_monitored_env(env_id: str, env_kwargs: dict, fork_parent: Optional[int] = None):
+def _make_monitored_env(env_id: str, env_kwargs: dict, fork_parent: Optional[int] = None, worker: bool = False):
     from stable_baselines3.common.monitor import Monitor
 
     import prosthesis_env  # noqa: F401  (registers the env ids in a fresh worker process)
 
+    if worker:
+        # A SubprocVecEnv worker leaves stopping to the trainer: Ctrl-C (sent to the whole process
+        # group) or a scheduler's SIGTERM to every process would kill it mid-step, and the trainer
+        # waiting on its pipe with it.  The trainer closes it (prosthesis_agents.vec.close_vec_env); a
+        # trainer that dies is seen as the pipe's end (and, forked on Linux, by PR_SET_PDEATHSIG).
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+        signal.signal(signal.SIGTERM, signal.SIG_IGN)
     if fork_parent is not None:
         _die_with_parent(fork_parent)
-        signal.signal(signal.SIGTERM, signal.SIG_DFL)  # not the trainer's handler, inherited by fork
     return Monitor(make_env(env_id, env_kwargs))
 
 
@@ -373,7 +396,7 @@ def build_vec_env(cfg: RunConfig, seed: int):
     else:
         method = _start_method(cfg)
         parent = os.getpid() if method == "fork" else None
-        fns = [functools.partial(_make_monitored_env, cfg.env_id, dict(cfg.env_kwargs), parent)
+        fns = [functools.partial(_make_monitored_env, cfg.env_id, dict(cfg.env_kwargs), parent, True)
                for _ in range(cfg.n_envs)]
         venv = SubprocVecEnv(fns, start_method=method)
     venv.seed(seed)
@@ -475,10 +498,13 @@ def train(cfg: RunConfig, paths: RunPaths, resume: bool = False, point: Optional
     history: list[dict[str, Any]] = []
     best_mean: Optional[float] = None
     if resume:
-        history = [r for r in (read_json(paths.evaluations_json) or []) if r.get("timesteps", 0) <= start]
+        rows = read_json(paths.evaluations_json)  # a damaged file is an empty history, not a traceback
+        history = [r for r in (rows if isinstance(rows, list) else []) if isinstance(r, dict)
+                   and isinstance(r.get("timesteps"), int) and r["timesteps"] <= start]
         best = read_json(paths.best_info)
-        if best is not None and paths.best_model.is_file():
-            best_mean = float(best["mean_return"])
+        value = best.get("mean_return") if isinstance(best, dict) else None
+        if isinstance(value, (int, float)) and not isinstance(value, bool) and paths.best_model.is_file():
+            best_mean = float(value)
 
     set_random_seed(seed_at(cfg.seed, start))
     from .vec import TimedVecEnv
@@ -535,6 +561,8 @@ def train(cfg: RunConfig, paths: RunPaths, resume: bool = False, point: Optional
           + "".join(f"; {k} (classical) {v:.3f} on the eval episodes" for k, v in baselines.items()), flush=True)
     t0 = time.time()
     learn_seconds = 0.0
+    # a safe point for a stop signal in every forward pass (updates, evaluations: runlock.check_stop)
+    stop_hook = torch.nn.modules.module.register_module_forward_pre_hook(lambda module, args: check_stop())
     try:
         if remaining > 0:
             model.learn(total_timesteps=remaining, callback=cb, reset_num_timesteps=point is None,
@@ -551,6 +579,7 @@ def train(cfg: RunConfig, paths: RunPaths, resume: bool = False, point: Optional
             cb.checkpoint()
         _save_model_and_stats(model, paths.model, paths.vecnormalize)
     finally:
+        stop_hook.remove()
         cb.close()
         venv.close()
     last = cb.history[-1] if cb.history else None
@@ -565,6 +594,7 @@ def train(cfg: RunConfig, paths: RunPaths, resume: bool = False, point: Optional
         print(f"train: time split of {sp['total_s']:.0f} s: rollouts {sp['rollout_s']:.0f} s{env}, "
               f"PPO updates {sp['update_s']:.0f} s, evaluations + checkpoints {sp['eval_checkpoint_s']:.0f} s",
               flush=True)
-    print(f"evaluate it: prosthesis evaluate {paths.root} --controller constant", flush=True)
+    print(f"evaluate it: {shlex.join(['prosthesis', 'evaluate', str(paths.root), '--controller', 'constant'])}",
+          flush=True)
     return 0
 

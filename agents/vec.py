@@ -11,7 +11,10 @@ from typing import Any, Optional
 import numpy as np
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvWrapper
 
-__all__ = ["BatchedVecEnv", "make_batched_vec_env", "has_batched_env", "infos_of_envs", "TimedVecEnv"]
+from .runlock import defer_stop
+
+__all__ = ["BatchedVecEnv", "make_batched_vec_env", "has_batched_env", "infos_of_envs", "TimedVecEnv",
+           "close_vec_env"]
 
 
 def has_batched_env(env_id: str) -> bool:
@@ -125,26 +128,84 @@ def make_batched_vec_env(env_id: str, env_kwargs: dict, n_envs: int):
 
 
 class TimedVecEnv(VecEnvWrapper):
-    """Adds up the wall time spent inside the envs (``reset``, ``step_async`` + ``step_wait``), so
-    ``train`` can tell the rollout's env time from the policy's (docs/vector.md)."""
+    """Adds up the wall time spent inside the envs' steps (``step_async`` + ``step_wait``: within the
+    rollouts; the first ``reset``, before them, is not counted: under load a worker's first reset can
+    take seconds), so ``train`` can tell the rollout's env time from the policy's (docs/vector.md).
+
+    Every call into the envs is also one exchange that a stop signal never interrupts
+    (:func:`prosthesis_agents.runlock.defer_stop`): SIGTERM or Ctrl-C in the middle of a
+    SubprocVecEnv's sends and receives would leave the trainer waiting on a pipe no worker writes;
+    it is raised when the exchange is complete (``step_async`` and ``step_wait`` are one)."""
 
     def __init__(self, venv: VecEnv):
         super().__init__(venv)
         self.env_seconds = 0.0
 
     def reset(self):
-        t = time.perf_counter()
-        out = self.venv.reset()
-        self.env_seconds += time.perf_counter() - t
-        return out
+        with defer_stop():
+            return self.venv.reset()
 
     def step_async(self, actions):
         t = time.perf_counter()
-        self.venv.step_async(actions)
+        with defer_stop(raise_pending=False):  # raised after step_wait: the workers are stepping
+            self.venv.step_async(actions)
         self.env_seconds += time.perf_counter() - t
 
     def step_wait(self):
         t = time.perf_counter()
-        out = self.venv.step_wait()
+        with defer_stop():
+            out = self.venv.step_wait()
         self.env_seconds += time.perf_counter() - t
         return out
+
+    def get_attr(self, attr_name, indices=None):
+        with defer_stop():
+            return self.venv.get_attr(attr_name, indices)
+
+    def set_attr(self, attr_name, value, indices=None):
+        with defer_stop():
+            return self.venv.set_attr(attr_name, value, indices)
+
+    def env_method(self, method_name, *method_args, indices=None, **method_kwargs):
+        with defer_stop():
+            return self.venv.env_method(method_name, *method_args, indices=indices, **method_kwargs)
+
+    def env_is_wrapped(self, wrapper_class, indices=None):
+        with defer_stop():
+            return self.venv.env_is_wrapped(wrapper_class, indices)
+
+    def close(self) -> None:
+        close_vec_env(self.venv)
+
+
+def close_vec_env(venv, timeout_s: float = 10.0) -> None:
+    """Close ``venv``; a SubprocVecEnv in its chain is closed with a deadline: results it still
+    waits for are read only while they come, each worker gets ``close`` and ``timeout_s`` to exit,
+    then is terminated (then killed).  Never blocks on a pipe."""
+    from stable_baselines3.common.vec_env import SubprocVecEnv
+
+    e = venv
+    while e is not None and not isinstance(e, SubprocVecEnv):
+        e = getattr(e, "venv", None)
+    if e is not None and not e.closed:
+        deadline = time.monotonic() + timeout_s
+        for remote in e.remotes:
+            try:
+                if e.waiting and remote.poll(max(deadline - time.monotonic(), 0.0)):
+                    remote.recv()
+                remote.send(("close", None))
+            except (OSError, EOFError):  # a worker that is gone
+                pass
+        e.waiting = False
+        for process in e.processes:
+            process.join(max(deadline - time.monotonic(), 0.1))
+            if process.is_alive():
+                process.terminate()
+                process.join(2.0)
+            if process.is_alive():
+                process.kill()
+                process.join(2.0)
+        for remote in e.remotes:
+            remote.close()
+        e.closed = True
+    venv.close()

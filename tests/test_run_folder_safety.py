@@ -239,3 +239,140 @@ def test_a_run_with_the_largest_seed_resumes(tmp_path):
     assert r.returncode == 0 and "from step 64" in r.stdout, r.stdout + r.stderr
     assert yaml.safe_load((run / "config.yaml").read_text())["seed"] == 2**32 - 1
     assert [h["from_step"] for h in json.loads((run / "history.json").read_text())] == [0, 64]
+
+
+# ---- SIGTERM stops training within seconds, at any moment ----------------------------------------
+
+import signal  # noqa: E402
+
+#: evaluations and checkpoints every rollout, several epochs per update: a signal lands in any phase
+BUSY = {**TINY, "total_timesteps": 10_000_000, "eval_freq": 128, "eval_episodes": 1, "checkpoint_freq": 128,
+        "ppo": {"n_steps": 64, "batch_size": 32, "n_epochs": 8}}
+
+
+def _sigterm_after(tmp_path, name: str, delay_s: float, vec_env: str, group: bool = False):
+    """Start a training run, wait until it trains, wait ``delay_s``, SIGTERM it (its whole process
+    group with ``group``: what a scheduler or Ctrl-C does); returns the process after it exited,
+    its stderr, the seconds it took to exit and the run folder."""
+    cfg = tmp_path / f"{name}.yaml"
+    cfg.write_text(yaml.safe_dump({**BUSY, "vec_env": vec_env}))
+    run = tmp_path / name
+    proc = subprocess.Popen([sys.executable, "-m", "prosthesis_env.cli", "train", "--config", str(cfg), "--out",
+                             str(run)], cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True)
+    try:
+        deadline = time.time() + 120
+        while not (run / "checkpoints" / "latest.json").is_file():  # training, one checkpoint written
+            assert proc.poll() is None and time.time() < deadline, proc.communicate()
+            time.sleep(0.02)
+        time.sleep(delay_s)
+        t0 = time.time()
+        if group:
+            os.killpg(proc.pid, signal.SIGTERM)
+        else:
+            proc.send_signal(signal.SIGTERM)
+        _, err = proc.communicate(timeout=30)  # a deadlock fails here
+        return proc, err, time.time() - t0, run
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
+
+
+def _stopped_cleanly(proc, err, took, run):
+    assert proc.returncode == 130, err
+    assert "Traceback" not in err and "interrupted; continue with: prosthesis train --out" in err, err
+    assert took < 15, f"{took:.1f} s to stop"
+    assert not (run / "train.lock").exists()
+
+
+def test_sigterm_stops_training_and_the_run_resumes(tmp_path):
+    proc, err, took, run = _sigterm_after(tmp_path, "subproc", 0.7, "subproc")
+    _stopped_cleanly(proc, err, took, run)
+    step = json.loads((run / "checkpoints" / "latest.json").read_text())["step"]
+    r = _cli("train", "--out", run, "--resume", "--total-timesteps", step + 128)
+    assert r.returncode == 0 and f"from step {step}" in r.stdout, r.stdout + r.stderr
+
+
+MOMENTS = ([("subproc", False, d) for d in (0.0, 0.13, 0.31, 0.55, 0.9, 1.4, 2.2)]
+           + [("subproc", True, d) for d in (0.2, 0.7, 1.6)] + [("batched", False, d) for d in (0.1, 0.6, 1.5)])
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("vec_env, group, delay_s", MOMENTS)
+def test_sigterm_at_many_moments(tmp_path, delay_s, vec_env, group):
+    """Rollouts, updates, evaluations and checkpoints follow one another every ~0.2 s here: a
+    signal at these delays lands in each of them (the issue's deadlock: the trainer and its
+    SubprocVecEnv workers blocked on their pipes after a SIGTERM mid-exchange)."""
+    _stopped_cleanly(*_sigterm_after(tmp_path, f"{vec_env}{int(group)}", delay_s, vec_env, group))
+
+
+# ---- faults are one line each --------------------------------------------------------------------
+
+_FULL_DISK = """
+import errno, os, sys
+import prosthesis_agents.run_files as rf
+real, seen = rf.atomic_write, []
+def atomic_write(path, mode="wb"):
+    if {match!r} in str(path):
+        seen.append(path)
+        if len(seen) >= {nth}:
+            raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC), str(path))
+    return real(path, mode)
+rf.atomic_write = atomic_write
+from prosthesis_env.cli import main
+sys.exit(main(sys.argv[1:]))
+"""
+
+
+@pytest.mark.parametrize("match, nth, kept", [
+    ("checkpoints/ckpt_", 5, "its last complete checkpoint is step 128"),  # the second checkpoint (4 files each)
+    ("evaluations.json", 3, "its last complete checkpoint is step 128"),   # the evaluation at step 256
+    ("training_curve.png", 1, "it has no checkpoint yet"),                 # the first evaluation's plot
+], ids=["checkpoint", "evaluation", "plot"])
+def test_a_full_disk_while_training_is_one_line_and_the_run_resumes(tmp_path, match, nth, kept):
+    """The issue's case: a full disk during a checkpoint printed 4 tracebacks.  Now one line, exit 1,
+    the lock released, every file complete, and the run resumes from its last checkpoint."""
+    cfg = tmp_path / "tiny.yaml"
+    cfg.write_text(yaml.safe_dump({**TINY, "total_timesteps": 640}))
+    run = tmp_path / "run"
+    r = subprocess.run([sys.executable, "-c", _FULL_DISK.format(match=match, nth=nth), "train", "--config", str(cfg),
+                        "--out", str(run)], cwd=ROOT, capture_output=True, text=True, timeout=180)
+    assert r.returncode == 1, r.stdout + r.stderr
+    lines = [line for line in r.stderr.splitlines() if line.strip()]
+    assert len(lines) == 1 and "Traceback" not in r.stderr, r.stderr
+    assert "No space left on device" in lines[0] and f"consistent ({kept})" in lines[0], lines[0]
+    assert "continue with: prosthesis train --out" in lines[0] and not (run / "train.lock").exists()
+    assert not list(run.rglob(".*.tmp"))  # no temporary left behind
+    r = _cli("train", "--out", run, "--resume")
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert _weights_step(run / "model.pt") == 640
+
+
+def test_evaluate_plot_on_a_full_disk_is_one_line_after_the_table(trained, tmp_path, monkeypatch):
+    import prosthesis_agents.media as media
+
+    @contextlib.contextmanager
+    def full(path):
+        raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC), str(path))
+        yield  # pragma: no cover
+
+    monkeypatch.setattr(media, "_atomic_path", full)
+    rc, out, err = _main("evaluate", trained, "--episodes", 1, "--plot", tmp_path / "eval.png")
+    assert rc == 1 and "return" in out, (out, err)  # the table was printed
+    assert err.count("\n") == 1 and "cannot write the plot" in err and "No space left" in err, err
+    assert not (tmp_path / "eval.png").exists()
+
+
+@pytest.mark.parametrize("plot, named", [("a_file/x.png", "its folder"), ("no_such/x.png", "does not exist"),
+                                         (".", "is a folder")])
+def test_evaluate_checks_plot_and_video_before_it_runs(trained, tmp_path, monkeypatch, plot, named):
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "a_file").write_text("x")
+    for option in ("--plot", "--video"):
+        before = _hashes(tmp_path)
+        t0 = time.time()
+        rc, out, err = _main("evaluate", trained, "--episodes", 50, option, plot)
+        assert rc == 2 and option in err and named in err and err.count("\n") == 1, err
+        assert time.time() - t0 < 5 and out == ""  # refused before the 50 episodes
+        assert _hashes(tmp_path) == before
