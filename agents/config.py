@@ -52,6 +52,7 @@ from .run_files import (
     atomic_write_json,
     atomic_write_text,
     atomic_write_yaml,
+    check_writable_folder,
     json_default,
     read_json,
 )
@@ -85,6 +86,7 @@ __all__ = [
     "atomic_write_text",
     "atomic_write_json",
     "atomic_write_yaml",
+    "check_writable_folder",
     "read_json",
     "field_help",
     "deep_merge",

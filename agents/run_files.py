@@ -138,6 +138,31 @@ class RunPaths:
         return self.config.is_file() or self.model.is_file() or self.latest_checkpoint.is_file()
 
 
+def check_writable_folder(option: str, folder) -> None:
+    """``folder`` (existing or to be created) can take files: it, or its nearest existing parent, is
+    a folder that takes a new file (tried and removed: a read-only mount is found even where
+    ``os.access`` says yes).  Else a UsageError naming ``option``, before anything is written."""
+    import errno
+    import os
+    import tempfile
+
+    from prosthesis_env.errors import UsageError
+
+    p = pathlib.Path(folder).absolute()
+    existing = p
+    while not existing.exists() and existing != existing.parent:
+        existing = existing.parent
+    if not existing.is_dir():
+        raise UsageError(f"{option}: cannot create {folder}: {existing} is a file, not a folder")
+    try:
+        fd, probe = tempfile.mkstemp(prefix=".probe.", dir=existing)
+        os.close(fd)
+        os.unlink(probe)
+    except OSError as exc:
+        why = "is read-only" if exc.errno == errno.EROFS else f"cannot be written ({exc.strerror})"
+        raise UsageError(f"{option}: cannot write {folder}: {existing} {why}") from None
+
+
 # ---- atomic writes -------------------------------------------------------------------------------
 
 

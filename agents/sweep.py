@@ -56,8 +56,11 @@ import logging
 import os
 import pathlib
 import re
+import shlex
+import signal
 import sys
 import textwrap
+import threading
 import time
 import traceback
 from collections.abc import Mapping, Sequence
@@ -758,6 +761,44 @@ def _controller_rows(envs: Mapping[str, Optional[Mapping[str, Any]]],
     return out
 
 
+def _resume_command(args: argparse.Namespace, out: pathlib.Path) -> str:
+    """The command line that continues this sweep (shell-quoted)."""
+    parts = ["prosthesis", "sweep", "--config", str(args.config), "--seeds", str(args.seeds)]
+    for g in args.grid:
+        parts += ["--grid", g]
+    for o in args.overrides:
+        parts += ["--set", o]
+    parts += ["--out", str(out)]
+    for option, value, default in (("--episodes", args.episodes, 20), ("--eval-seed", args.eval_seed, 0),
+                                   ("--eval-envs", getattr(args, "eval_envs", None), None),
+                                   ("--address", args.address, None), ("--num-cpus", args.num_cpus, None),
+                                   ("--cpus-per-trial", args.cpus_per_trial, 1.0)):
+        if value != default:
+            parts += [option, str(value)]
+    return shlex.join(parts + ["--resume"])
+
+
+@contextlib.contextmanager
+def _sigterm_as_sigint():
+    """Within the block SIGTERM stops the sweep as Ctrl-C does (Ray Tune stops its trials; without
+    this, SIGTERM kills the driver with Ray's crash dump).  Yields a list that gets the signal."""
+    stopped: list[int] = []
+    if threading.current_thread() is not threading.main_thread():
+        yield stopped
+        return
+
+    def on_term(signum, frame):
+        if not stopped:
+            stopped.append(signum)
+            signal.raise_signal(signal.SIGINT)  # Tune's own handler, else Python's KeyboardInterrupt
+
+    previous = signal.signal(signal.SIGTERM, on_term)
+    try:
+        yield stopped
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
 def run(args: argparse.Namespace) -> int:
     if args.seeds < 1:
         raise ConfigError(f"--seeds: must be >= 1, got {args.seeds}")
@@ -782,6 +823,8 @@ def run(args: argparse.Namespace) -> int:
     if eval_envs:  # every set over every configuration's env, before anything trains
         validate_eval_sets(eval_sets, envs, eval_envs)
     out = pathlib.Path(args.out or f"runs/sweep-{pathlib.Path(config).stem}").resolve()
+    if not getattr(args, "report", False):
+        cfgmod.check_writable_folder("--out", out)  # before Ray starts
     if base.seed + args.seeds > cfgmod.SEED_LIMIT:
         raise ConfigError(f"--seeds: the trials' seeds {base.seed}..{base.seed + args.seeds - 1} must be < 2**32 "
                           "(the config's seed, +1, ...)")
@@ -804,10 +847,19 @@ def run(args: argparse.Namespace) -> int:
               flush=True)
 
     ray_errors: dict[str, str] = {}
+    again = _resume_command(args, out)
     if pending and not report:
         t0 = time.time()
-        ray_errors = _run_on_ray(pending, config, args.episodes, args.eval_seed, out, args.address,
-                                 args.num_cpus, args.cpus_per_trial, eval_sets)
+        with _sigterm_as_sigint() as stopped:
+            try:
+                ray_errors = _run_on_ray(pending, config, args.episodes, args.eval_seed, out, args.address,
+                                         args.num_cpus, args.cpus_per_trial, eval_sets)
+            except KeyboardInterrupt:
+                stopped.append(signal.SIGINT)
+        if stopped:  # Tune stopped the trials; their run folders hold their last checkpoints
+            print(f"sweep: interrupted; its trials stopped at their last checkpoints; continue with: {again}",
+                  file=sys.stderr, flush=True)
+            return 130
         print(f"sweep: {len(pending)} trial(s) ran in {time.time() - t0:.0f} s (logs: {out / 'logs'})", flush=True)
 
     trials, curves = [], {}

@@ -152,6 +152,7 @@ BAD = [
     ("sweep --config DROP --set seed=4294967295 --seeds 2", "--seeds: the trials' seeds"),
     ("sweep --config DROP --set n_envs=100000", "n_envs: must be in [1, 1024]"),
     ("sweep --config DROP --eval-seed 4294967296", "--eval-seed"),
+    ("sweep --config DROP --out a_file/sweep", "--out: cannot create"),
 ]
 
 

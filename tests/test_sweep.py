@@ -498,3 +498,44 @@ def test_rebaseline_reruns_the_classical_rows_and_keeps_the_trials(monkeypatch):
     assert new["controllers"]["train"][0]["values"] == {"peak_stump_decel_g": 2.0}
     assert new["configurations"][0]["trials"] == old["configurations"][0]["trials"]
     assert new["configurations"][0]["reduction_vs_constant"]["train"]["peak_stump_decel_g"]["iqm"] == 0.5
+
+
+def test_the_resume_command_is_shell_quoted(tmp_path):
+    args = _args("my configs/drop.yaml", tmp_path / "a b", grid=["ppo.net_arch=[64,64],[32]"],
+                 overrides=["env_kwargs.x=it's"], episodes=20, num_cpus=None)
+    cmd = sweep._resume_command(args, tmp_path / "a b")
+    import shlex
+
+    assert shlex.split(cmd) == ["prosthesis", "sweep", "--config", "my configs/drop.yaml", "--seeds", "2", "--grid",
+                                "ppo.net_arch=[64,64],[32]", "--set", "env_kwargs.x=it's", "--out",
+                                str(tmp_path / "a b"), "--resume"]
+
+
+@pytest.mark.slow
+def test_sigterm_on_a_sweep_says_how_to_resume(tmp_path):
+    """The issue's case: SIGTERM on a sweep printed Ray's crash dump and no hint to resume."""
+    import signal
+    import time
+
+    pytest.importorskip("ray.tune")
+    cfg, out = _config(tmp_path, total_timesteps=10_000_000, eval_freq=0), tmp_path / "sweep"
+    cmd = [sys.executable, "-m", "prosthesis_env.cli", "sweep", "--config", str(cfg), "--seeds", "1", "--out",
+           str(out), "--num-cpus", "1", "--episodes", "1"]
+    proc = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True)
+    try:
+        deadline = time.time() + 300
+        while not (out / "trials" / "base" / "seed0" / "checkpoints" / "latest.json").is_file():
+            assert proc.poll() is None and time.time() < deadline, proc.communicate()
+            time.sleep(0.2)
+        proc.send_signal(signal.SIGTERM)
+        stdout, err = proc.communicate(timeout=120)
+    finally:
+        if proc.poll() is None:
+            import os
+
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
+    assert proc.returncode == 130, stdout + err
+    assert "sweep: interrupted" in err and f"continue with: prosthesis sweep --config {cfg}" in err, err
+    assert "SIGTERM received" not in err and "Traceback" not in err, err
