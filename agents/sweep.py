@@ -422,7 +422,8 @@ def _ray_trainable(config: dict) -> None:
 
 def _run_on_ray(pending: Sequence[TrialSpec], config: str, episodes: int, eval_seed: int, out: pathlib.Path,
                 address: Optional[str], num_cpus: Optional[int], cpus_per_trial: float,
-                eval_sets: Sequence[tuple[str, Mapping[str, Any]]] = DEFAULT_EVAL_SETS) -> dict[str, str]:
+                eval_sets: Sequence[tuple[str, Mapping[str, Any]]] = DEFAULT_EVAL_SETS,
+                stopped: Optional[list[int]] = None) -> dict[str, str]:
     """Run ``pending`` as one Ray Tune grid; ``{trial name: Ray's error}`` for the trials whose
     worker died (the others' outcomes are in their files)."""
     # Tune's progress boxes: the run folders and the table here are the record, so keep the
@@ -441,29 +442,35 @@ def _run_on_ray(pending: Sequence[TrialSpec], config: str, episodes: int, eval_s
         else:
             ray.init(num_cpus=num_cpus, include_dashboard=False, log_to_driver=False, logging_level=logging.WARNING)
     try:
-        trainable = tune.with_resources(_ray_trainable, {"cpu": cpus_per_trial})
-        param_space = {"trial": tune.grid_search([dataclasses.asdict(s) for s in pending]),
-                       **_shared_config(config, episodes, eval_seed, eval_sets)}
-        tuner = tune.Tuner(
-            trainable,
-            param_space=param_space,
-            tune_config=tune.TuneConfig(
-                trial_name_creator=lambda t: f"{t.config['trial']['label']}-seed{t.config['trial']['seed']}",
-                trial_dirname_creator=lambda t: f"trial_{t.trial_id}"),
-            run_config=tune.RunConfig(name=f"sweep-{time.strftime('%Y%m%d-%H%M%S')}",
-                                      storage_path=str((out / "ray").resolve()), verbose=0,
-                                      failure_config=tune.FailureConfig(max_failures=0)),
-        )
-        errors: dict[str, str] = {}
-        for result in tuner.fit():
-            if result.error is not None:  # the worker died (killed, out of memory)
-                t = result.config["trial"]
-                lines = str(result.error).strip().splitlines()
-                errors[f"{t['label']}/seed{t['seed']}"] = f"{type(result.error).__name__}: {lines[-1] if lines else ''}"
-        return errors
+        with _sigterm_as_sigint(stopped if stopped is not None else []):
+            return _fit(tune, pending, config, episodes, eval_seed, out, cpus_per_trial, eval_sets)
     finally:
         if started:
             ray.shutdown()
+
+
+def _fit(tune, pending, config, episodes, eval_seed, out, cpus_per_trial, eval_sets) -> dict[str, str]:
+    """The Tune grid of :func:`_run_on_ray`, run: ``{trial name: Ray's error}``."""
+    trainable = tune.with_resources(_ray_trainable, {"cpu": cpus_per_trial})
+    param_space = {"trial": tune.grid_search([dataclasses.asdict(s) for s in pending]),
+                   **_shared_config(config, episodes, eval_seed, eval_sets)}
+    tuner = tune.Tuner(
+        trainable,
+        param_space=param_space,
+        tune_config=tune.TuneConfig(
+            trial_name_creator=lambda t: f"{t.config['trial']['label']}-seed{t.config['trial']['seed']}",
+            trial_dirname_creator=lambda t: f"trial_{t.trial_id}"),
+        run_config=tune.RunConfig(name=f"sweep-{time.strftime('%Y%m%d-%H%M%S')}",
+                                  storage_path=str((out / "ray").resolve()), verbose=0,
+                                  failure_config=tune.FailureConfig(max_failures=0)),
+    )
+    errors: dict[str, str] = {}
+    for result in tuner.fit():
+        if result.error is not None:  # the worker died (killed, out of memory)
+            t = result.config["trial"]
+            lines = str(result.error).strip().splitlines()
+            errors[f"{t['label']}/seed{t['seed']}"] = f"{type(result.error).__name__}: {lines[-1] if lines else ''}"
+    return errors
 
 
 # ---- aggregation ---------------------------------------------------------------------------------
@@ -779,10 +786,10 @@ def _resume_command(args: argparse.Namespace, out: pathlib.Path) -> str:
 
 
 @contextlib.contextmanager
-def _sigterm_as_sigint():
+def _sigterm_as_sigint(stopped: list[int]):
     """Within the block SIGTERM stops the sweep as Ctrl-C does (Ray Tune stops its trials; without
-    this, SIGTERM kills the driver with Ray's crash dump).  Yields a list that gets the signal."""
-    stopped: list[int] = []
+    this, SIGTERM kills the driver with Ray's crash dump: ``ray.init`` installs its own handler, so
+    this is entered after it).  ``stopped`` gets the signal."""
     if threading.current_thread() is not threading.main_thread():
         yield stopped
         return
@@ -850,12 +857,12 @@ def run(args: argparse.Namespace) -> int:
     again = _resume_command(args, out)
     if pending and not report:
         t0 = time.time()
-        with _sigterm_as_sigint() as stopped:
-            try:
-                ray_errors = _run_on_ray(pending, config, args.episodes, args.eval_seed, out, args.address,
-                                         args.num_cpus, args.cpus_per_trial, eval_sets)
-            except KeyboardInterrupt:
-                stopped.append(signal.SIGINT)
+        stopped: list[int] = []
+        try:
+            ray_errors = _run_on_ray(pending, config, args.episodes, args.eval_seed, out, args.address,
+                                     args.num_cpus, args.cpus_per_trial, eval_sets, stopped=stopped)
+        except KeyboardInterrupt:
+            stopped.append(signal.SIGINT)
         if stopped:  # Tune stopped the trials; their run folders hold their last checkpoints
             print(f"sweep: interrupted; its trials stopped at their last checkpoints; continue with: {again}",
                   file=sys.stderr, flush=True)
