@@ -372,7 +372,7 @@ def test_fall_and_physics_error_terminate(env, monkeypatch):
     def boom(*args, **kwargs):
         raise PhysicsError("walking step failed at t = 0.010 s: failed", "failed", 0.01)
 
-    monkeypatch.setattr(env.walker, "step", boom)
+    monkeypatch.setattr(env.walker, "_advance", boom)  # the backend's period raises
     obs, r, term, trunc, info = env.step(DESIGN)
     assert term and "failed" in info["physics_error"]
     assert np.array_equal(obs, obs0) and np.all(np.isfinite(obs))

@@ -47,12 +47,16 @@ class OneWalker:
     n = 1
 
     def advance(self, walkers, rows, active, parallel=False):
-        """[(status, sub-steps done, signal rows, recorded)] of each active row's period."""
+        """{row: (status, sub-steps done, signal rows, recorded)} of each active row's period, or
+        the PhysicsError a backend raised in it."""
         w = walkers[0]
         if not active[0]:
             return {}
         dst, recorded = w.period_buffer()
-        st, nd = w._advance(w._dev, dst)
+        try:
+            st, nd = w._advance(w._dev, dst)
+        except PhysicsError as exc:  # a backend that raises (the in-house one returns a status)
+            return {0: exc}
         return {0: (st, nd, dst, recorded)}
 
     def stacks(self, walkers):
@@ -138,8 +142,12 @@ def walk_period(envs: list, rows, a: np.ndarray, physics, obs: np.ndarray, paral
     err, live, times, ns = [None] * n, [False] * n, [0.0] * n, [0] * n
     for i in rows_l:
         w = walkers[i]
-        if i in periods:
-            st, nd, dst, recorded = periods[i]
+        period = periods.get(i)
+        if isinstance(period, PhysicsError):
+            err[i] = str(period)
+            ns[i] = 0 if w.last_signals is None else len(w.last_signals)
+        elif period is not None:
+            st, nd, dst, recorded = period
             try:
                 live[i] = w.end_period(st, nd, dst, recorded)
             except PhysicsError as exc:
