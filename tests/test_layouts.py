@@ -60,3 +60,21 @@ def test_the_gait_parameter_vector_follows_the_dataclass():
             assert vec[gc.P[name]] == getattr(g, name), name
     assert len(set(gc.P.values())) == len(gc.P)  # no two names share a slot
     assert np.isfinite(vec).all()
+
+
+def test_each_named_index_of_the_gait_vector_is_its_slot():
+    """controller.py names the packed vector's slots twice (PARAM_NAMES and the I_* constants): each
+    I_* is the slot of the name it spells."""
+    for name, i in gc.P.items():
+        const = getattr(gc, f"I_{name.upper()}", None)
+        if name.startswith("fsm_"):
+            assert const is None or const == i
+            continue
+        assert const == i, name
+    assert gc.I_FSM == gc.P["fsm_" + gc.FSM_NAMES[0]] and gc.NPARAM == len(gc.PARAM_NAMES)
+
+
+def test_the_controller_state_slots_are_distinct():
+    slots = {k: v for k, v in vars(gc).items() if k.startswith("S_") and isinstance(v, int)}
+    assert len(set(slots.values())) == len(slots)
+    assert max(slots.values()) + 4 <= gc.NSTATE  # S_NOISE holds four

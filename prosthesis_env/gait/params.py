@@ -1,0 +1,244 @@
+"""The walking patient's configuration: the gait controller's parameters (:class:`GaitParams`,
+packed for the compiled controller by :meth:`GaitParams.vector`), everything a walk needs
+(:class:`WalkConfig`) and the commanded speeds it takes (:func:`check_speed`).  docs/walking.md."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, fields
+
+import numpy as np
+
+from ..model.biped import BipedConfig
+from ..model.config import ConfigError, check_positive, load_config
+from . import controller as gc
+
+
+@dataclass(frozen=True)
+class GaitParams:
+    """Gait controller parameters (angles rad, world pitch CCW +; gains for the 75 kg / 1.75 m
+    reference patient, scaled by mass × height² for others; torque limits in N·m per kg)."""
+
+    v_target: float = 1.2
+    step_time: float = 0.55  # nominal: normalises the stance phase (push-off timing, observation)
+    swing_time: float = 0.42  # nominal swing duration of the planned swing path
+    min_swing_fraction: float = 0.6  # of swing_time, before a contact counts as a heel strike
+    trunk_target: float = -0.05
+    kp_trunk: float = 1000.0
+    kd_trunk: float = 100.0
+    place_angle: float = 0.35
+    c_d: float = 0.3
+    c_v: float = 0.2
+    swing_clearance: float = 0.1  # how high the swing ankle rises above its flat-foot height (m)
+    swing_peak: float = 0.35  # where in the swing (fraction of land_phase) it is highest
+    land_phase: float = 0.85
+    pushoff_distance: float = 0.12
+    kp_swing_hip: float = 600.0
+    kd_swing_hip: float = 50.0
+    kp_swing_knee: float = 300.0
+    kd_swing_knee: float = 15.0
+    swing_ankle: float = 0.0  # swing ankle target (dorsiflexion +): near neutral
+    pushoff_ankle: float = -0.3  # the trailing ankle's target in pre-swing (plantarflexion -)
+    kp_swing_ankle: float = 100.0
+    kd_swing_ankle: float = 5.0
+    stance_knee: float = -0.15
+    kp_stance_knee: float = 400.0
+    kd_stance_knee: float = 50.0
+    stance_ankle: float = 0.0
+    kp_stance_ankle: float = 200.0
+    kd_stance_ankle: float = 10.0
+    pushoff_torque: float = 100.0
+    pushoff_phase: float = 0.3
+    speed_gain: float = 100.0
+    handover_fraction: float = 0.5  # of the total foot load on the leading foot
+    max_loading_time: float = 0.15
+    max_preswing_time: float = 0.15
+    preswing_thigh: float = 0.0  # world thigh angle the trailing hip pulls toward (flexion +)
+    preswing_knee: float = -0.6
+    kp_preswing_knee: float = 100.0
+    speed_integral_gain: float = 0.05
+    speed_integral_limit: float = 0.2
+    hip_torque_limit: float = 2.0  # N·m/kg
+    knee_torque_limit: float = 1.5
+    ankle_torque_limit: float = 2.5
+    prosthetic_hip_scale: float = 1.0  # the prosthetic leg's swing hip gains, × (it is lighter)
+    prosthetic_knee_scale: float = 1.0
+    prosthetic_ankle_scale: float = 1.0
+    prosthetic_pushoff_scale: float = 1.0  # the prosthetic ankle's push-off torque, ×
+    prosthetic_place_offset: float = 0.0  # rad added to the prosthetic leg's placement angle
+    # 0: the placement target is the swing leg's world angle at touchdown; 1: a point on the ground
+    # leg_length·sin(angle) ahead of the centre of mass (the same for both legs, whatever their length)
+    place_com: float = 0.0
+    prosthetic_length_comp: float = 0.0  # × the spring's extension above its nominal length, added to the
+    # prosthetic swing ankle's touchdown height (1: plan the touchdown as for a leg of the stance length)
+    place_reach: float = 0.99  # place_com: the swing leg's hip–ankle reach, fraction of its length
+    # the heel rise of terminal stance (gait.controller.heel_rise; off while heelrise_moment is 0): a
+    # feed-forward plantarflexion moment (N·m/kg) of the stance ankle rising from heelrise_start to
+    # heelrise_peak and falling to 0 at heelrise_end (fractions of the nominal cycle 2·step_time from the
+    # leg's heel strike), its PD gains released by heelrise_release (fraction) over the rise
+    heelrise_moment: float = 0.0
+    heelrise_start: float = 0.40
+    heelrise_peak: float = 0.52
+    heelrise_end: float = 0.65
+    heelrise_release: float = 0.8
+    heelrise_pushoff: float = 1.0  # the share of its push-off (pushoff_torque, speed term) a heel-rise ankle keeps
+    prosthetic_heelrise_scale: float = 0.0  # the prosthetic ankle's heel rise (moment and release), ×
+    # the prosthetic trailing leg's longest pre-swing, × max_preswing_time (its foot, unloading on the
+    # extending pylon spring, stays on the ground until then; gait.controller.preswing_time)
+    prosthetic_preswing_scale: float = 1.0
+    # the sound trailing ankle in pre-swing (it no longer holds the trunk): its stance PD gains × the
+    # gain, its push-off × the share; 1, 1: as in stance.  Released, the unloading foot plantarflexes
+    # to toe-off as a person's does (docs/walking.md); the prosthetic ankle keeps its loop
+    sound_preswing_ankle_gain: float = 1.0
+    sound_preswing_pushoff: float = 1.0
+    # the placement target committed once the swing has lasted this many swing_times (0: never, the v0
+    # gait): a swing delayed past its plan keeps its target instead of chasing the body (docs/walking.md)
+    place_commit: float = 0.0
+    # how the parameters above, the reference patient's (75 kg, 1.75 m, v_ref), carry over to another
+    # patient and speed (docs/walking.md, "One gait for every patient"): 0, the gains × mass × height²
+    # and nothing else (the v0 and v1 gaits); 1, dynamic similarity (Hof 1996): with s the height
+    # ratio and r the mass ratio to the reference, times × √s, lengths × s, PD stiffnesses and torques
+    # × r·s (m·g·L), dampings × r·s^1.5, the speed gain × r·√s, c_d / s, c_v / √s, torque limits per
+    # kg × s; then times × (v_ref / v_target)^cadence_exponent, so that cadence rises with speed
+    similarity: float = 0.0
+    v_ref: float = 1.2
+    cadence_exponent: float = 0.0
+
+    def __post_init__(self):
+        for name in ("step_time", "swing_time", "hip_torque_limit", "knee_torque_limit", "ankle_torque_limit",
+                     "land_phase", "pushoff_phase", "max_loading_time", "max_preswing_time",
+                     "prosthetic_preswing_scale"):
+            check_positive(name, getattr(self, name))
+        for f in fields(self):
+            if f.name.startswith(("kp_", "kd_")) and getattr(self, f.name) < 0:
+                raise ConfigError(f"{f.name}: gains must be >= 0, got {getattr(self, f.name)!r}")
+        if not 0.05 <= self.swing_peak <= 0.95:
+            raise ConfigError(f"swing_peak: must be in [0.05, 0.95], got {self.swing_peak!r}")
+        if not 0.0 < self.land_phase < 1.0:
+            raise ConfigError(f"land_phase: must be in (0, 1), got {self.land_phase!r}")
+        if not 0.0 < self.handover_fraction <= 1.0:
+            raise ConfigError(f"handover_fraction: must be in (0, 1], got {self.handover_fraction!r}")
+        if self.heelrise_moment < 0.0:
+            raise ConfigError(f"heelrise_moment: must be >= 0 (N·m/kg), got {self.heelrise_moment!r}")
+        if not 0.0 <= self.heelrise_start < self.heelrise_peak < self.heelrise_end:
+            raise ConfigError("heelrise_start < heelrise_peak < heelrise_end (>= 0) is required, got "
+                              f"{self.heelrise_start!r}, {self.heelrise_peak!r}, {self.heelrise_end!r}")
+        if not 0.0 <= self.heelrise_release <= 1.0:
+            raise ConfigError(f"heelrise_release: must be in [0, 1], got {self.heelrise_release!r}")
+        for name in ("sound_preswing_ankle_gain", "sound_preswing_pushoff"):
+            if not 0.0 <= getattr(self, name) <= 1.0:
+                raise ConfigError(f"{name}: must be in [0, 1], got {getattr(self, name)!r}")
+        if self.place_commit != 0.0 and not (self.land_phase < self.place_commit < math.inf):
+            raise ConfigError(f"place_commit: must be 0 (never) or finite and > land_phase ({self.land_phase!r}): "
+                              f"the target is committed after the foot has reached the ground height, got "
+                              f"{self.place_commit!r}")
+        if self.heelrise_pushoff < 0.0:
+            raise ConfigError(f"heelrise_pushoff: must be >= 0, got {self.heelrise_pushoff!r}")
+        if self.prosthetic_heelrise_scale < 0.0:
+            raise ConfigError(f"prosthetic_heelrise_scale: must be >= 0, got {self.prosthetic_heelrise_scale!r}")
+
+    def vector(self, mass_kg: float, height_m: float, gravity: float, ankle_height_m: float,
+               leg_length_m: float, spring_nominal_m: float) -> np.ndarray:
+        """The packed parameters for this patient, with the model's geometry the controller plans
+        with (the model description's ``meta``): the ankle's height above the ground with the foot
+        flat, the sound leg's length, the prosthesis spring's nominal (loaded) length."""
+        if self.similarity:
+            return self._similar_vector(mass_kg, height_m, gravity, ankle_height_m, leg_length_m, spring_nominal_m)
+        scale = (mass_kg / 75.0) * (height_m / 1.75) ** 2
+        vec = np.zeros(gc.NPARAM)
+        vec[gc.I_GRAVITY] = gravity
+        vec[gc.I_ANKLE_HEIGHT] = ankle_height_m
+        vec[gc.I_LEG_LENGTH] = leg_length_m
+        vec[gc.I_SPRING_NOMINAL] = spring_nominal_m
+        for name, idx in gc.P.items():
+            if name in gc.MODEL_PARAMS:
+                continue
+            val = getattr(self, name)
+            if name.startswith(("kp_", "kd_")) or name in ("pushoff_torque", "speed_gain"):
+                val *= scale
+            if name.endswith("_torque_limit") or name == "heelrise_moment":
+                val *= mass_kg
+            vec[idx] = val
+        return vec
+
+    #: dynamic similarity's exponents of each dimensioned field: (of the mass ratio r, of the height
+    #: ratio s); times also take the cadence factor
+    #: the fields that say how the others are applied, not packed into the controller's vector
+    CONFIG_ONLY = ("similarity", "v_ref", "cadence_exponent")
+    _TIMES = ("step_time", "swing_time", "max_loading_time", "max_preswing_time")
+    _LENGTHS = ("swing_clearance", "pushoff_distance")
+
+    def _similar_vector(self, mass_kg, height_m, gravity, ankle_height_m, leg_length_m, spring_nominal_m):
+        r, s = mass_kg / 75.0, height_m / 1.75
+        cadence = (self.v_ref / max(self.v_target, 0.1)) ** self.cadence_exponent
+        vec = np.zeros(gc.NPARAM)
+        vec[gc.I_GRAVITY] = gravity
+        vec[gc.I_ANKLE_HEIGHT] = ankle_height_m
+        vec[gc.I_LEG_LENGTH] = leg_length_m
+        vec[gc.I_SPRING_NOMINAL] = spring_nominal_m
+        for name, idx in gc.P.items():
+            if name in gc.MODEL_PARAMS:
+                continue
+            val = getattr(self, name)
+            if name in self._TIMES:  # noqa: SIM114
+                val *= math.sqrt(s) * cadence
+            elif name in self._LENGTHS:
+                val *= s
+            elif name.startswith("kp_") or name == "pushoff_torque":
+                val *= r * s
+            elif name.startswith("kd_"):
+                val *= r * s ** 1.5
+            elif name == "speed_gain":
+                val *= r * math.sqrt(s)
+            elif name == "c_d":
+                val /= s
+            elif name == "c_v":
+                val /= math.sqrt(s)
+            elif name.endswith("_torque_limit") or name == "heelrise_moment":
+                val *= mass_kg * s
+            vec[idx] = val
+        return vec
+
+
+@dataclass(frozen=True)
+class WalkConfig:
+    """Everything the walking patient needs: patient model, gait controller, stepping."""
+
+    biped: BipedConfig = field(default_factory=BipedConfig)
+    gait: GaitParams = field(default_factory=GaitParams)
+    h: float = 1e-3
+    control_dt: float = 0.01
+    start_speed: float = 1.0
+    fall_height_fraction: float = 0.7  # fall: pelvis below this fraction of the leg length
+
+    def __post_init__(self):
+        check_positive("h", self.h)
+        check_positive("control_dt", self.control_dt)
+        if abs(self.control_dt / self.h - round(self.control_dt / self.h)) > 1e-9:
+            raise ConfigError("control_dt: must be a whole number of physics steps h")
+
+    @classmethod
+    def load(cls, path=None, overrides=None) -> WalkConfig:
+        """Defaults, then the YAML file ``path`` (if given), then dotted ``overrides``.
+
+        Patient-model paths may be given as every other command takes them (``patient.mass_kg``,
+        ``contact.mu``, ...): they mean ``biped.patient.mass_kg`` and so on."""
+        biped = {f.name for f in fields(BipedConfig)}
+        overrides = {(f"biped.{k}" if k.split(".")[0] in biped else k): v for k, v in (overrides or {}).items()}
+        return load_config(cls, path, overrides)
+
+
+#: m/s: the commanded walking speeds a walker takes (:meth:`Walker.set_speed`)
+SPEED_RANGE = (0.3, 2.5)
+
+
+def check_speed(v) -> float:
+    """``v`` as a commanded walking speed (m/s), or a ValueError naming the range."""
+    try:
+        x = float(v)
+    except (TypeError, ValueError):
+        x = math.nan
+    lo, hi = SPEED_RANGE
+    if not (math.isfinite(x) and lo <= x <= hi):
+        raise ValueError(f"speed: the commanded walking speed must be a number in [{lo}, {hi}] m/s, got {v!r}")
+    return x
