@@ -6,12 +6,12 @@ vectorization_mode="vector_entry_point")`` builds :class:`ProsthesisWalkVectorEn
 (``ProsthesisKnee-v0``: :class:`ProsthesisKneeVectorEnv`, the same machinery over the knee env).  It
 holds N single envs (its ``env_class``: their resets, randomisation, seeds, heel strikes and gait
 metrics are theirs) and steps their walkers in one compiled call
-(:class:`~prosthesis_env.gait.walk_batch.WalkerBatch`); the observation and reward arithmetic is
-the single env's (:mod:`~prosthesis_env.envs.walk_terms`) over the batch, and a derived env's own
-terms (the knee's damping command, observation entries, reward and infos) come from its hooks
-(``_walker_commands``, ``_observation_extra``, ``_step_extra``), called per env as its ``step``
-calls them.  Observations, rewards, terminations, truncations and infos equal those of
-``SyncVectorEnv`` over N ``gymnasium.make`` envs step for step (``tests/test_walk_vector.py``).
+(:class:`~prosthesis_env.gait.walk_batch.WalkerBatch`); the step is the single env's own,
+:func:`~prosthesis_env.envs.walk_step.walk_period`, over N rows, and a derived env's own terms
+(the knee's damping command, observation entries, reward and infos) come from its hooks
+(``_walker_commands``, ``_observation_extra``, ``_step_extra``).  Observations, rewards,
+terminations, truncations and infos equal those of ``SyncVectorEnv`` over N ``gymnasium.make`` envs
+step for step, dtypes included (``tests/test_walk_vector.py``).
 Reset, seeds, autoreset, render: :class:`~prosthesis_env.envs.vector_base.BatchedVectorEnv`.  How it
 is built: docs/vector.md.
 """
@@ -46,9 +46,8 @@ class ProsthesisWalkVectorEnv(BatchedVectorEnv):
     ``ProsthesisWalk-v1``'s ``backend="pybullet"`` envs).  ``render_mode`` ``"rgb_array"``: ``render()``
     gives one frame per env.
 
-    Infos are Gymnasium's batched dicts (a key's array and its ``_key`` mask); the keys that may
-    hold None or a string (``physics_error``, ``heel_strike``, the SIs, ``gait_metrics_time_s``)
-    and the leaves of ``gait_metrics`` are object arrays.
+    Infos are Gymnasium's batched dicts (a key's array and its ``_key`` mask), batched as
+    ``SyncVectorEnv`` batches them (:func:`~prosthesis_env.envs.walk_step.batched_info`).
     """
 
     #: the single env each row is, and its registered ids by gait (the spec, the time limit)
