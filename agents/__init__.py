@@ -11,7 +11,11 @@ stays light (the heavy imports happen inside :mod:`prosthesis_agents.train` and 
 * :mod:`prosthesis_agents.run_files`: the run folder's layout and atomic file writes.
 * :mod:`prosthesis_agents.train`: ``prosthesis train``: PPO over vectorised envs, VecNormalize, checkpoints,
   periodic evaluation, ``--resume``.
-* :mod:`prosthesis_agents.runlock`: one trainer per run folder (the lock file ``train.lock``).
+* :mod:`prosthesis_agents.runlock`: one trainer per run folder (the lock file ``train.lock``), and stopping
+  on SIGTERM / Ctrl-C at safe points only.
+* :mod:`prosthesis_agents.safe_format`: the run folder's models and statistics as data (``.pt``, ``.npz``),
+  loaded without running code; ``python -m prosthesis_agents.safe_format RUN`` converts an older folder.
+* :mod:`prosthesis_agents.checkpoints`: where a ``--resume`` continues (the newest checkpoint that loads).
 * :mod:`prosthesis_agents.callbacks`: the training callback (evaluation, best model, rolling checkpoints,
   progress line).
 * :mod:`prosthesis_agents.baselines`: the classical controllers as policies (``predict(obs)``), keyed by
@@ -24,5 +28,5 @@ stays light (the heavy imports happen inside :mod:`prosthesis_agents.train` and 
 * :mod:`prosthesis_agents.cli`: registers the ``train`` and ``evaluate`` sub-commands.
 """
 
-__all__ = ["config", "run_config", "env_factory", "run_files", "runlock", "train", "evaluate", "episodes",
-           "policies", "media", "baselines", "callbacks", "cli"]
+__all__ = ["config", "run_config", "env_factory", "run_files", "runlock", "safe_format", "checkpoints", "train",
+           "evaluate", "episodes", "policies", "media", "baselines", "callbacks", "cli"]
