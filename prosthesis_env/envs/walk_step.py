@@ -18,19 +18,13 @@ from typing import Any
 
 import numpy as np
 
+from prosthesis_env.devices.device_state import DEV_BETA, DEV_K
 from prosthesis_env.gait.controller import S_FELL, S_NEVENTS
 from prosthesis_env.gait.walk_batch import WalkerBatch
 from prosthesis_env.gait.walk_kernel import NSIG, SIG
 from prosthesis_env.physics.backend import PhysicsError
 
-from .walk_terms import (
-    REWARD_KEYS,
-    mean_square_change,
-    observations_into,
-    period_terms_into,
-    reward_terms_into,
-    reward_weights,
-)
+from .walk_terms import NPAR, PAR_BETA_CMD, PAR_K_CMD, PAR_V_TARGET, REWARD_KEYS, period_rows_into, reward_weights
 
 __all__ = ["OneWalker", "BatchOfWalkers", "PeriodResult", "BatchedInfos", "walk_period", "row_info",
            "batched_info",
@@ -158,51 +152,41 @@ def walk_period(envs: list, rows, a: np.ndarray, physics, obs: np.ndarray, paral
         times[i] = w.sim.time
     arrays = physics.stacks(walkers)
     sig, cs, dev = arrays["sig"], arrays["cs"], arrays["dev"]
-    errors = np.array(err, dtype=object)
-    alive, nsig = np.array(live), np.array(ns, dtype=np.int64)
-    cmd = np.column_stack((cmd_b, cmd_k))  # β*, k*
-    for i in rows_l:
-        envs[i]._steps += 1
-    fell = np.zeros(n, bool)
-    fell[rows] = cs[rows, S_FELL] != 0.0
-    failed = fell | (errors != None)  # noqa: E711  (an object array: element-wise)
-    terms = np.zeros((n, 3))
-    # each env's own reward parameters (a weight or threshold set on one env holds for it)
-    comfort, window, weights = np.zeros(n), np.zeros(n), np.zeros((n, 6))
-    for i in rows_l:
-        e = envs[i]
-        comfort[i], window[i], weights[i] = e.comfort_decel_g, e._decel_window(), reward_weights(e)
-    period_terms_into(terms, rows, sig, nsig, arrays["events"], cs, comfort, window)
-    # heel strikes: only an env with new gait events can have one
-    hs = np.full(n, None, dtype=object)
-    asym = np.zeros(n)
-    for i in rows[cs[rows, S_NEVENTS] != [envs[i]._n_events_seen for i in rows_l]].tolist():
-        hs[i], si = envs[i]._heel_strike()
-        if si is not None:
-            asym[i] = envs[i]._asymmetry(si)
-    change = np.zeros(n)
-    change[rows] = mean_square_change(a[rows], np.array([envs[i]._prev_action for i in rows_l]))
-    v_target, rest, step_time, ranges = np.zeros(n), np.ones(n), np.ones(n), np.zeros((n, 4))
+    # the rows' scalars for the compiled arithmetic, each env's own (a weight or threshold set on one
+    # env holds for it), and their heel strikes: only an env with new gait events can have one
+    nact = a.shape[1]
+    block = np.zeros((n, NPAR + nact + 1 + len(REWARD_KEYS) + 1 + 3))  # one allocation, sliced
+    par, prev = block[:, :NPAR], block[:, NPAR:NPAR + nact]
+    asym = block[:, NPAR + nact]
+    parts = block[:, NPAR + nact + 1:NPAR + nact + 2 + len(REWARD_KEYS)]
+    terms = block[:, NPAR + nact + 2 + len(REWARD_KEYS):]
+    hs = [None] * n
+    ncs = cs[:, S_NEVENTS].tolist()
     for i in rows_l:
         e = envs[i]
-        v_target[i], rest[i], step_time[i], ranges[i] = e._v_target, walkers[i].rest, e._step_time, e._device_ranges()
-    parts = np.zeros((n, len(REWARD_KEYS) + 1))
-    reward_terms_into(parts, rows, failed, terms[:, 1], terms[:, 0], asym, change, v_target, weights)
-    rewards = parts[:, -1].copy()
-    ok = rows[errors[rows] == None]  # noqa: E711  (after a physics failure: the last observation)
-    acc = np.zeros(n)
-    has = ok[nsig[ok] > 0]
-    acc[has] = sig[has, nsig[has] - 1, _ACC] / _G
-    device = np.column_stack((dev[:, 2], cmd[:, 0], dev[:, 0], cmd[:, 1]))
+        e._steps += 1
+        par[i] = (cmd_b[i], cmd_k[i], e.comfort_decel_g, e._decel_window(), e._v_target, walkers[i].rest,
+                  e._step_time, *e._device_ranges(), *reward_weights(e), err[i] is not None)
+        prev[i] = e._prev_action
+        if ncs[i] != e._n_events_seen:
+            hs[i], si = e._heel_strike()
+            if si is not None:
+                asym[i] = e._asymmetry(si)
+    nsig = np.array(ns, dtype=np.int64)
     e0 = envs[rows_l[0]]
     nw = e0._obs_low.shape[0]
-    observations_into(obs, ok, arrays["q"], arrays["v"], cs, rest, acc, step_time, ranges, device,
-                      e0._obs_low, e0._obs_high)
+    period_rows_into(rows, par, a, prev, asym, sig, nsig, arrays["events"], arrays["q"], arrays["v"], cs, dev,
+                     e0._obs_low, e0._obs_high, obs, parts, terms)
+    rewards = parts[:, -1].copy()
+    fell = cs[:, S_FELL] != 0.0
+    errors = np.array(err, dtype=object)
+    ok = [i for i in rows_l if err[i] is None]
     if obs.shape[1] > nw:  # a derived env's further entries (the knee's), or the walk's SIs
-        for i in ok.tolist():
+        for i in ok:
             obs[i, nw:] = envs[i]._observation_extra()
     terminated = np.zeros(n, bool)
-    terminated[rows] = failed[rows] | ~alive[rows]
+    for i in rows_l:
+        terminated[i] = fell[i] or err[i] is not None or not live[i]
     truncated = np.zeros(n, bool)
     if truncate_at is not None:
         truncated[rows] = [envs[i]._steps >= truncate_at for i in rows_l]
@@ -226,22 +210,22 @@ def walk_period(envs: list, rows, a: np.ndarray, physics, obs: np.ndarray, paral
         for key, val in extra.items():
             extras.setdefault(key, []).append((i, val))
     columns = {key: parts[:, k] for k, key in enumerate(REWARD_KEYS)}
-    si_len, si_time, gm_time = (np.full(n, None, dtype=object) for _ in range(3))
-    fell_obj = np.full(n, None, dtype=object)
+    objects = np.full((5, n), None, dtype=object)  # fell, heel strike, the SIs, the metrics' time
     for i in rows_l:
         e = envs[i]
         x, y = e._si
-        si_len[i] = None if x is None else np.float64(x)
-        si_time[i] = None if y is None else np.float64(y)
-        gm_time[i] = None if e._metrics_time is None else np.float64(e._metrics_time)
-        fell_obj[i] = np.bool_(fell[i])
+        objects[0, i] = np.bool_(fell[i])
+        objects[1, i] = hs[i]
+        objects[2, i] = None if x is None else np.float64(x)
+        objects[3, i] = None if y is None else np.float64(y)
+        objects[4, i] = None if e._metrics_time is None else np.float64(e._metrics_time)
     columns.update(
-        fell=fell_obj, physics_error=errors, time_s=np.array(times), speed_m_s=terms[:, 1].copy(),
-        target_speed_m_s=v_target, stump_decel_g=terms[:, 2].copy(),
-        beta_n_s_m=dev[:, 2].copy(), k_n_m=dev[:, 0].copy(), beta_command_n_s_m=cmd[:, 0].copy(),
-        k_command_n_m=cmd[:, 1].copy(), heel_strike=hs, step_length_si=si_len, step_time_si=si_time,
+        fell=objects[0], physics_error=errors, time_s=np.array(times), speed_m_s=terms[:, 1],
+        target_speed_m_s=par[:, PAR_V_TARGET], stump_decel_g=terms[:, 2],
+        beta_n_s_m=dev[:, DEV_BETA].copy(), k_n_m=dev[:, DEV_K].copy(), beta_command_n_s_m=par[:, PAR_BETA_CMD],
+        k_command_n_m=par[:, PAR_K_CMD], heel_strike=objects[1], step_length_si=objects[2], step_time_si=objects[3],
     )
-    columns["gait_metrics_time_s"] = gm_time
+    columns["gait_metrics_time_s"] = objects[4]
     return PeriodResult(rewards, terminated, truncated, columns, extras)
 
 

@@ -12,13 +12,23 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from prosthesis_env.devices.device_state import DEV_BETA, DEV_K
 from prosthesis_env.devices.mr_damper import value_to_action_compiled as _norm
-from prosthesis_env.gait.controller import S_CONTACT_L, S_CONTACT_R, S_NEVENTS, S_STANCE, S_T, S_TOUCH_R, S_VCOM
+from prosthesis_env.gait.controller import (
+    S_CONTACT_L,
+    S_CONTACT_R,
+    S_FELL,
+    S_NEVENTS,
+    S_STANCE,
+    S_T,
+    S_TOUCH_R,
+    S_VCOM,
+)
 from prosthesis_env.gait.walk_kernel import SIG
 from prosthesis_env.model.biped import IDX
 
 __all__ = ["JOINTS", "REWARD_KEYS", "observation_into", "observations_into", "period_terms", "period_terms_into",
-           "reward_terms", "reward_terms_into", "reward_weights", "mean_square_change"]
+           "reward_terms", "reward_terms_into", "reward_weights", "mean_square_change", "period_rows_into", "NPAR"]
 
 #: The seven joints in the observation, in order (docs/model.md §2: q1 … q7).
 JOINTS = ("hip_r", "pylon", "knee_r", "ankle_r", "hip_l", "knee_l", "ankle_l")
@@ -165,3 +175,43 @@ def reward_terms_into(out, rows, failed, speed, decel, asym, change, target_spee
         r = reward_terms(failed[i], speed[i], decel[i], asym[i], change[i], target_speed[i], weights[i])
         for k in range(7):
             out[i, k] = r[k]
+
+
+#: the per-row scalars :func:`period_rows_into` reads, columns of its ``par`` (N, NPAR)
+(PAR_BETA_CMD, PAR_K_CMD, PAR_COMFORT, PAR_WINDOW, PAR_V_TARGET, PAR_REST, PAR_STEP_TIME, PAR_RANGES,
+ PAR_WEIGHTS, PAR_ERROR) = (0, 1, 2, 3, 4, 5, 6, 7, 11, 17)  # RANGES: 4 columns; WEIGHTS: 6
+NPAR = 18
+
+
+@njit(cache=True)
+def period_rows_into(rows, par, a, prev, asym, sig, nsig, events, q, v, cs, dev, low, high, obs, parts, terms):
+    """A walk period's arithmetic for each env ``i`` in ``rows``, in one compiled call: the stump /
+    speed terms (:func:`period_terms`), the reward terms and their sum (:func:`reward_terms`, into
+    ``parts[i]``) and, where the physics did not fail, the observation (:func:`observation_into`,
+    into ``obs[i]``).  ``par[i]``: the row's scalars (``PAR_*``); ``a``, ``prev``: its action and the
+    previous one; ``asym``: its asymmetry penalty; the state stacks as the batch holds them."""
+    nact = a.shape[1]
+    device = np.empty(4)
+    for i in rows:
+        p = par[i]
+        d, s, pk = period_terms(sig[i], nsig[i], events[i], cs[i], p[PAR_COMFORT], p[PAR_WINDOW])
+        terms[i, 0] = d
+        terms[i, 1] = s
+        terms[i, 2] = pk
+        change = 0.0
+        for j in range(nact):
+            x = a[i, j] - prev[i, j]
+            change += x * x
+        change /= nact
+        failed = cs[i, S_FELL] != 0.0 or p[PAR_ERROR] != 0.0
+        r = reward_terms(failed, s, d, asym[i], change, p[PAR_V_TARGET], p[PAR_WEIGHTS:PAR_WEIGHTS + 6])
+        for k in range(7):
+            parts[i, k] = r[k]
+        if p[PAR_ERROR] == 0.0:  # after a physics failure the env returns its last observation
+            acc = sig[i, nsig[i] - 1, _ACC] / _G if nsig[i] > 0 else 0.0
+            device[0] = dev[i, DEV_BETA]
+            device[1] = p[PAR_BETA_CMD]
+            device[2] = dev[i, DEV_K]
+            device[3] = p[PAR_K_CMD]
+            observation_into(obs[i], q[i], v[i], cs[i], p[PAR_REST], acc, p[PAR_STEP_TIME],
+                             p[PAR_RANGES:PAR_RANGES + 4], device, low, high)
