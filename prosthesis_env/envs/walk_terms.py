@@ -1,9 +1,9 @@
 """The walking env's per-step arithmetic, for one env and for a batch: observation, the control
 period's stump / speed terms and the reward terms.
 
-:class:`~prosthesis_env.envs.walk_env.ProsthesisWalkEnv` and the batched
-:class:`~prosthesis_env.envs.walk_vector.ProsthesisWalkVectorEnv` both call these, so the vector
-env's observations and rewards are the single env's by construction (docs/vector.md).  The
+:func:`period_rows_into` runs them over the rows of a walk period
+(:func:`~prosthesis_env.envs.walk_step.walk_period`: one env, or the batched env's N), so the
+vector env's observations and rewards are the single env's by construction (docs/vector.md).  The
 definitions (units, bounds, the loading window) are the ones in the env's docstring.
 """
 
@@ -27,8 +27,8 @@ from prosthesis_env.gait.controller import (
 from prosthesis_env.gait.walk_kernel import SIG
 from prosthesis_env.model.biped import IDX
 
-__all__ = ["JOINTS", "REWARD_KEYS", "observation_into", "observations_into", "period_terms", "period_terms_into",
-           "reward_terms", "reward_terms_into", "reward_weights", "mean_square_change", "period_rows_into", "NPAR"]
+__all__ = ["JOINTS", "REWARD_KEYS", "observation_into", "period_terms", "reward_terms", "reward_weights",
+           "period_rows_into", "NPAR"]
 
 #: The seven joints in the observation, in order (docs/model.md §2: q1 … q7).
 JOINTS = ("hip_r", "pylon", "knee_r", "ankle_r", "hip_l", "knee_l", "ankle_l")
@@ -79,12 +79,6 @@ def observation_into(out, q, v, cs, rest, acc_g, step_time, ranges, device, low,
         out[j] = np.float32(x)
 
 
-@njit(cache=True)
-def observations_into(out, rows, q, v, cs, rest, acc_g, step_time, ranges, device, low, high):
-    """:func:`observation_into` for each env ``i`` in ``rows``, arguments stacked by env."""
-    for i in rows:
-        observation_into(out[i], q[i], v[i], cs[i], rest[i], acc_g[i], step_time[i], ranges[i], device[i], low,
-                         high)
 
 
 @njit(cache=True)
@@ -124,21 +118,8 @@ def period_terms(sig, n, events, cs, comfort_g, window_s):
     return decel, speed / n, peak
 
 
-@njit(cache=True)
-def period_terms_into(out, rows, sig, n, events, cs, comfort_g, window_s):
-    """:func:`period_terms` for each env ``i`` in ``rows`` into ``out[i]`` (decel, speed, peak);
-    ``comfort_g[i]``, ``window_s[i]``: env i's own."""
-    for i in rows:
-        d, s, p = period_terms(sig[i], n[i], events[i], cs[i], comfort_g[i], window_s[i])
-        out[i, 0] = d
-        out[i, 1] = s
-        out[i, 2] = p
 
 
-def mean_square_change(a: np.ndarray, prev: np.ndarray):
-    """mean_i (a_i - prev_i)² over the last axis (the impedance-rate term's change)."""
-    d = a - prev
-    return (d * d).sum(axis=-1) / d.shape[-1]
 
 
 #: The reward terms in the order they are summed (env docstring, Rewards)
@@ -167,14 +148,6 @@ def reward_terms(failed, speed, decel, asym, change, target_speed, weights):
     return alive, sp, dec, asy, imp, fail, 0.0 + alive + sp + dec + asy + imp + fail
 
 
-@njit(cache=True)
-def reward_terms_into(out, rows, failed, speed, decel, asym, change, target_speed, weights):
-    """:func:`reward_terms` for each env ``i`` in ``rows`` into ``out[i]`` (the six terms, the sum);
-    ``weights[i]``: env i's :func:`reward_weights` (each env's own, so a weight set on one env holds)."""
-    for i in rows:
-        r = reward_terms(failed[i], speed[i], decel[i], asym[i], change[i], target_speed[i], weights[i])
-        for k in range(7):
-            out[i, k] = r[k]
 
 
 #: the per-row scalars :func:`period_rows_into` reads, columns of its ``par`` (N, NPAR)
