@@ -97,6 +97,24 @@ def test_the_results_table_matches_the_kept_runs():
             assert f"`{commit}`" in (RESULTS / "history.md").read_text(encoding="utf-8")
 
 
+def test_the_retrained_quick_start_range_matches_its_summaries():
+    """The README's range over training seeds: the kept run (seed 0) and the retrained seeds 1, 2."""
+    files = [RESULTS / "quickstart" / "summary.json",
+             *sorted((RESULTS / "quickstart_seeds").glob("seed*_summary.json"))]
+    runs = [json.loads(f.read_text(encoding="utf-8")) for f in files]
+    assert len(runs) == 3 and all(r["policy_falls"] == 0 and r["episodes"] == 20 for r in runs)
+    para = README.split("**A retrained quick start varies.**", 1)[1].split("\n\n", 1)[0]
+    para = " ".join(para.split())
+    red = [100 * r["reduction_vs_constant"] for r in runs]
+    assert f"was {min(red):.0f}–{max(red):.0f} % ({red[0]:.1f}, {red[1]:.1f} and {red[2]:.1f} %)" in para, para
+    for key, name in (("step_length_si", "step-length"), ("step_time_si", "step-time")):
+        v = [100 * r["controllers"]["policy"][key] for r in runs]
+        lo, hi = min(v), max(v)
+        fmt = lambda x: f"{'+' if x >= 0 else '−'}{abs(x):.1f} %"  # noqa: E731
+        assert f"{name} SI ranged from {fmt(lo)} to {fmt(hi)}" in para or \
+            f"{name} SI from {fmt(lo)} to {fmt(hi)}" in para, (name, para)
+
+
 def test_every_link_leads_somewhere():
     for target in re.findall(r"\]\(([^)#]+)\)", README):
         if not target.startswith("http"):
