@@ -142,62 +142,51 @@ class GaitParams:
         """The packed parameters for this patient, with the model's geometry the controller plans
         with (the model description's ``meta``): the ankle's height above the ground with the foot
         flat, the sound leg's length, the prosthesis spring's nominal (loaded) length."""
-        if self.similarity:
-            return self._similar_vector(mass_kg, height_m, gravity, ankle_height_m, leg_length_m, spring_nominal_m)
-        scale = (mass_kg / 75.0) * (height_m / 1.75) ** 2
+        factor = self._similar_factor if self.similarity else self._legacy_factor
         vec = np.zeros(gc.NPARAM)
         vec[gc.I_GRAVITY] = gravity
         vec[gc.I_ANKLE_HEIGHT] = ankle_height_m
         vec[gc.I_LEG_LENGTH] = leg_length_m
         vec[gc.I_SPRING_NOMINAL] = spring_nominal_m
         for name, idx in gc.P.items():
-            if name in gc.MODEL_PARAMS:
-                continue
-            val = getattr(self, name)
-            if name.startswith(("kp_", "kd_")) or name in ("pushoff_torque", "speed_gain"):
-                val *= scale
-            if name.endswith("_torque_limit") or name == "heelrise_moment":
-                val *= mass_kg
-            vec[idx] = val
+            if name not in gc.MODEL_PARAMS:
+                vec[idx] = getattr(self, name) * factor(name, mass_kg, height_m)
         return vec
 
-    #: dynamic similarity's exponents of each dimensioned field: (of the mass ratio r, of the height
-    #: ratio s); times also take the cadence factor
     #: the fields that say how the others are applied, not packed into the controller's vector
     CONFIG_ONLY = ("similarity", "v_ref", "cadence_exponent")
     _TIMES = ("step_time", "swing_time", "max_loading_time", "max_preswing_time")
     _LENGTHS = ("swing_clearance", "pushoff_distance")
 
-    def _similar_vector(self, mass_kg, height_m, gravity, ankle_height_m, leg_length_m, spring_nominal_m):
+    @staticmethod
+    def _legacy_factor(name: str, mass_kg: float, height_m: float) -> float:
+        """The v0 / v1 gaits' carry-over: the gains × mass × height², the torque limits per kg."""
+        if name.startswith(("kp_", "kd_")) or name in ("pushoff_torque", "speed_gain"):
+            return (mass_kg / 75.0) * (height_m / 1.75) ** 2
+        if name.endswith("_torque_limit") or name == "heelrise_moment":
+            return mass_kg
+        return 1.0
+
+    def _similar_factor(self, name: str, mass_kg: float, height_m: float) -> float:
+        """Dynamic similarity's factor of the field ``name`` (the class docstring's list)."""
         r, s = mass_kg / 75.0, height_m / 1.75
-        cadence = (self.v_ref / max(self.v_target, 0.1)) ** self.cadence_exponent
-        vec = np.zeros(gc.NPARAM)
-        vec[gc.I_GRAVITY] = gravity
-        vec[gc.I_ANKLE_HEIGHT] = ankle_height_m
-        vec[gc.I_LEG_LENGTH] = leg_length_m
-        vec[gc.I_SPRING_NOMINAL] = spring_nominal_m
-        for name, idx in gc.P.items():
-            if name in gc.MODEL_PARAMS:
-                continue
-            val = getattr(self, name)
-            if name in self._TIMES:  # noqa: SIM114
-                val *= math.sqrt(s) * cadence
-            elif name in self._LENGTHS:
-                val *= s
-            elif name.startswith("kp_") or name == "pushoff_torque":
-                val *= r * s
-            elif name.startswith("kd_"):
-                val *= r * s ** 1.5
-            elif name == "speed_gain":
-                val *= r * math.sqrt(s)
-            elif name == "c_d":
-                val /= s
-            elif name == "c_v":
-                val /= math.sqrt(s)
-            elif name.endswith("_torque_limit") or name == "heelrise_moment":
-                val *= mass_kg * s
-            vec[idx] = val
-        return vec
+        if name in self._TIMES:
+            return math.sqrt(s) * (self.v_ref / max(self.v_target, 0.1)) ** self.cadence_exponent
+        if name in self._LENGTHS:
+            return s
+        if name.startswith("kp_") or name == "pushoff_torque":
+            return r * s
+        if name.startswith("kd_"):
+            return r * s ** 1.5
+        if name == "speed_gain":
+            return r * math.sqrt(s)
+        if name == "c_d":
+            return 1.0 / s
+        if name == "c_v":
+            return 1.0 / math.sqrt(s)
+        if name.endswith("_torque_limit") or name == "heelrise_moment":
+            return mass_kg * s
+        return 1.0
 
 
 @dataclass(frozen=True)
