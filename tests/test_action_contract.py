@@ -2,8 +2,7 @@
 wrong shape or a NaN.  The shared checker is ``prosthesis_env.envs.checks.check_action``; today it
 casts with ``np.array(action, dtype=float64)``, which drops an imaginary part (a ComplexWarning) and
 parses a string, so every env (the walk env too, when the shape is right) takes them.  Those cases
-are strict xfails until the checker refuses them (the change belongs in checks.py, outside this
-test's owner's files: see issue 31's report); then they pass and the markers must go."""
+were strict xfails until the checker refused them (``checks.real_array``)."""
 
 from __future__ import annotations
 
@@ -32,8 +31,6 @@ BAD = [
 def test_every_env_refuses_non_real_and_none_actions(env_id, mode, name, make, refused_today, request):
     env = gym.make(env_id, action_mode=mode)
     n = env.action_space.shape[0]
-    if not refused_today:
-        request.applymarker(pytest.mark.xfail(strict=True, reason="check_action casts complex and str to float"))
     env.reset(seed=0)
     try:
         with warnings.catch_warnings():

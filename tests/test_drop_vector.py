@@ -117,8 +117,10 @@ def test_bad_actions_and_arguments():
             vec.step(a)
     with pytest.raises(ValueError, match=r"actions must have shape \(2, 2\)"):
         vec.step(np.zeros((2, 1), np.float32))
-    with pytest.raises(ValueError, match="actions must have shape"):
+    with pytest.raises(ValueError, match=r"actions \(an array of shape \(2, 2\)\) must be real numbers"):
         vec.step("nonsense")
+    with pytest.raises(ValueError, match="must be real numbers"):
+        vec.step(np.full((2, 2), 0.5 + 0.5j))
     obs, *_ = vec.step(np.full((2, 2), 5.0, np.float32))  # clipped to +1, as the single env clips
     assert np.all(np.isfinite(obs))
     vec.close()

@@ -53,13 +53,24 @@ def value_range(name: str, value, *, lower: float, strict: bool = False,
     return lo, hi
 
 
-def check_action(action, shape: tuple, env_name: str, action_mode: str) -> np.ndarray:
-    """An agent's action as a fresh float64 vector of ``shape``, clipped to [-1, 1]; a wrong shape
-    or a NaN/inf entry raises ValueError saying what was expected (never a NaN state)."""
+def real_array(action, what: str) -> np.ndarray:
+    """``action`` as a fresh float64 array; anything but real numbers (None, a complex or a string
+    entry, an object) raises ValueError naming ``what`` (a cast would drop an imaginary part or
+    parse a string)."""
     try:
-        a = np.array(action, dtype=np.float64).reshape(-1)
+        raw = np.asarray(action)
     except (TypeError, ValueError):
-        raise ValueError(f"{env_name}: action must be an array of shape {shape} in [-1, 1], got {action!r}") from None
+        raw = None
+    if raw is None or raw.dtype.kind not in "biuf":
+        raise ValueError(f"{what} must be real numbers in [-1, 1], got {action!r}")
+    return np.array(raw, dtype=np.float64)
+
+
+def check_action(action, shape: tuple, env_name: str, action_mode: str) -> np.ndarray:
+    """An agent's action as a fresh float64 vector of ``shape``, clipped to [-1, 1]; a wrong shape,
+    a non-real entry or a NaN/inf entry raises ValueError saying what was expected (never a NaN
+    state)."""
+    a = real_array(action, f"{env_name}: action (an array of shape {shape})").reshape(-1)
     if a.size != shape[0]:
         raise ValueError(f"{env_name}: action must have shape {shape} (action_mode={action_mode!r}), "
                          f"got shape {np.shape(action)}")

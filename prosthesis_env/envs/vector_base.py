@@ -20,7 +20,7 @@ import numpy as np
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from .checks import count
+from .checks import count, real_array
 
 __all__ = ["BatchedVectorEnv"]
 
@@ -124,9 +124,10 @@ class BatchedVectorEnv(VectorEnv):
             never = np.flatnonzero(~self._was_reset).tolist()
             raise RuntimeError(f"{self._name}: call reset() before step() (envs {never} were never reset)")
         n = self.num_envs
+        a = real_array(actions, f"{self._name}: actions (an array of shape {self.action_space.shape})")
         try:
-            a = np.array(actions, dtype=np.float64).reshape(self.action_space.shape)
-        except (TypeError, ValueError):
+            a = a.reshape(self.action_space.shape)
+        except ValueError:
             raise ValueError(f"{self._name}: actions must have shape {self.action_space.shape}, "
                              f"got {np.shape(actions)}") from None
         if not np.isfinite(a).all():
