@@ -88,12 +88,15 @@ def run_walk(seconds=20.0, controller="constant", overrides=None, config=None, c
         if record_frames:
             frames.append((walker.time, walker.sim.q.copy()))
     keep = each_period if (record_frames or profile) else None
-    t0 = time.perf_counter()
     error = None
     from ..physics.backend import PhysicsError
 
+    t0, sim0 = time.perf_counter(), 0.0
     try:
-        w.run(seconds, prosthesis=ctrl, knee=knee, damper_tau=dp.tau_s, each_period=keep)
+        # the first period compiles the kernels on a cold cache: the speed is timed after it
+        if w.run(cfg.control_dt, prosthesis=ctrl, knee=knee, damper_tau=dp.tau_s, each_period=keep):
+            t0, sim0 = time.perf_counter(), w.time
+            w.run(seconds - cfg.control_dt, prosthesis=ctrl, knee=knee, damper_tau=dp.tau_s, each_period=keep)
     except PhysicsError as exc:
         error = str(exc)
     wall = time.perf_counter() - t0
@@ -113,7 +116,7 @@ def run_walk(seconds=20.0, controller="constant", overrides=None, config=None, c
         "patient_mass_kg": mass,
         "patient_height_m": cfg.biped.patient.height_m,
         **m,
-        "sim_s_per_wall_s": w.time / wall if wall > 0 else float("inf"),
+        "sim_s_per_wall_s": (w.time - sim0) / wall if wall > 0 else float("inf"),  # after the first period
         "lcp_fallbacks": int(w.counts[1]),
         "lcp_regularized": int(w.counts[2]),
         **cycle.figures,
