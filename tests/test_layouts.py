@@ -78,3 +78,21 @@ def test_the_controller_state_slots_are_distinct():
     slots = {k: v for k, v in vars(gc).items() if k.startswith("S_") and isinstance(v, int)}
     assert len(set(slots.values())) == len(slots)
     assert max(slots.values()) + 4 <= gc.NSTATE  # S_NOISE holds four
+
+
+def test_the_signal_columns_the_loop_writes_are_named_in_order():
+    from prosthesis_env.gait import walk_kernel as wk
+
+    named = {"time": wk.SIG_TIME, "acc_axial": wk.SIG_ACC_AXIAL, "acc_vertical": wk.SIG_ACC_VERTICAL,
+             "socket_force": wk.SIG_SOCKET_FORCE, "pylon_rate": wk.SIG_PYLON_RATE, "com_x": wk.SIG_COM_X,
+             "com_vx": wk.SIG_COM_VX, "pelvis_y": wk.SIG_PELVIS_Y, "tau_hip_r": wk.SIG_TAU,
+             "clear_r": wk.SIG_CLEAR_R, "clear_l": wk.SIG_CLEAR_L, "stance": wk.SIG_STANCE, "x": wk.SIG_Q,
+             "grf_x_r": wk.SIG_GRF, "phase": wk.SIG_PHASE}
+    for name, col in named.items():
+        assert wk.SIG[col] == name
+    assert wk.SIG[wk.SIG_TAU:wk.SIG_TAU + 6] == tuple(f"tau_{j}" for j in ("hip_r", "knee_r", "ankle_r", "hip_l",
+                                                                             "knee_l", "ankle_l"))
+    from prosthesis_env.model.biped import COORDINATES
+    renamed = {"base_x": "x", "base_y": "y", "pylon": "q_pylon"}  # the series' names of the coordinates
+    assert wk.SIG[wk.SIG_Q:wk.SIG_Q + len(COORDINATES)] == tuple(renamed.get(c, c) for c in COORDINATES)
+    assert wk.SIG[wk.SIG_GRF:wk.SIG_GRF + 4] == ("grf_x_r", "grf_y_r", "grf_x_l", "grf_y_l")

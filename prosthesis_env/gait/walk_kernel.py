@@ -89,8 +89,14 @@ SIG = ("time", "acc_axial", "acc_vertical", "socket_force", "pylon_rate", "com_x
        "x", "y", "pelvis", "hip_r", "q_pylon", "knee_r", "ankle_r", "hip_l", "knee_l", "ankle_l",
        "grf_x_r", "grf_y_r", "grf_x_l", "grf_y_l",
        "phase")  # the gait controller's phase (controller.PH_*)
-SIG_Q = 17  # column of the first coordinate
-SIG_GRF = 27  # column of grf_x_r
+# the columns the loop writes, by name (tests/test_layouts.py pins them to SIG)
+(SIG_TIME, SIG_ACC_AXIAL, SIG_ACC_VERTICAL, SIG_SOCKET_FORCE, SIG_PYLON_RATE, SIG_COM_X, SIG_COM_VX,
+ SIG_PELVIS_Y) = range(8)
+SIG_TAU = SIG.index("tau_hip_r")  # the six actuated joints' torques, in ACT order
+SIG_CLEAR_R, SIG_CLEAR_L, SIG_STANCE = SIG.index("clear_r"), SIG.index("clear_l"), SIG.index("stance")
+SIG_Q = SIG.index("x")  # the first coordinate
+SIG_GRF = SIG.index("grf_x_r")  # grf_x_r, grf_y_r, grf_x_l, grf_y_l
+SIG_PHASE = SIG.index("phase")
 NSIG = len(SIG)
 # event types
 HEEL_STRIKE, TOE_OFF = 0, 1
@@ -253,27 +259,27 @@ def post_step(model, pos, ang, Jx, Jy, q, v, gp, cs, dev, h, pn_out, pt_out, fil
             cs[S_TPH] = 0.0
             cs[S_TSW] = 0.0
     # ---- record
-    sig[s, 0] = cs[S_TIME]
-    sig[s, 1] = f_ax
-    sig[s, 2] = f_vy
-    sig[s, 3] = dev[DEV_K] * (dev[DEV_REST] - q[PYL]) - dev[DEV_BETA] * v[PYL]
-    sig[s, 4] = v[PYL]
-    sig[s, 5] = cx
-    sig[s, 6] = cs[S_VCOM]
-    sig[s, 7] = q[BY]
+    sig[s, SIG_TIME] = cs[S_TIME]
+    sig[s, SIG_ACC_AXIAL] = f_ax
+    sig[s, SIG_ACC_VERTICAL] = f_vy
+    sig[s, SIG_SOCKET_FORCE] = dev[DEV_K] * (dev[DEV_REST] - q[PYL]) - dev[DEV_BETA] * v[PYL]
+    sig[s, SIG_PYLON_RATE] = v[PYL]
+    sig[s, SIG_COM_X] = cx
+    sig[s, SIG_COM_VX] = cs[S_VCOM]
+    sig[s, SIG_PELVIS_Y] = q[BY]
     for jj in range(6):
         j = ACT[jj]
-        sig[s, 8 + jj] = tau[j] + K[j] * (qref[j] - q[j]) - B[j] * v[j]
-    sig[s, 14] = min(point_world(pos, ang, 6, vpos[0])[1], point_world(pos, ang, 6, vpos[1])[1])
-    sig[s, 15] = min(point_world(pos, ang, 9, vpos[2])[1], point_world(pos, ang, 9, vpos[3])[1])
-    sig[s, 16] = cs[S_STANCE]
+        sig[s, SIG_TAU + jj] = tau[j] + K[j] * (qref[j] - q[j]) - B[j] * v[j]
+    sig[s, SIG_CLEAR_R] = min(point_world(pos, ang, 6, vpos[0])[1], point_world(pos, ang, 6, vpos[1])[1])
+    sig[s, SIG_CLEAR_L] = min(point_world(pos, ang, 9, vpos[2])[1], point_world(pos, ang, 9, vpos[3])[1])
+    sig[s, SIG_STANCE] = cs[S_STANCE]
     for i in range(n):
         sig[s, SIG_Q + i] = q[i]
     for side in range(2):
         c0 = 2 * side
         sig[s, SIG_GRF + 2 * side] = (pt_out[c0] + pt_out[c0 + 1]) / h
         sig[s, SIG_GRF + 2 * side + 1] = cs[S_LOAD_R + side]  # its vertical load, from above
-    sig[s, SIG_GRF + 4] = cs[S_PHASE]
+    sig[s, SIG_PHASE] = cs[S_PHASE]
     # ---- fall: pelvis too low or trunk too far from upright
     if q[BY] < fall_height or abs(q[PEL]) > 1.0:
         cs[S_FELL] = 1.0
