@@ -96,3 +96,17 @@ def test_the_signal_columns_the_loop_writes_are_named_in_order():
     renamed = {"base_x": "x", "base_y": "y", "pylon": "q_pylon"}  # the series' names of the coordinates
     assert wk.SIG[wk.SIG_Q:wk.SIG_Q + len(COORDINATES)] == tuple(renamed.get(c, c) for c in COORDINATES)
     assert wk.SIG[wk.SIG_GRF:wk.SIG_GRF + 4] == ("grf_x_r", "grf_y_r", "grf_x_l", "grf_y_l")
+
+
+def test_the_walk_observation_is_one_table():
+    """Names and bounds come from one table (walk_env.OBSERVATION); the compiled writer fills as many
+    entries, and the space's bounds are the table's."""
+    from prosthesis_env.envs import walk_terms
+    from prosthesis_env.envs.walk_env import OBSERVATION, OBSERVATION_NAMES, ProsthesisWalkEnv
+
+    assert len(OBSERVATION) == len(OBSERVATION_NAMES) == walk_terms._NOBS == 29
+    assert OBSERVATION_NAMES[5] == "q_pylon" and OBSERVATION[5][1:] == (0.0, 1.0)
+    assert OBSERVATION_NAMES[20] == "stump_accel_axial_g" and OBSERVATION_NAMES[-1] == "k_command"
+    env = ProsthesisWalkEnv()
+    assert np.array_equal(env.observation_space.low, np.array([lo for _, lo, _ in OBSERVATION], np.float32))
+    assert np.array_equal(env.observation_space.high, np.array([hi for _, _, hi in OBSERVATION], np.float32))

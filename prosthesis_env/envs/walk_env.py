@@ -60,15 +60,21 @@ __all__ = [
 
 ACTION_MODES = ("damping", "stiffness", "both")
 
-#: Names of the observation entries, in order (see the class docstring for units and bounds).
-OBSERVATION_NAMES = (
-    ("pelvis_pitch", "pelvis_pitch_rate", "pelvis_vertical_velocity", "pelvis_forward_velocity")
-    + tuple(f"q_{j}" for j in JOINTS)
-    + tuple(f"v_{j}" for j in JOINTS)
-    + ("pylon_compression", "pylon_compression_rate", "stump_accel_axial_g",
-       "prosthetic_contact", "sound_contact", "prosthetic_stance", "step_phase",
-       "beta", "beta_command", "k", "k_command")
+_PI = math.pi
+#: The observation's entries, in order: (name, low, high) (units: the class docstring's table;
+#: walk_terms.observation_into writes them)
+OBSERVATION = (
+    ("pelvis_pitch", -_PI, _PI), ("pelvis_pitch_rate", -50.0, 50.0), ("pelvis_vertical_velocity", -10.0, 10.0),
+    ("pelvis_forward_velocity", -10.0, 10.0),
+    *((f"q_{j}", 0.0, 1.0) if j == "pylon" else (f"q_{j}", -_PI, _PI) for j in JOINTS),
+    *((f"v_{j}", -10.0, 10.0) if j == "pylon" else (f"v_{j}", -50.0, 50.0) for j in JOINTS),
+    ("pylon_compression", -1.0, 1.0), ("pylon_compression_rate", -100.0, 100.0), ("stump_accel_axial_g", -50.0, 50.0),
+    ("prosthetic_contact", 0.0, 1.0), ("sound_contact", 0.0, 1.0), ("prosthetic_stance", 0.0, 1.0),
+    ("step_phase", 0.0, 5.0), ("beta", -3.0, 3.0), ("beta_command", -3.0, 3.0), ("k", -3.0, 3.0),
+    ("k_command", -3.0, 3.0),
 )
+#: Names of the observation entries, in order (see the class docstring for units and bounds).
+OBSERVATION_NAMES = tuple(name for name, _, _ in OBSERVATION)
 
 _G = 9.81
 _COL = {name: i for i, name in enumerate(SIG)}
@@ -453,14 +459,8 @@ class ProsthesisWalkEnv(ProsthesisEnv):
 
         n_act = 2 if action_mode in self.TWO_ACTION_MODES else 1
         self.action_space = spaces.Box(-1.0, 1.0, shape=(n_act,), dtype=np.float32)
-        pi = math.pi
-        ang = [-pi, 0.0, -pi, -pi, -pi, -pi, -pi], [pi, 1.0, pi, pi, pi, pi, pi]
-        vel = [-50.0, -10.0, -50.0, -50.0, -50.0, -50.0, -50.0], [50.0, 10.0, 50.0, 50.0, 50.0, 50.0, 50.0]
-        self._obs_low = np.array([-pi, -50, -10, -10] + ang[0] + vel[0] + [-1, -100, -50, 0, 0, 0, 0, -3, -3, -3, -3],
-                                 dtype=np.float32)
-        self._obs_high = np.array([pi, 50, 10, 10] + ang[1] + vel[1] + [1, 100, 50, 1, 1, 1, 5, 3, 3, 3, 3],
-                                  dtype=np.float32)
-        assert self._obs_low.shape == (len(OBSERVATION_NAMES),)
+        self._obs_low = np.array([lo for _, lo, _ in OBSERVATION], dtype=np.float32)
+        self._obs_high = np.array([hi for _, _, hi in OBSERVATION], dtype=np.float32)
         low, high = self._obs_low, self._obs_high
         if self.observe_symmetry:
             low, high = np.append(low, _SI_BOUNDS[0]), np.append(high, _SI_BOUNDS[1])
