@@ -16,7 +16,7 @@ episode seeds (``seed + i``, as ``prosthesis evaluate``) and writes into the run
   per controller, and one stride's stump signal (episode 0) with the loading window shaded.
 
 A second call whose ``summary.json`` belongs to the same model file, episodes and seed only
-re-prints it.  The definitions of the measures are :mod:`prosthesis_env.gait.metrics`'.
+re-prints it.  The measures are defined in prosthesis_env.gait.metrics.
 """
 
 from __future__ import annotations
@@ -25,8 +25,8 @@ import argparse
 import hashlib
 import pathlib
 import shlex
+import shutil
 import sys
-import textwrap
 import time
 from typing import Any
 
@@ -64,7 +64,7 @@ def add_cli(subparsers) -> None:
     p = subparsers.add_parser(
         "quickstart",
         help="train PPO on the walking patient (minutes) and compare it with the classical devices",
-        description=textwrap.fill(__doc__.split("\n\n")[1].replace("\n", " ")),
+        description="\n\n".join(__doc__.split("\n\n")[1:]).replace("``", ""),
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     p.add_argument("--config", default=DEFAULT_CONFIG, metavar="FILE.yaml",
@@ -198,13 +198,19 @@ def plot_quickstart(figure: dict[str, Any], path: pathlib.Path, title: str) -> N
 
 
 def _next_steps(out: pathlib.Path) -> str:
-    evaluate = shlex.join(["prosthesis", "evaluate", str(out), "--controller", "constant", "--controller", "fsm",
+    # the command as it can be typed here: bare where ``prosthesis`` is on PATH as this program, else its path
+    exe = sys.argv[0] if pathlib.Path(sys.argv[0]).name == "prosthesis" else "prosthesis"
+    on_path = shutil.which("prosthesis")
+    if exe != "prosthesis" and on_path and pathlib.Path(on_path).resolve() == pathlib.Path(exe).resolve():
+        exe = "prosthesis"
+    evaluate = shlex.join([exe, "evaluate", str(out), "--controller", "constant", "--controller", "fsm",
                            "--video", str(out / "walk.mp4")])
     return "\n".join([
         "next:",
         f"  {evaluate}",
-        "  prosthesis train --config configs/envs/walk_result_fast.yaml      # the longer result config",
-        "  prosthesis sweep --config configs/envs/walk_headline.yaml --seeds 5 --out runs/headline  # seeds, CIs",
+        f"  {shlex.quote(exe)} train --config configs/envs/walk_result_fast.yaml  # the longer result config",
+        f"  {shlex.quote(exe)} sweep --config configs/envs/walk_headline.yaml --seeds 5 --out runs/headline"
+        "  # seeds, CIs",
     ])
 
 

@@ -46,12 +46,10 @@ def test_help_lists_every_command_on_one_line(monkeypatch):
     assert "prosthesis quickstart" in text and "make run" in text
 
 
-_CUT_OFF = {"quickstart": "agents/quickstart.py builds its description from the docstring's second paragraph "
-                          "only, which ends in 'writes into the run folder:' (the files' list is cut off)"}
 
 
 @pytest.mark.parametrize("name", ["stand", "bench", "drop", "walk", "train", "evaluate", "sweep",
-                                  pytest.param("quickstart", marks=pytest.mark.xfail(reason=_CUT_OFF["quickstart"]))])
+                                  "quickstart"])
 def test_every_command_help_is_whole(name):
     """No description or epilog ends mid-sentence (on ':' or ','), and every option is described."""
     p = _subparsers()[name]

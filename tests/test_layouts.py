@@ -33,16 +33,18 @@ def test_the_walker_loads_its_device_through_the_named_slots():
     assert w.device_state == (dev[ds.DEV_K], dev[ds.DEV_BETA]) and w.knee_damping == 2.0
 
 
-def test_the_speed_gain_scales_with_the_patient_as_the_other_gains():
-    """``speed_gain`` (N·m per m/s) is a gain like the PD gains: × mass × height² of the 75 kg / 1.75 m
-    reference (a field of another name was scaled in its place, so it never was)."""
+def test_the_speed_gain_scales_with_the_patient_under_similarity():
+    """``speed_gain`` (N·m per m/s) is a gain like the others: dynamic similarity scales it (× r·√s); the
+    frozen v0 / v1 carry-over keeps it as their kept results were measured (unscaled)."""
+    from dataclasses import replace
+
     g = GaitParams()
-    ref = g.vector(75.0, 1.75, 9.81, 0.08, 0.9, 0.4)
-    big = g.vector(150.0, 1.75, 9.81, 0.08, 0.9, 0.4)
     i, k = gc.P["speed_gain"], gc.P["kp_trunk"]
-    assert ref[i] == g.speed_gain
-    assert big[i] == pytest.approx(2.0 * g.speed_gain)
-    assert big[k] / ref[k] == pytest.approx(big[i] / ref[i])
+    ref, big = g.vector(75.0, 1.75, 9.81, 0.08, 0.9, 0.4), g.vector(150.0, 1.75, 9.81, 0.08, 0.9, 0.4)
+    assert ref[i] == big[i] == g.speed_gain and big[k] == pytest.approx(2.0 * ref[k])
+    s = replace(g, similarity=1.0)
+    ref, big = s.vector(75.0, 1.75, 9.81, 0.08, 0.9, 0.4), s.vector(150.0, 1.75, 9.81, 0.08, 0.9, 0.4)
+    assert big[i] == pytest.approx(2.0 * g.speed_gain) and big[k] / ref[k] == pytest.approx(big[i] / ref[i])
 
 
 def test_the_gait_parameter_vector_follows_the_dataclass():
@@ -55,7 +57,7 @@ def test_the_gait_parameter_vector_follows_the_dataclass():
     g = GaitParams()
     vec = g.vector(75.0, 1.75, 9.81, 0.08, 0.9, 0.4)
     for name in names:
-        if not name.startswith(("kp_", "kd_")) and name not in ("pushoff_torque", "speed_gain") \
+        if not name.startswith(("kp_", "kd_")) and name != "pushoff_torque" \
                 and not name.endswith("_torque_limit") and name != "heelrise_moment":
             assert vec[gc.P[name]] == getattr(g, name), name
     assert len(set(gc.P.values())) == len(gc.P)  # no two names share a slot

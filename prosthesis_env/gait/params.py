@@ -160,8 +160,11 @@ class GaitParams:
 
     @staticmethod
     def _legacy_factor(name: str, mass_kg: float, height_m: float) -> float:
-        """The v0 / v1 gaits' carry-over: the gains × mass × height², the torque limits per kg."""
-        if name.startswith(("kp_", "kd_")) or name in ("pushoff_torque", "speed_gain"):
+        """The v0 / v1 gaits' carry-over, frozen with their results: the PD gains and the push-off
+        torque × mass × height², the torque limits per kg.  Their ``speed_gain`` is not scaled (it
+        was meant to be: a field of another name was scaled in its place); the held-out results
+        kept on them depend on it, so it is fixed in dynamic similarity's carry-over only."""
+        if name.startswith(("kp_", "kd_")) or name == "pushoff_torque":
             return (mass_kg / 75.0) * (height_m / 1.75) ** 2
         if name.endswith("_torque_limit") or name == "heelrise_moment":
             return mass_kg

@@ -12,9 +12,10 @@ from __future__ import annotations
 import dataclasses
 import math
 import os
+import stat as statmod
 import typing
 from collections.abc import Mapping
-from typing import Any
+from typing import Any, Optional
 
 import yaml
 
@@ -51,6 +52,7 @@ def parse_assignments(items: list[str] | None) -> dict[str, Any]:
         if "=" not in item:
             raise ConfigError(f"override {item!r} is not of the form key=value")
         key, _, value = item.partition("=")
+        check_yaml_text(value, f"--set {key.strip()}")  # ``--set x=[[[[...]]]]`` is a YAML value too
         key = key.strip()
         if not key:
             raise ConfigError(f"override {item!r} has an empty key")
@@ -58,7 +60,93 @@ def parse_assignments(items: list[str] | None) -> dict[str, Any]:
     return out
 
 
+#: A YAML file or ``--set`` value read here: at most this many bytes, this nesting depth, and this
+#: many nodes once its aliases are expanded.  Aliases themselves are allowed (``configs/ppo.yaml``
+#: shares a block with one); an alias bomb is refused while it is parsed, before anything expands it.
+MAX_YAML_BYTES = 1_000_000
+MAX_YAML_DEPTH = 64
+MAX_YAML_NODES = 100_000
+
+
+def check_yaml_text(text: str, where: str) -> None:
+    """Refuse (ConfigError naming ``where``) YAML deeper than :data:`MAX_YAML_DEPTH` or with more than
+    :data:`MAX_YAML_NODES` nodes once its aliases are expanded, reading only its events (no node is
+    built, nothing expands, no recursion).  Malformed YAML is left to the loader, which says where."""
+    try:
+        _check_events(text, where, getattr(yaml, "CSafeLoader", yaml.SafeLoader))
+    except yaml.YAMLError:  # libyaml stops at its own limits (1000 levels): ask the Python parser
+        try:
+            _check_events(text, where, yaml.SafeLoader)
+        except yaml.YAMLError:
+            return  # malformed: the loader reports it, with its line and column
+
+
+def _check_events(text: str, where: str, loader) -> None:
+    anchors: dict[str, int] = {}
+    sizes: list[int] = []  # expanded nodes so far of each open container
+    opened: list[Optional[str]] = []  # its anchor
+    total = 0
+    for event in yaml.parse(text, Loader=loader):
+        if isinstance(event, yaml.CollectionStartEvent):
+            if len(sizes) >= MAX_YAML_DEPTH:
+                raise ConfigError(f"{where}: nested deeper than {MAX_YAML_DEPTH} levels (line "
+                                  f"{event.start_mark.line + 1}); a config is a few levels deep")
+            sizes.append(1)
+            opened.append(event.anchor)
+            n = 0
+        elif isinstance(event, yaml.CollectionEndEvent):
+            n = sizes.pop()
+            anchor = opened.pop()
+            if anchor:
+                anchors[anchor] = n
+            if sizes:
+                sizes[-1] += n
+            continue
+        elif isinstance(event, yaml.ScalarEvent):
+            n = 1
+            if event.anchor:
+                anchors[event.anchor] = 1
+        elif isinstance(event, yaml.AliasEvent):
+            n = anchors.get(event.anchor, 1)
+        else:
+            continue
+        total += max(n, 1)
+        if sizes and n:
+            sizes[-1] += n
+        if total > MAX_YAML_NODES:
+            raise ConfigError(f"{where}: more than {MAX_YAML_NODES} values once its aliases (*name) are "
+                              "expanded; refused before expanding them")
+
+
 def load_yaml(path: str | os.PathLike) -> dict[str, Any]:
+    """A YAML mapping file, bounded before it is parsed: a regular file (a FIFO would block the
+    read, a device never end) of at most :data:`MAX_YAML_BYTES`, then :func:`check_yaml_text`; then
+    ``yaml.safe_load`` (:func:`_read_yaml`: its messages for a missing, binary or malformed file).
+    Every config the package and its commands read comes through here."""
+    p = os.fspath(path)
+    try:
+        st = os.stat(p)
+    except FileNotFoundError:
+        return _read_yaml(p)  # "config file not found"
+    except OSError as exc:
+        raise ConfigError(f"config file {p}: cannot read it: {exc.strerror}") from None
+    if statmod.S_ISDIR(st.st_mode):
+        return _read_yaml(p)
+    if not statmod.S_ISREG(st.st_mode):
+        kind = "a FIFO" if statmod.S_ISFIFO(st.st_mode) else "not a regular file (a socket or a device)"
+        raise ConfigError(f"config file {p}: is {kind}, not a YAML file")
+    if st.st_size > MAX_YAML_BYTES:
+        raise ConfigError(f"config file {p}: {st.st_size} bytes, more than the {MAX_YAML_BYTES} a config may have")
+    try:
+        with open(p, encoding="utf-8") as fh:
+            text = fh.read(MAX_YAML_BYTES + 1)
+    except (OSError, UnicodeDecodeError):
+        return _read_yaml(p)  # its message for an unreadable or binary file
+    check_yaml_text(text, p)
+    return _read_yaml(p)
+
+
+def _read_yaml(path: str | os.PathLike) -> dict[str, Any]:
     """Read a YAML mapping with ``yaml.safe_load``; a missing or malformed file is a ConfigError."""
     path = os.fspath(path)
     if os.path.isdir(path):
