@@ -171,3 +171,8 @@ def test_a_copy_of_the_batched_env_continues_bit_for_bit(env_id, how):
     # the copy's walkers are rows of its own batch: its state arrays share their memory
     for i, e in enumerate(twin.envs):
         assert np.shares_memory(e.walker.sim.q, twin._physics.batch.arrays["q"][i])
+
+
+def test_num_envs_is_bounded():
+    with pytest.raises(ValueError, match="num_envs: at most 4096"):
+        ProsthesisWalkVectorEnv(num_envs=100_000)

@@ -25,6 +25,8 @@ from .checks import count, real_array
 __all__ = ["BatchedVectorEnv"]
 
 _AUTORESET_MODES = (AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP)
+#: the most envs one batched env holds (each holds a walker's record; more is a mistake, not a run)
+MAX_NUM_ENVS = 4096
 
 
 class BatchedVectorEnv(VectorEnv):
@@ -57,6 +59,8 @@ class BatchedVectorEnv(VectorEnv):
                  autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP, parallel: Optional[bool] = None,
                  render_mode: Optional[str] = None, **env_kwargs: Any):
         num_envs = count("num_envs", num_envs)
+        if num_envs > MAX_NUM_ENVS:
+            raise ValueError(f"num_envs: at most {MAX_NUM_ENVS} envs in one batched env, got {num_envs}")
         if render_mode not in (None, "rgb_array"):
             raise ValueError(f"render_mode: None or 'rgb_array' for the vector env, got {render_mode!r}")
         self.autoreset_mode = AutoresetMode(autoreset_mode)
