@@ -78,6 +78,15 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _interactive() -> bool:
+    """Whether a person reads stderr (a terminal): a script's or a test's stderr gets no progress note,
+    so an error stays one line."""
+    try:
+        return sys.stderr.isatty()
+    except (AttributeError, ValueError):
+        return False
+
+
 def kernel_cache_is_cold(command: str) -> bool:
     """True when the compiled code that ``command`` (a key of ``_FIRST_KERNEL``) needs first is not
     in numba's on-disk cache (missing, or stale after an edit of its source): its first call will
@@ -116,7 +125,7 @@ def main(argv: list[str] | None = None) -> int:
 
     _packaged_defaults(args)
     command = args.command + (f" --method {args.method}" if args.command == "drop" else "")
-    if kernel_cache_is_cold(command):
+    if _interactive() and kernel_cache_is_cold(command):  # a progress note is for a person at a terminal
         print(COMPILE_NOTE, file=sys.stderr, flush=True)
     try:
         return int(args.func(args) or 0)

@@ -65,9 +65,13 @@ def test_every_command_help_is_whole(name):
 def test_cold_kernel_cache_is_announced_once_before_the_command(monkeypatch, capsys):
     calls = []
     monkeypatch.setattr(cli, "kernel_cache_is_cold", lambda command: calls.append(command) or True)
+    monkeypatch.setattr(cli, "_interactive", lambda: True)
     assert cli.main(["drop", "--json"]) == 0
     err = capsys.readouterr().err
     assert err.count(cli.COMPILE_NOTE) == 1 and calls == ["drop --method event"]
+    monkeypatch.setattr(cli, "_interactive", lambda: False)  # a script's stderr: no note, an error is one line
+    assert cli.main(["drop", "--json"]) == 0
+    assert cli.COMPILE_NOTE not in capsys.readouterr().err
 
 
 def test_kernel_cache_is_cold_reads_numba_s_index(tmp_path):

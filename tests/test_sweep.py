@@ -451,10 +451,12 @@ def test_the_kept_headline_policy_reproduces_its_evaluation(kept, env_id):
         stored = evaluation[name]["summary"]["per_episode"][0]
         r = run_episode(env, lp.policy, stored["seed"])
         env.close()
-        # to ~1e-8 across library builds (the policy's float32 forward pass; tests/test_quickstart.py)
-        assert not r.failed and r.episode_return == pytest.approx(stored["return"], rel=1e-5), name
+        # across library builds the policy's float32 forward pass differs in its last bits and a 20-s
+        # walk carries it on (tests/test_quickstart.py): 7e-9 on the default patient, 3.6e-4 on
+        # -v1's held-out episode (a 130-kg class patient), with SB3 2.9.2 / numpy 2.4.6
+        assert not r.failed and r.episode_return == pytest.approx(stored["return"], rel=2e-3), name
         assert r.metrics["peak_stump_decel_g_mean"] == pytest.approx(stored["metrics"]["peak_stump_decel_g_mean"],
-                                                                     rel=1e-5)
+                                                                     rel=2e-3)
         assert conf["aggregate"][name]["fall_rate"]["iqm"] == 0.0
 
 
