@@ -134,6 +134,11 @@ class RunLock:
             raise RunLockedError(self._refusal(_read(self.path))) from None
         except OSError as exc:
             raise UsageError(f"--out: cannot create the lock {self.path}: {exc.strerror}") from None
+        self._dump_synced(fd, mine, self.path)
+
+    def _dump_synced(self, fd: int, mine: dict[str, Any], written: pathlib.Path) -> None:
+        """Write the lock's content to the open ``fd`` of ``written`` and sync it; on a failure (a full
+        disk) remove ``written``, so that nothing is left behind, and say so in one line."""
         try:
             with os.fdopen(fd, "w", encoding="utf-8") as fh:
                 json.dump(mine, fh)
@@ -141,7 +146,7 @@ class RunLock:
                 os.fsync(fh.fileno())
         except OSError as exc:
             with contextlib.suppress(OSError):
-                os.unlink(self.path)
+                os.unlink(written)
             raise UsageError(f"--out: cannot write the lock {self.path}: {exc.strerror}; nothing was left "
                              "behind") from None
 
@@ -153,16 +158,7 @@ class RunLock:
             fd = os.open(claim, os.O_CREAT | os.O_TRUNC | os.O_WRONLY, 0o644)
         except OSError as exc:
             raise UsageError(f"--out: cannot create the lock {self.path}: {exc.strerror}") from None
-        try:
-            with os.fdopen(fd, "w", encoding="utf-8") as fh:
-                json.dump(mine, fh)
-                fh.flush()
-                os.fsync(fh.fileno())
-        except OSError as exc:
-            with contextlib.suppress(OSError):
-                os.unlink(claim)
-            raise UsageError(f"--out: cannot write the lock {self.path}: {exc.strerror}; nothing was left "
-                             "behind") from None
+        self._dump_synced(fd, mine, claim)
         return claim
 
     def _refusal(self, holder: Optional[dict[str, Any]]) -> str:
