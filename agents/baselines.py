@@ -38,8 +38,8 @@ from typing import Any, Optional
 
 import numpy as np
 
+from prosthesis_env.config import ConfigError, apply_mapping
 from prosthesis_env.devices.mr_damper import value_to_action
-from prosthesis_env.model.config import ConfigError, apply_mapping
 
 from .run_config import load_yaml
 

@@ -10,13 +10,13 @@ one import for the three rooms that hold them.
 * :mod:`prosthesis_agents.run_files`: the run folder (:class:`RunPaths`) and its atomic writes
   (:func:`atomic_write_json`, ...).
 
-An unknown key or a bad value raises :class:`~prosthesis_env.model.config.ConfigError` naming the
+An unknown key or a bad value raises :class:`~prosthesis_env.config.ConfigError` naming the
 dotted field, which the CLI turns into exit status 2.  No torch or stable-baselines3 here.
 """
 
 from __future__ import annotations
 
-from prosthesis_env.model.config import ConfigError
+from prosthesis_env.config import ConfigError
 
 from .env_factory import env_constructor_kwargs, make_env, validate_env
 from .run_config import (

@@ -1,6 +1,6 @@
 """The env of a run: its ``env_kwargs`` checked against the env's constructor, and the env built.
 
-An unknown key, or a bad value the env refuses, is a :class:`~prosthesis_env.model.config.ConfigError`
+An unknown key, or a bad value the env refuses, is a :class:`~prosthesis_env.config.ConfigError`
 naming it (``env_kwargs.alive_weight``), before anything is trained or written.  No torch or
 stable-baselines3 here.
 """
@@ -13,7 +13,7 @@ import typing
 from collections.abc import Mapping
 from typing import Any, Optional
 
-from prosthesis_env.model.config import ConfigError, apply_mapping
+from prosthesis_env.config import ConfigError, apply_mapping
 
 
 def _entry_point(env_id: str):

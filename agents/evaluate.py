@@ -35,7 +35,7 @@ import textwrap
 from typing import Any
 
 from prosthesis_env import strict_json
-from prosthesis_env.model.config import ConfigError
+from prosthesis_env.config import ConfigError
 
 from . import config as cfgmod
 from .baselines import BASELINE_NAMES, make_baseline

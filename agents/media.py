@@ -13,6 +13,7 @@ from prosthesis_env.atomic import atomic_path
 
 from .env_factory import make_env
 from .episodes import EpisodeResult
+from .run_files import unwritable_reason
 
 #: Per-step ``info`` signals the trajectory plot prefers (the first one present is drawn).
 PLOT_SIGNALS = ("stump_decel_g", "stump_accel_axial_g", "stump_accel_g", "compression_fraction")
@@ -22,14 +23,11 @@ _atomic_path = atomic_path  # the shared implementation (prosthesis_env.atomic)
 
 
 def check_writable(option: str, path) -> None:
-    """``path`` can be written: its folder exists, is a folder and takes a new file (tried: a
-    read-only mount is found even where ``os.access`` says yes), and ``path`` is no folder; else a
-    ConfigError naming ``option``, before anything is computed."""
-    import errno
+    """``path`` can be written: its folder exists, is a folder and takes a new file, and ``path`` is
+    no folder; else a ConfigError naming ``option``, before anything is computed."""
     import os
-    import tempfile
 
-    from prosthesis_env.model.config import ConfigError
+    from prosthesis_env.config import ConfigError
 
     p = pathlib.Path(path)
     if str(path).endswith(os.sep) or p.is_dir():
@@ -38,13 +36,9 @@ def check_writable(option: str, path) -> None:
     if not parent.is_dir():
         what = "is a file, not a folder" if parent.exists() else "does not exist"
         raise ConfigError(f"{option}: cannot write {path}: its folder {parent} {what}")
-    try:
-        fd, probe = tempfile.mkstemp(prefix=".probe.", dir=parent)
-        os.close(fd)
-        os.unlink(probe)
-    except OSError as exc:
-        why = "is read-only" if exc.errno == errno.EROFS else f"cannot be written ({exc.strerror})"
-        raise ConfigError(f"{option}: cannot write {path}: its folder {parent} {why}") from None
+    why = unwritable_reason(parent)
+    if why is not None:
+        raise ConfigError(f"{option}: cannot write {path}: its folder {parent} {why}")
 
 
 def plot_evaluation(results: Mapping[str, Sequence[EpisodeResult]], path, title: str = "") -> None:

@@ -20,8 +20,8 @@ from typing import Any, Optional
 
 import numpy as np
 
+from prosthesis_env.config import ConfigError
 from prosthesis_env.errors import UsageError
-from prosthesis_env.model.config import ConfigError
 
 from .run_config import load_yaml
 from .run_files import RunPaths

@@ -33,8 +33,8 @@ from typing import Any
 import numpy as np
 
 from prosthesis_env.atomic import atomic_path
+from prosthesis_env.config import ConfigError
 from prosthesis_env.gait.metrics import STUMP_WINDOW_S, stump_peaks
-from prosthesis_env.model.config import ConfigError
 
 from . import config as cfgmod
 from .baselines import make_baseline

@@ -3,7 +3,7 @@
 A run is described by one YAML mapping (``configs/envs/drop.yaml``), loaded with
 ``yaml.safe_load`` into the typed dataclasses below; every field is documented (its ``help`` is
 what ``prosthesis train --help`` prints) and validated when it is set, and an unknown key or a bad
-value raises :class:`~prosthesis_env.model.config.ConfigError` naming the dotted field
+value raises :class:`~prosthesis_env.config.ConfigError` naming the dotted field
 (``ppo.learning_rate``, ``env_kwargs.alive_weight``), which the CLI turns into exit status 2.
 
 The PPO hyperparameters are resolved like rl-baselines3-zoo's ``hyperparams/ppo.yml``:
@@ -29,7 +29,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any, Optional
 
-from prosthesis_env.model.config import (  # noqa: F401  (the YAML bounds: re-exported for agents/)
+from prosthesis_env.config import (  # noqa: F401  (the YAML bounds: re-exported for agents/)
     MAX_YAML_BYTES,
     MAX_YAML_DEPTH,
     MAX_YAML_NODES,
@@ -251,7 +251,7 @@ def field_help(cls=RunConfig, prefix: str = "") -> list[tuple[str, str, str]]:
 
 def parse_overrides(items: Optional[list[str]]) -> dict[str, Any]:
     """``--set KEY=VALUE`` assignments, each value bounded
-    (:func:`prosthesis_env.model.config.parse_assignments`)."""
+    (:func:`prosthesis_env.config.parse_assignments`)."""
     return parse_assignments(items)
 
 

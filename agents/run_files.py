@@ -138,14 +138,25 @@ class RunPaths:
         return self.config.is_file() or self.model.is_file() or self.latest_checkpoint.is_file()
 
 
-def check_writable_folder(option: str, folder) -> None:
-    """``folder`` (existing or to be created) can take files: it, or its nearest existing parent, is
-    a folder that takes a new file (tried and removed: a read-only mount is found even where
-    ``os.access`` says yes).  Else a UsageError naming ``option``, before anything is written."""
+def unwritable_reason(folder) -> Optional[str]:
+    """Why the existing folder ``folder`` cannot take a new file, or None when it can: tried with a
+    file made and removed, since a read-only mount passes ``os.access``."""
     import errno
     import os
     import tempfile
 
+    try:
+        fd, probe = tempfile.mkstemp(prefix=".probe.", dir=folder)
+        os.close(fd)
+        os.unlink(probe)
+    except OSError as exc:
+        return "is read-only" if exc.errno == errno.EROFS else f"cannot be written ({exc.strerror})"
+    return None
+
+
+def check_writable_folder(option: str, folder) -> None:
+    """``folder`` (existing or to be created) can take files: it, or its nearest existing parent, is
+    a folder that takes a new file.  Else a UsageError naming ``option``, before anything is written."""
     from prosthesis_env.errors import UsageError
 
     p = pathlib.Path(folder).absolute()
@@ -154,13 +165,9 @@ def check_writable_folder(option: str, folder) -> None:
         existing = existing.parent
     if not existing.is_dir():
         raise UsageError(f"{option}: cannot create {folder}: {existing} is a file, not a folder")
-    try:
-        fd, probe = tempfile.mkstemp(prefix=".probe.", dir=existing)
-        os.close(fd)
-        os.unlink(probe)
-    except OSError as exc:
-        why = "is read-only" if exc.errno == errno.EROFS else f"cannot be written ({exc.strerror})"
-        raise UsageError(f"{option}: cannot write {folder}: {existing} {why}") from None
+    why = unwritable_reason(existing)
+    if why is not None:
+        raise UsageError(f"{option}: cannot write {folder}: {existing} {why}")
 
 
 # ---- atomic writes -------------------------------------------------------------------------------

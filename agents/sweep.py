@@ -66,7 +66,7 @@ import traceback
 from collections.abc import Mapping, Sequence
 from typing import Any, Optional
 
-from prosthesis_env.model.config import ConfigError
+from prosthesis_env.config import ConfigError
 
 from . import config as cfgmod
 from .episodes import format_number  # the numbers as evaluate's table writes them

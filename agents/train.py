@@ -67,8 +67,8 @@ import threading
 import time
 from typing import Any, Optional
 
+from prosthesis_env.config import ConfigError
 from prosthesis_env.errors import UsageError
-from prosthesis_env.model.config import ConfigError
 
 from .checkpoints import ResumePoint, find_resume_point
 from .config import (

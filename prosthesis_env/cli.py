@@ -120,8 +120,8 @@ def main(argv: list[str] | None = None) -> int:
     if not getattr(args, "func", None):
         parser.print_help()
         return 2
+    from prosthesis_env.config import ConfigError
     from prosthesis_env.errors import UsageError
-    from prosthesis_env.model.config import ConfigError
 
     _packaged_defaults(args)
     command = args.command + (f" --method {args.method}" if args.command == "drop" else "")

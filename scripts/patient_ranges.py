@@ -75,6 +75,15 @@ def main(argv=None) -> int:
                     help="random patients drawn inside the documented ranges, each walked like a cell")
     ap.add_argument("--markdown", action="store_true", help="Markdown tables (for docs/walking.md)")
     a = ap.parse_args(argv)
+    from prosthesis_env.model import biped
+
+    # the grid looks outside the documented ranges, which the patient config refuses: lifted for
+    # the walks (a cell that cannot be built still reads B)
+    with biped.ranges_lifted() as documented:
+        return _report(a, documented)
+
+
+def _report(a, documented) -> int:
     md = a.markdown
 
     def row(cells):
@@ -86,12 +95,6 @@ def main(argv=None) -> int:
         if md:
             print("|" + "---|" * len(cells))
 
-    from prosthesis_env.model import biped
-
-    # the grid looks outside the documented ranges, which the patient config refuses: lift them in
-    # this process only (a cell that cannot be built still reads B)
-    documented = biped.MASS_RANGE_KG, biped.HEIGHT_RANGE_M, biped.FRICTION_RANGE
-    biped.MASS_RANGE_KG = biped.HEIGHT_RANGE_M = biped.FRICTION_RANGE = (0.0, float("inf"))
     grid = {(m, h): walk_cell(m, h, None, a.seconds, a.seeds) for m in MASSES for h in HEIGHTS}
     header(["mass kg \\ height m"] + [f"{h:.2f}" for h in HEIGHTS])
     for m in MASSES:

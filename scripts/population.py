@@ -46,9 +46,8 @@ def walk(mass, height, mu, seconds, kind, speed, overrides):
 
 
 def main(argv=None) -> int:
-    from prosthesis_env.gait.targets import check
+    from prosthesis_env.config import parse_assignments
     from prosthesis_env.model import biped
-    from prosthesis_env.model.config import parse_assignments
 
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--patients", type=int, default=100)
@@ -59,8 +58,12 @@ def main(argv=None) -> int:
     ap.add_argument("--markdown", action="store_true")
     a = ap.parse_args(argv)
     overrides = parse_assignments(a.overrides)
-    biped.MASS_RANGE_KG = biped.HEIGHT_RANGE_M = (0.0, float("inf"))  # the population is wider
-    biped.FRICTION_RANGE = (0.0, float("inf"))
+    with biped.ranges_lifted():  # the population is wider than the validated ranges
+        return _report(a, overrides)
+
+
+def _report(a, overrides) -> int:
+    from prosthesis_env.gait.targets import check
 
     met_count: dict[str, int] = {}
     names: list[str] = []

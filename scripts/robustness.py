@@ -91,7 +91,7 @@ def main(argv=None):
     ap.add_argument("--starts", type=int, default=0, help="count the falls over this many perturbed starts instead")
     ap.add_argument("--start-seconds", type=float, default=8.0, help="each start's walk (--starts)")
     a = ap.parse_args(argv)
-    from prosthesis_env.model.config import parse_assignments
+    from prosthesis_env.config import parse_assignments
 
     extra = parse_assignments(a.overrides)
     if a.starts < 0:

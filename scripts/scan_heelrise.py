@@ -32,8 +32,8 @@ import tune_gait  # noqa: E402
 from tune_gait import band  # noqa: E402  (the tuner's own penalty band)
 
 from prosthesis_env.commands.walk import default_walk_config_path, run_walk  # noqa: E402
+from prosthesis_env.config import load_yaml  # noqa: E402
 from prosthesis_env.gait.cycle import gait_cycle  # noqa: E402
-from prosthesis_env.model.config import load_yaml  # noqa: E402
 
 SPACE = {"heelrise_moment": (0.1, 1.8), "heelrise_start": (0.2, 0.5), "up": (0.03, 0.3), "down": (0.03, 0.3),
          "heelrise_release": (0.0, 1.0), "heelrise_pushoff": (0.0, 1.0)}

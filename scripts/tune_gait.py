@@ -46,11 +46,11 @@ import numpy as np
 import yaml
 
 from prosthesis_env.commands.walk import metrics_start, walk_controllers
+from prosthesis_env.config import apply_mapping, load_yaml
 from prosthesis_env.gait.cycle import gait_cycle
 from prosthesis_env.gait.metrics import gait_metrics
 from prosthesis_env.gait.walker import GaitParams, WalkConfig, Walker
 from prosthesis_env.model.biped import FRICTION_RANGE, HEIGHT_RANGE_M, MASS_RANGE_KG
-from prosthesis_env.model.config import apply_mapping, load_yaml
 
 # name: (low, high) search range
 SPACE = {
@@ -179,7 +179,7 @@ def aggregate(penalties, how: str = "mean", weights=None) -> float:
 def score_walk(gait: dict, overrides: dict, seconds: float, seed: int | None = None, cycle: bool = False,
                toe_off_weight: float = 3.0, bar_weight: float = 0.0):
     """(penalty, metrics) of one walk; lower is better."""
-    from prosthesis_env.model.config import apply_overrides
+    from prosthesis_env.config import apply_overrides
 
     overrides = dict(overrides)
     device = overrides.pop("_device", None)

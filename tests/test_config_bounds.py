@@ -1,4 +1,4 @@
-"""Every config the package reads is bounded before it is parsed (model/config.load_yaml): the walk
+"""Every config the package reads is bounded before it is parsed (prosthesis_env.config.load_yaml): the walk
 and stand commands refuse a nesting bomb, an alias bomb and a FIFO in one line, exit 2."""
 
 import os

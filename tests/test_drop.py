@@ -12,9 +12,9 @@ import pytest
 
 from prosthesis_env import drop
 from prosthesis_env.commands.drop import run as drop_run
+from prosthesis_env.config import ConfigError
 from prosthesis_env.devices import design
 from prosthesis_env.drop import CONTACT, FLIGHT, simulate_event
-from prosthesis_env.model.config import ConfigError
 from prosthesis_env.model.drop_model import DropParams
 
 G = 9.81

@@ -85,6 +85,7 @@ def test_prosthesis_help_lists_every_command():
 #: strict JSON, the stump-signal filter, the packaged configs).
 FLOORS = (
     ("errors", "atomic", "strict_json", "signals", "resources"),  # core
+    ("config",),  # the dataclass configs' loading, overrides and checks, over errors
     ("devices",),
     ("model",),
     ("physics",),

@@ -6,8 +6,8 @@ import sys
 
 import pytest
 
+from prosthesis_env.config import ConfigError, parse_assignments
 from prosthesis_env.model.biped import BipedConfig
-from prosthesis_env.model.config import ConfigError, parse_assignments
 from prosthesis_env.resources import config_path
 
 DEFAULT_YAML = config_path("patient")

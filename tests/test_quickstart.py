@@ -111,7 +111,7 @@ def test_the_kept_quickstart_run_reproduces_its_summary(kept, env_id):
     gait, kept): the first episodes, re-run, give the kept per-episode numbers (deterministic policy,
     same seeds), and the table's headline holds."""
     from prosthesis_agents.quickstart import evaluate_quickstart
-    from prosthesis_env.model.config import load_yaml
+    from prosthesis_env.config import load_yaml
 
     kept = ROOT / "docs" / "results" / kept
     assert load_yaml(kept / "config.yaml")["env_id"] == env_id

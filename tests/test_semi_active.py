@@ -10,9 +10,9 @@ import numpy as np
 import pytest
 
 from prosthesis_env.commands.walk import run_walk
+from prosthesis_env.config import ConfigError
 from prosthesis_env.controllers.knee import FiniteStateKnee, make_knee_controller
 from prosthesis_env.gait.walker import WalkConfig, Walker
-from prosthesis_env.model.config import ConfigError
 from prosthesis_env.resources import default_walk_config_path
 
 SEMI = {"prosthesis.kind": "semi_active"}

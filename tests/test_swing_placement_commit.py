@@ -5,8 +5,8 @@ import pathlib
 import pytest
 
 from prosthesis_env.commands.walk import run_walk
+from prosthesis_env.config import ConfigError
 from prosthesis_env.gait.walker import GaitParams
-from prosthesis_env.model.config import ConfigError
 
 CANDIDATE = str(pathlib.Path(__file__).resolve().parents[1] / "configs" / "gait" / "candidate_bars.yaml")
 

@@ -4,9 +4,9 @@ import numpy as np
 import pytest
 
 from prosthesis_env.commands.walk import default_walk_config_path
+from prosthesis_env.config import ConfigError
 from prosthesis_env.gait import controller as gc
 from prosthesis_env.gait.walker import GaitParams, WalkConfig, Walker
-from prosthesis_env.model.config import ConfigError
 
 
 def _vec(**kw):

@@ -33,7 +33,7 @@ def test_heel_rise_window_is_always_one_gait_params_accepts(tune_gait):
 def default_gait():
     """The package's default gait as the tuner's dict."""
     from prosthesis_env.commands.walk import default_walk_config_path
-    from prosthesis_env.model.config import load_yaml
+    from prosthesis_env.config import load_yaml
 
     return {**dataclasses.asdict(GaitParams()), **load_yaml(default_walk_config_path())["gait"]}
 
@@ -84,7 +84,7 @@ def test_semi_active_scenario_scores_its_knee_curve_and_fsm_10s_its_test_walk(tu
 
 
 def test_written_params_read_back_exactly(tune_gait, tmp_path):
-    from prosthesis_env.model.config import load_yaml
+    from prosthesis_env.config import load_yaml
 
     g = {k: v for k, v in default_gait().items() if isinstance(v, float)}
     g["step_time"] = 0.1 + 0.2  # 0.30000000000000004: 5 digits would lose it
@@ -102,8 +102,8 @@ def test_scenario_weights_weigh_the_score_and_bad_ones_are_refused(tune_gait):
 
 
 def test_start_scenarios_start_the_walk_at_their_speed(tune_gait):
+    from prosthesis_env.config import apply_overrides
     from prosthesis_env.gait.walker import WalkConfig, Walker
-    from prosthesis_env.model.config import apply_overrides
 
     for name, speed in (("start_slow", 0.9), ("start_fast", 1.1)):
         cfg = apply_overrides(WalkConfig(), tune_gait.SCENARIOS[name])
@@ -125,8 +125,8 @@ def test_falls_only_start_costs_nothing_when_it_walks_and_a_fall_when_it_does_no
 
 
 def test_short_heavy_scenario_is_the_tables_shortest_heaviest_patient(tune_gait):
+    from prosthesis_env.config import apply_overrides
     from prosthesis_env.gait.walker import WalkConfig
-    from prosthesis_env.model.config import apply_overrides
 
     p = apply_overrides(WalkConfig(), tune_gait.SCENARIOS["short_heavy"]).biped.patient
     assert (p.mass_kg, p.height_m) == (100.0, 1.70)

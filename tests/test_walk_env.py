@@ -473,7 +473,7 @@ def test_record_video(tmp_path):
 @pytest.mark.parametrize("key, rng", [("height_m", [1.0, 1.8]), ("mass_kg", [20.0, 90.0]),
                                       ("mass_kg", [60.0, 400.0]), ("friction", [0.1, 0.8])])
 def test_randomize_outside_the_ranges_that_hold_is_refused_at_construction(key, rng):
-    from prosthesis_env.model.config import ConfigError
+    from prosthesis_env.config import ConfigError
 
     with pytest.raises(ConfigError, match=f"randomize.{key}.*outside"):
         ProsthesisWalkEnv(randomize={key: rng})
@@ -500,7 +500,7 @@ def test_each_version_walks_its_own_gait(env_id, gait):
     a mapping config goes over the version's gait; the batched vector env carries its id's spec."""
     import dataclasses
 
-    from prosthesis_env.model.config import load_yaml
+    from prosthesis_env.config import load_yaml
     from prosthesis_env.resources import gait_config_path
 
     want = load_yaml(gait_config_path(gait))["gait"]
@@ -514,7 +514,7 @@ def test_each_version_walks_its_own_gait(env_id, gait):
 
 
 def test_the_two_gaits_differ_and_an_unknown_gait_is_refused():
-    from prosthesis_env.model.config import load_yaml
+    from prosthesis_env.config import load_yaml
     from prosthesis_env.resources import gait_config_path
 
     assert load_yaml(gait_config_path("v0"))["gait"] != load_yaml(gait_config_path("default"))["gait"]
@@ -527,8 +527,8 @@ def test_knee_env_stays_on_the_v0_gait_unless_told():
     the semi-active knee, knee_env's Version History); gait="default" walks the new one."""
     import dataclasses
 
+    from prosthesis_env.config import load_yaml
     from prosthesis_env.envs.knee_env import ProsthesisKneeEnv
-    from prosthesis_env.model.config import load_yaml
     from prosthesis_env.resources import gait_config_path
 
     for gait, env in (("v0", ProsthesisKneeEnv()), ("default", ProsthesisKneeEnv(gait="default"))):

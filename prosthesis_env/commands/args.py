@@ -1,8 +1,8 @@
 """The commands' argument checks, defined once: argparse ``type=`` converters built on the model's
-checks (:mod:`prosthesis_env.model.config`).  A bad value stops the command before it computes or
+checks (:mod:`prosthesis_env.config`).  A bad value stops the command before it computes or
 writes anything, with argparse's one line naming the option and what is wrong (``argument
 --seconds: simulated time: must be finite, got nan``) and exit status 2.  Files that are read are
-checked where they are read (:func:`~prosthesis_env.model.config.load_yaml`); files that are
+checked where they are read (:func:`~prosthesis_env.config.load_yaml`); files that are
 written are checked here.
 """
 
@@ -13,7 +13,7 @@ import os
 from collections.abc import Callable
 from typing import Any
 
-from ..model.config import ConfigError, check_nonnegative, check_positive, check_range
+from ..config import ConfigError, check_nonnegative, check_positive, check_range
 
 __all__ = ["MAX_SECONDS", "MAX_STEP_S", "seconds", "time_step", "length", "seed", "output_file", "figure_file"]
 

@@ -15,7 +15,7 @@ import os
 import sys
 
 from prosthesis_env import strict_json
-from prosthesis_env.model.config import parse_assignments
+from prosthesis_env.config import parse_assignments
 from prosthesis_env.model.drop_model import DropParams
 
 __all__ = ["add_cli", "run", "plot_figure5"]

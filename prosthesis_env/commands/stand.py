@@ -91,8 +91,8 @@ def add_cli(sub):
 
 
 def _run(args) -> int:
+    from ..config import parse_assignments
     from ..errors import UsageError
-    from ..model.config import parse_assignments
 
     try:
         out = run_stand(args.seconds, args.backend, parse_assignments(args.overrides), args.config,

@@ -222,8 +222,8 @@ def _speed_profile(text: str) -> tuple:
 
 
 def _run(args) -> int:
+    from ..config import parse_assignments
     from ..errors import UsageError
-    from ..model.config import parse_assignments
 
     noise = (0.05, 0.05) if args.seed is not None else (0.0, 0.0)
     try:

@@ -18,7 +18,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from ..model.config import ConfigError, apply_mapping, check_nonnegative, check_positive, load_yaml
+from ..config import ConfigError, apply_mapping, check_nonnegative, check_positive, load_yaml
 
 
 @dataclass(frozen=True)

@@ -23,8 +23,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from ..config import check_nonnegative, check_positive
 from ..model.biped import knee_fit_factors
-from ..model.config import check_nonnegative, check_positive
 from .impedance import controller_params
 
 

@@ -9,10 +9,10 @@ import numpy as np
 from gymnasium import spaces
 from numba import njit
 
+from prosthesis_env.config import apply_overrides
 from prosthesis_env.devices.mr_damper import action_to_value, value_to_action
 from prosthesis_env.gait.walk_kernel import SIG, SIG_GRF, SIG_Q
 from prosthesis_env.model.biped import IDX
-from prosthesis_env.model.config import apply_overrides
 
 from .checks import nonnegative, positive
 from .walk_env import OBSERVATION_NAMES as WALK_OBSERVATION_NAMES

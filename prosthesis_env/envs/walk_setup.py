@@ -11,9 +11,9 @@ from typing import Any
 
 import numpy as np
 
+from prosthesis_env.config import ConfigError, apply_overrides, check_range, load_yaml
 from prosthesis_env.gait.walker import WalkConfig
 from prosthesis_env.model.biped import FRICTION_RANGE, HEIGHT_RANGE_M, MASS_RANGE_KG
-from prosthesis_env.model.config import ConfigError, apply_overrides, check_range, load_yaml
 from prosthesis_env.resources import gait_config_path
 
 from .checks import finite, value_range

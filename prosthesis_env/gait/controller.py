@@ -74,6 +74,7 @@ PARAM_NAMES = (
     "heelrise_moment", "heelrise_start", "heelrise_peak", "heelrise_end", "heelrise_release",
     "heelrise_pushoff", "prosthetic_heelrise_scale", "prosthetic_preswing_scale",
     "sound_preswing_ankle_gain", "sound_preswing_pushoff", "place_commit",
+    "activation_time",
     "gravity", "ankle_height", "leg_length", "spring_nominal",
     "semi_active", "knee_assist", "foot_stiffness", "foot_damping", "powered", "motor_noise",
 ) + tuple(f"fsm_{name}" for name in FSM_NAMES)  # the powered device's (devices/powered_knee_ankle.py)
@@ -100,6 +101,7 @@ NPARAM = len(PARAM_NAMES)
  I_HEELRISE_MOMENT, I_HEELRISE_START, I_HEELRISE_PEAK, I_HEELRISE_END, I_HEELRISE_RELEASE,
  I_HEELRISE_PUSHOFF, I_PROSTHETIC_HEELRISE_SCALE, I_PROSTHETIC_PRESWING_SCALE,
  I_SOUND_PRESWING_ANKLE_GAIN, I_SOUND_PRESWING_PUSHOFF, I_PLACE_COMMIT,
+ I_ACTIVATION_TIME,
  I_GRAVITY, I_ANKLE_HEIGHT, I_LEG_LENGTH, I_SPRING_NOMINAL,
  I_SEMI_ACTIVE, I_KNEE_ASSIST, I_FOOT_STIFFNESS, I_FOOT_DAMPING, I_POWERED, I_MOTOR_NOISE) = range(
      NPARAM - len(FSM_NAMES))
@@ -118,7 +120,8 @@ S_TOUCH_R = 24  # time of the prosthetic foot's latest touchdown (-inf before th
 S_TRAIL_T = 25  # the trailing leg's time from its own heel strike to the leading leg's (heel rise)
 S_NOISE_SEED, S_NOISE_STEP = 26, 27  # the motor noise's seed and sub-step count (gait/motor_noise.py)
 S_NOISE = 28  # its four joints' filtered states, S_NOISE .. S_NOISE + 3
-NSTATE = 32
+S_ACT_R, S_ACT_L = 32, 33  # the hips' activated torques (activation_time > 0)
+NSTATE = 34
 # phases of a step (docs/walking.md): single support (the other leg swings), double support
 # before the trunk is handed to the leading leg (loading response), and after it (pre-swing)
 PH_SINGLE, PH_LOADING, PH_PRESWING = 0, 1, 2
@@ -389,6 +392,13 @@ def gait_control(p, cs, q, v, pos, ang, mass, com, com_x, com_vx, h, tau, K, B, 
 
     tau_o = _clip(tau_o, hip_lim)
     tau_st = _clip(-tau_trunk - tau_o, hip_lim)
+    if p[I_ACTIVATION_TIME] > 0.0:
+        # muscle activation: the hips' torques follow their commands through a first-order lag
+        a = h / (p[I_ACTIVATION_TIME] + h)
+        i_st, i_o = (S_ACT_R, S_ACT_L) if st == 0 else (S_ACT_L, S_ACT_R)
+        cs[i_st] += a * (tau_st - cs[i_st])
+        cs[i_o] += a * (tau_o - cs[i_o])
+        tau_st, tau_o = cs[i_st], cs[i_o]
     for j in (sh, wh):
         K[j] = 0.0
         B[j] = 0.0

@@ -9,8 +9,8 @@ from dataclasses import dataclass, field, fields
 
 import numpy as np
 
+from ..config import ConfigError, check_positive, load_config
 from ..model.biped import BipedConfig
-from ..model.config import ConfigError, check_positive, load_config
 from . import controller as gc
 
 
@@ -94,6 +94,9 @@ class GaitParams:
     # the placement target committed once the swing has lasted this many swing_times (0: never, the v0
     # gait): a swing delayed past its plan keeps its target instead of chasing the body (docs/walking.md)
     place_commit: float = 0.0
+    # the hips' muscle activation lag (s; 0: none, the v0 and v1 gaits): their torques follow their
+    # commands through a first-order lag of this time constant (docs/walking.md)
+    activation_time: float = 0.0
     # how the parameters above, the reference patient's (75 kg, 1.75 m, v_ref), carry over to another
     # patient and speed (docs/walking.md, "One gait for every patient"): 0, the gains × mass × height²
     # and nothing else (the v0 and v1 gaits); 1, dynamic similarity (Hof 1996): with s the height
@@ -136,6 +139,9 @@ class GaitParams:
             raise ConfigError(f"heelrise_pushoff: must be >= 0, got {self.heelrise_pushoff!r}")
         if self.prosthetic_heelrise_scale < 0.0:
             raise ConfigError(f"prosthetic_heelrise_scale: must be >= 0, got {self.prosthetic_heelrise_scale!r}")
+        if not 0.0 <= self.activation_time <= 0.2:
+            raise ConfigError(f"activation_time: must be in [0, 0.2] s (muscle activation lags by tens of ms), "
+                              f"got {self.activation_time!r}")
 
     def vector(self, mass_kg: float, height_m: float, gravity: float, ankle_height_m: float,
                leg_length_m: float, spring_nominal_m: float) -> np.ndarray:
@@ -155,7 +161,7 @@ class GaitParams:
 
     #: the fields that say how the others are applied, not packed into the controller's vector
     CONFIG_ONLY = ("similarity", "v_ref", "cadence_exponent")
-    _TIMES = ("step_time", "swing_time", "max_loading_time", "max_preswing_time")
+    _TIMES = ("step_time", "swing_time", "max_loading_time", "max_preswing_time", "activation_time")
     _LENGTHS = ("swing_clearance", "pushoff_distance")
 
     @staticmethod

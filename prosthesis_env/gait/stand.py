@@ -12,8 +12,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..config import ConfigError, check_nonnegative
 from ..model.biped import IDX
-from ..model.config import ConfigError, check_nonnegative
 
 
 @dataclass(frozen=True)

@@ -32,13 +32,14 @@ as in the paper).
 
 from __future__ import annotations
 
+import contextlib
 import math
 from dataclasses import dataclass, field
 from typing import Optional
 
+from ..config import ConfigError, check_nonnegative, check_positive, check_range, load_config
 from ..devices import design
 from ..devices.powered_knee_ankle import ImpedanceFSM
-from .config import ConfigError, check_nonnegative, check_positive, check_range, load_config
 from .multibody import Body, ContactVertex, Joint, MultibodyModel
 
 COORDINATES = (
@@ -54,6 +55,20 @@ HEIGHT_RANGE_M = (1.7, 2.2)
 FRICTION_RANGE = (0.6, 1.2)
 IDX = {name: i for i, name in enumerate(COORDINATES)}
 PYLON = IDX["pylon"]
+
+
+@contextlib.contextmanager
+def ranges_lifted():
+    """Patients outside the validated ranges can be built inside this block (the scripts that walk
+    a wider population: scripts/population.py, scripts/patient_ranges.py); yields the validated
+    ranges (mass, height, friction)."""
+    global MASS_RANGE_KG, HEIGHT_RANGE_M, FRICTION_RANGE
+    documented = MASS_RANGE_KG, HEIGHT_RANGE_M, FRICTION_RANGE
+    MASS_RANGE_KG = HEIGHT_RANGE_M = FRICTION_RANGE = (0.0, float("inf"))
+    try:
+        yield documented
+    finally:
+        MASS_RANGE_KG, HEIGHT_RANGE_M, FRICTION_RANGE = documented
 
 
 @dataclass(frozen=True)

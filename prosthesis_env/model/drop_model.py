@@ -17,14 +17,14 @@ import dataclasses
 from collections.abc import Mapping
 from typing import Any, Optional
 
-from prosthesis_env.devices import design
-from prosthesis_env.model.config import (
+from prosthesis_env.config import (
     ConfigError,
     apply_mapping,
     check_finite,
     check_nonnegative,
     check_positive,
 )
+from prosthesis_env.devices import design
 
 __all__ = ["DropParams"]
 

@@ -22,7 +22,7 @@ from typing import Optional
 
 import numpy as np
 
-from .config import ConfigError
+from ..config import ConfigError
 
 REVOLUTE = 0
 PRISMATIC = 1
