@@ -14,6 +14,7 @@ from prosthesis_env.gait import normative
 from prosthesis_env.gait.cycle import gait_cycle
 from prosthesis_env.gait.metrics import STUMP_WINDOW_S, gait_metrics
 from prosthesis_env.gait.series import SERIES_COLUMNS, cycle_from_csv, read_series_csv, write_series_csv
+from prosthesis_env.physics.stepper import C_STEPS
 
 REPO = Path(__file__).resolve().parents[1]
 H = 1e-3
@@ -246,7 +247,7 @@ def test_series_csv_header_rows_and_round_trip(walk6, tmp_path):
         header = fh.readline().strip().split(",")
     assert tuple(header[: len(SERIES_COLUMNS)]) == SERIES_COLUMNS
     assert SERIES_COLUMNS[:3] == ("t_s", "x", "y") and SERIES_COLUMNS[-1] == "tau_ankle_l"
-    assert n == int(w.counts[0]) == round(6.0 / w.h)
+    assert n == int(w.counts[C_STEPS]) == round(6.0 / w.h)
     data = read_series_csv(path)
     assert len(data["t_s"]) == n
     np.testing.assert_allclose(data["stump_accel_axial_g"], w.signals()["acc_axial"] / 9.81, rtol=1e-9, atol=1e-12)

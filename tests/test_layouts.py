@@ -115,3 +115,22 @@ def test_the_walk_observation_is_one_table():
     env = ProsthesisWalkEnv()
     assert np.array_equal(env.observation_space.low, np.array([lo for _, lo, _ in OBSERVATION], np.float32))
     assert np.array_equal(env.observation_space.high, np.array([hi for _, _, hi in OBSERVATION], np.float32))
+
+
+def test_the_step_tuples_and_counters_are_read_by_name():
+    """The positions in model_views' and ws_views' tuples that code reads outside their unpacking,
+    and the step counters: a 0.2-s walk counts its steps in C_STEPS, and nothing else there."""
+    from prosthesis_env.commands.walk import run_walk
+    from prosthesis_env.physics import stepper as sp
+
+    _, w, *_ = run_walk(0.2)
+    mf, mi, wsf, wsi = w.sim.kernel_arrays()
+    model = sp.model_views(mf, mi)
+    assert model[sp.MODEL_MU] == w.sim.arrays.mu
+    ws = sp.ws_views(wsf, wsi)
+    n, nv = w.sim.n, w.sim.nv
+    assert ws[sp.WS_POS].shape == (n, 2) and ws[sp.WS_ANG].shape == (n,)
+    assert ws[sp.WS_JX].shape == ws[sp.WS_JY].shape == (n,) and ws[sp.WS_VXY].shape == (nv, 2)
+    assert not w.fell and w.counts.shape == (sp.NCOUNTS,)
+    assert w.counts[sp.C_STEPS] == round(0.2 / w.h)
+    assert w.counts[sp.C_PIVOTS] > 0 and w.counts[sp.C_SATURATED] == 0

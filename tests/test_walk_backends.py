@@ -25,6 +25,7 @@ from prosthesis_env.gait.walk_kernel import NSIG  # noqa: E402
 from prosthesis_env.gait.walker import WalkConfig, Walker  # noqa: E402
 from prosthesis_env.gait.walker_pybullet import PyBulletWalker, make_walker  # noqa: E402
 from prosthesis_env.physics.backend import PhysicsError  # noqa: E402
+from prosthesis_env.physics.stepper import C_STEPS  # noqa: E402
 from prosthesis_env.resources import default_walk_config_path  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[1]
@@ -87,7 +88,7 @@ def test_pybullet_walk_respects_torque_limits_and_keeps_the_kinematic_model(walk
     assert w.bullet.time == pytest.approx(w.time)
     obs = w.observation()
     assert obs["speed_m_s"] == pytest.approx(sig["com_vx"][-1])
-    assert w.counts[0] == round(SECONDS / cfg.h)
+    assert w.counts[C_STEPS] == round(SECONDS / cfg.h)
 
 
 def test_both_walkers_offer_the_same_interface(walks):

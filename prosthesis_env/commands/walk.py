@@ -90,6 +90,7 @@ def run_walk(seconds=20.0, controller="constant", overrides=None, config=None, c
     keep = each_period if (record_frames or profile) else None
     error = None
     from ..physics.backend import PhysicsError
+    from ..physics.stepper import C_FALLBACKS, C_REGULARIZED
 
     t0, sim0 = time.perf_counter(), 0.0
     try:
@@ -117,8 +118,8 @@ def run_walk(seconds=20.0, controller="constant", overrides=None, config=None, c
         "patient_height_m": cfg.biped.patient.height_m,
         **m,
         "sim_s_per_wall_s": (w.time - sim0) / wall if wall > 0 else float("inf"),  # after the first period
-        "lcp_fallbacks": int(w.counts[1]),
-        "lcp_regularized": int(w.counts[2]),
+        "lcp_fallbacks": int(w.counts[C_FALLBACKS]),
+        "lcp_regularized": int(w.counts[C_REGULARIZED]),
         **cycle.figures,
     }
     return out, w, ctrl, frames

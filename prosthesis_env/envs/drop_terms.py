@@ -27,6 +27,7 @@ from prosthesis_env.devices.mr_damper import value_to_action_compiled as _norm
 from prosthesis_env.model.drop_multibody import PYLON
 from prosthesis_env.physics.backend import step_failure_message
 from prosthesis_env.physics.stepper import (
+    C_STEPS,
     FAILED,
     NONFINITE,
     STATUS_NAMES,
@@ -164,7 +165,7 @@ def drop_period(mf, mi, wsf, wsi, q, v, pn, pt, plim, pn_sum, pt_sum, counts, to
         st = step_n_views(model, ws, q, v, zeros, K, B, qref, zeros, h, gap_tol, erp, explicit, max_pivots,
                           lcp_tol, 1, pn, pt, plim, pn_sum, pt_sum, counts, stats)
         add_counts(total_counts, counts)
-        state[S_TIME] += counts[0] * h
+        state[S_TIME] += counts[C_STEPS] * h
         if st >= FAILED:  # FAILED, NONFINITE, NOT_SPD: the step failed (LcpBackend raises PhysicsError)
             status = st
             break

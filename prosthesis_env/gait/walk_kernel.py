@@ -20,7 +20,22 @@ from numba import njit
 from ..devices.device_state import DEV_BETA, DEV_FSM_PHASE, DEV_K, DEV_KNEE_B, DEV_REST, device_substep
 from ..devices.powered_knee_ankle import I_FSM_ANKLE_LIMIT, I_FSM_KNEE_LIMIT, fsm_phase_step, powered_joints
 from ..physics.dynamics import com_position, forward_kinematics, point_jacobian, point_world
-from ..physics.stepper import FAILED, model_views, step_kernel, ws_views
+from ..physics.stepper import (
+    C_FALLBACKS,
+    C_PIVOTS,
+    C_REGULARIZED,
+    C_STEPS,
+    FAILED,
+    FALLBACK,
+    SOLVED_REGULARIZED,
+    WS_ANG,
+    WS_JX,
+    WS_JY,
+    WS_POS,
+    model_views,
+    step_kernel,
+    ws_views,
+)
 from ..signals import biquad_step
 from .controller import (
     ANK_R,
@@ -302,7 +317,7 @@ def walk_kernel(mf, mi, wsf, wsi, q, v, gp, cs, dev, nsteps, h, gap_tol, erp,
     """
     model = model_views(mf, mi)
     ws = ws_views(wsf, wsi)
-    pos, ang, Jx, Jy = ws[0], ws[1], ws[4], ws[5]
+    pos, ang, Jx, Jy = ws[WS_POS], ws[WS_ANG], ws[WS_JX], ws[WS_JY]
     n = q.shape[0]
     for i in range(n):
         vref[i] = 0.0
@@ -331,18 +346,18 @@ def walk_kernel(mf, mi, wsf, wsi, q, v, gp, cs, dev, nsteps, h, gap_tol, erp,
                     B[j] = 0.0
                     redo = True
         if redo and st < FAILED:
-            counts[3] += piv
+            counts[C_PIVOTS] += piv
             for i in range(n):
                 q[i] = q0[i]
                 v[i] = v0[i]
             st, piv, rows, res = step_kernel(model, ws, q, v, tau, K, B, qref, vref, h, gap_tol, erp,
                                              False, max_pivots, lcp_tol, pn_out, pt_out, plim_out)
-        counts[0] += 1
-        counts[3] += piv
-        if st == 2:
-            counts[1] += 1
-        elif st == 1:
-            counts[2] += 1
+        counts[C_STEPS] += 1
+        counts[C_PIVOTS] += piv
+        if st == FALLBACK:
+            counts[C_FALLBACKS] += 1
+        elif st == SOLVED_REGULARIZED:
+            counts[C_REGULARIZED] += 1
         if st >= FAILED:
             return st, s
         if post_step(model, pos, ang, Jx, Jy, q, v, gp, cs, dev, h, pn_out, pt_out, filt, fstate, sock, sig, s,

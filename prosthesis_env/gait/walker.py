@@ -18,7 +18,7 @@ from ..devices.powered_knee_ankle import EARLY_SWING, NFSM
 from ..model.biped import IDX, knee_fit_factors
 from ..physics.backend import PhysicsError
 from ..physics.lcp_backend import LcpBackend
-from ..physics.stepper import STATUS_NAMES
+from ..physics.stepper import NCOUNTS, STATUS_NAMES
 from ..signals import STUMP_ACCEL_FILTER_HZ, LowPass2
 from . import controller as gc
 from .controller import (
@@ -110,7 +110,7 @@ class Walker:
         self._pn, self._pt, self._pl = np.zeros(nv), np.zeros(nv), np.zeros(n)
         self._tau, self._K, self._B = np.zeros(n), np.zeros(n), np.zeros(n)
         self._qref, self._vref = np.zeros(n), np.zeros(n)
-        self.counts = np.zeros(6, np.int64)
+        self.counts = np.zeros(NCOUNTS, np.int64)
         self.socket_local = np.array([0.0, -self.model.meta["stump_length_m"]])
         self.fall_height = cfg.fall_height_fraction * self.model.meta["leg_length_m"]
         self.k_design = self.model.meta["spring_stiffness_n_m"]

@@ -81,7 +81,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..physics.backend import PhysicsError, available_backends
-from ..physics.stepper import FAILED, STATUS_NAMES, model_views
+from ..physics.stepper import C_SATURATED, C_STEPS, FAILED, STATUS_NAMES, model_views
 from .walk_kernel import ACT, post_step, pre_step, torque_limits
 from .walker import WalkConfig, Walker
 
@@ -189,7 +189,7 @@ class PyBulletWalker(Walker):
                         B[j] = 0.0
                         qref[j] = 0.0
                         switched = True
-                        self.counts[5] += 1
+                        self.counts[C_SATURATED] += 1
             if not switched:
                 return u
         return u  # unreachable: each pass switches at least one of the 6 joints
@@ -222,7 +222,7 @@ class PyBulletWalker(Walker):
             K[:] = 0.0
             B[:] = 0.0
             qref[:] = zn
-            self.counts[0] += 1
+            self.counts[C_STEPS] += 1
             done += 1
             if post_step(model, pos, ang, Jx, Jy, q, v, self.gp, self.cs, dev, h, pn, self._pt, self._filt,
                          self._fstate,

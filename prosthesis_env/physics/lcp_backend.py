@@ -8,7 +8,7 @@ import numpy as np
 
 from . import dynamics as dyn
 from .backend import PhysicsError, StepInfo, checked_state, joint_vector, step_failure_message
-from .stepper import STATUS_NAMES, add_counts, make_workspace, pack_model, step_n_kernel
+from .stepper import NCOUNTS, STATUS_NAMES, add_counts, make_workspace, pack_model, step_n_kernel
 
 POSITION_UPDATES = ("semi-implicit", "explicit")
 
@@ -89,9 +89,9 @@ class LcpBackend:
         self._plim = np.zeros(self.n)
         self._pn_sum = np.zeros(self.nv)
         self._pt_sum = np.zeros(self.nv)
-        self._counts = np.zeros(6, np.int64)
+        self._counts = np.zeros(NCOUNTS, np.int64)
         self.stats = np.zeros(4)  # running max: LCP residual, penetration (m), cone violation
-        self.total_counts = np.zeros(6, np.int64)
+        self.total_counts = np.zeros(NCOUNTS, np.int64)
 
     # ---- state ---------------------------------------------------------------------------
     def reset(self, q, v=None, time: float = 0.0):

@@ -53,6 +53,15 @@ STATUS_NAMES = {
     NOT_SPD: "not_spd",
 }
 
+#: the step counters every backend accumulates (an int64 array of NCOUNTS): steps, LCP fallbacks,
+#: regularised solves, pivots, the most rows of one LCP, and the sub-steps redone with a joint
+#: saturated at its torque limit (counted by the PyBullet walker)
+C_STEPS, C_FALLBACKS, C_REGULARIZED, C_PIVOTS, C_MAX_ROWS, C_SATURATED = range(6)
+NCOUNTS = 6
+#: positions in the tuples of :func:`model_views` and :func:`ws_views` read outside their unpacking
+MODEL_MU = 12
+WS_POS, WS_ANG, WS_JX, WS_JY, WS_VXY = 0, 1, 4, 5, 9
+
 
 def _sizes(n, nv):
     mrows = nv + 2 * n + nv  # normal rows (contacts + both limits of each joint) + tangent rows
@@ -410,10 +419,10 @@ def step_kernel(model, ws, q, v, tau, K, B, qref, vref, h, gap_tol, erp, explici
 def add_counts(total, counts):
     """A backend's running counters after a call that counted ``counts`` (:func:`step_n_kernel`'s):
     steps, fallbacks, regularised solves and pivots summed, the most rows kept."""
-    for c in range(4):
+    for c in (C_STEPS, C_FALLBACKS, C_REGULARIZED, C_PIVOTS):
         total[c] += counts[c]
-    if counts[4] > total[4]:
-        total[4] = counts[4]
+    if counts[C_MAX_ROWS] > total[C_MAX_ROWS]:
+        total[C_MAX_ROWS] = counts[C_MAX_ROWS]
 
 
 @njit(cache=True)
@@ -423,7 +432,7 @@ def step_n_kernel(mf, mi, wsf, wsi, q, v, tau, K, B, qref, vref, h, gap_tol, erp
     """``nsteps`` steps under constant inputs (zero-order hold).
 
     pn_sum, pt_sum (nv,): impulses summed over the steps (divide by nsteps·h for mean force).
-    counts (6,) int64, accumulated: [steps, fallbacks, regularised solves, pivots, max rows, 0].
+    counts (NCOUNTS,) int64, accumulated (C_STEPS ...; C_SATURATED stays 0 here).
     fstats (4,) float64: [max LCP residual, max penetration (m), max |ft|/(mu fn) - 1, 0], max over
     the steps (running: the caller resets them).
     Stops early on a failed, non-finite or non-SPD step and returns its status; else the worst
@@ -449,8 +458,8 @@ def step_n_views(model, ws, q, v, tau, K, B, qref, vref, h, gap_tol, erp, explic
                                          explicit, max_pivots, lcp_tol, pn_out, pt_out, plim_out)
         if res > fstats[0]:
             fstats[0] = res
-        vxy = ws[9]
-        mu = model[12]
+        vxy = ws[WS_VXY]
+        mu = model[MODEL_MU]
         for c in range(pn_out.shape[0]):
             if -vxy[c, 1] > fstats[1]:
                 fstats[1] = -vxy[c, 1]
@@ -458,14 +467,14 @@ def step_n_views(model, ws, q, v, tau, K, B, qref, vref, h, gap_tol, erp, explic
                 cone = abs(pt_out[c]) / (mu * pn_out[c]) - 1.0 if mu > 0.0 else 0.0
                 if cone > fstats[2]:
                     fstats[2] = cone
-        counts[0] += 1
-        counts[3] += piv
-        if rows > counts[4]:
-            counts[4] = rows
+        counts[C_STEPS] += 1
+        counts[C_PIVOTS] += piv
+        if rows > counts[C_MAX_ROWS]:
+            counts[C_MAX_ROWS] = rows
         if st == FALLBACK:
-            counts[1] += 1
+            counts[C_FALLBACKS] += 1
         elif st == SOLVED_REGULARIZED:
-            counts[2] += 1
+            counts[C_REGULARIZED] += 1
         for c in range(pn_sum.shape[0]):
             pn_sum[c] += pn_out[c]
             pt_sum[c] += pt_out[c]
