@@ -134,3 +134,32 @@ def test_the_step_tuples_and_counters_are_read_by_name():
     assert not w.fell and w.counts.shape == (sp.NCOUNTS,)
     assert w.counts[sp.C_STEPS] == round(0.2 / w.h)
     assert w.counts[sp.C_PIVOTS] > 0 and w.counts[sp.C_SATURATED] == 0
+
+
+def test_the_manual_s_observation_table_is_the_observation_table():
+    """The class docstring's Observation Space table (its rows, bounds) is walk_env.OBSERVATION's."""
+    import math
+    import re
+
+    from prosthesis_env.envs.walk_env import OBSERVATION, PATIENT_RANGES, ProsthesisWalkEnv
+
+    def number(text):
+        return {"-π": -math.pi, "π": math.pi}.get(text) or float(text)
+
+    doc = ProsthesisWalkEnv.__doc__
+    section = doc[doc.index("## Observation Space"):doc.index("## Rewards")]
+    seen = []
+    for m in re.finditer(r"^\s*\| (\d+)(?:–(\d+))?\s*\|[^|]*\|\s*(\S+)\s*\|\s*(\S+)\s*\|", section, re.M):
+        first, last = int(m[1]), int(m[2] or m[1])
+        for i in range(first, last + 1):
+            name, low, high = OBSERVATION[i]
+            if first != last and "pylon" in name:
+                continue  # the velocities' row names its pylon exception in words
+            assert (number(m[3]), number(m[4])) == (low, high), (i, name)
+            seen.append(i)
+    assert sorted(seen) == [i for i, (name, *_) in enumerate(OBSERVATION) if name != "v_pylon"]
+    # the randomize ranges the manual states are the ones refused outside
+    (m_lo, m_hi), _ = PATIENT_RANGES["mass_kg"]
+    (h_lo, h_hi), _ = PATIENT_RANGES["height_m"]
+    (f_lo, f_hi), _ = PATIENT_RANGES["friction"]
+    assert f"mass [{m_lo:g}, {m_hi:g}] kg, height [{h_lo:g}, {h_hi:g}] m, μ [{f_lo:g}, {f_hi:g}]" in doc

@@ -335,7 +335,7 @@ class ProsthesisWalkEnv(ProsthesisEnv):
     ``mass_kg``, ``height_m``, ``friction`` (ground μ) rebuild the walker (and re-size the damper
     for the new design load), device keys ``beta_scale`` (factor on β_min and β_max) and
     ``tau_s`` (lag, s) do not.  Off by default.  Patient ranges must lie inside the ones the walker
-    holds, mass [50, 200] kg, height [1.6, 2.2] m, μ [0.5, 1.5] (``PATIENT_RANGES``; docs/walking.md,
+    holds, ``PATIENT_RANGES`` (mass [50, 200] kg, height [1.7, 2.2] m, μ [0.6, 1.2]; docs/walking.md,
     "Patient ranges"): a range reaching outside is refused here, at construction, naming its key.
 
     ### Backends
@@ -351,10 +351,8 @@ class ProsthesisWalkEnv(ProsthesisEnv):
     and pickling mid-episode (a new Bullet world is built and restored on load; the copy
     continues bit for bit), so Gymnasium's and SB3's env checkers pass and ``AsyncVectorEnv`` /
     ``SubprocVecEnv`` (env factories) run it.  The two backends' trajectories differ (two contact
-    solvers): with the design impedance, seeds 0–2, both walk 20 s without a fall at 1.187 (lcp)
-    and 1.156–1.163 m/s (pybullet, −2 to −3 %), the pybullet stump peaks ~20 % lower
-    (0.83–0.85 g against 1.05–1.06 g, ``peak_stump_decel_g_mean``), and pybullet steps about 20×
-    slower (~400 against ~8 000 env steps/s on one core).  Each pybullet env holds one DIRECT
+    solvers; how much: docs/walking.md, "On PyBullet"), and pybullet is many times slower.  Each
+    pybullet env holds one DIRECT
     Bullet client; :meth:`close` disconnects it.  The batched vector env
     (``vectorization_mode="vector_entry_point"``) is lcp only: it refuses ``backend="pybullet"``
     (use ``vectorization_mode="sync"`` or ``"async"``).
