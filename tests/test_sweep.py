@@ -14,7 +14,7 @@ import yaml
 
 pytest.importorskip("stable_baselines3")
 
-from prosthesis_agents import sweep  # noqa: E402
+from prosthesis_agents import sweep, sweep_report, sweep_trials  # noqa: E402
 from prosthesis_agents.config import ConfigError, RunPaths  # noqa: E402
 from prosthesis_agents.stats import iqm  # noqa: E402
 
@@ -160,7 +160,7 @@ def test_two_eval_sets_give_two_blocks_and_per_set_aggregates(tmp_path, monkeypa
         k = float(run_dir.endswith("seed1"))
         return {name: _fake_summary(returns[name] + k) for name, _ in eval_sets}
 
-    monkeypatch.setattr(sweep, "evaluate_trial", fake_evaluate)
+    monkeypatch.setattr(sweep_trials, "evaluate_trial", fake_evaluate)
     rc = sweep.run(_args(cfg, out, resume=True, eval_envs=str(_eval_file(tmp_path, EVAL_SETS))))
     assert rc == 0
     assert seen == [list(EVAL_SETS.items())] * 2
@@ -184,7 +184,7 @@ def test_two_eval_sets_give_two_blocks_and_per_set_aggregates(tmp_path, monkeypa
     assert "10.500 [10.000, 11.000]" in table[light:heavy] and "20.500 [20.000, 21.000]" in table[heavy:]
 
     # a bad file is refused before anything runs
-    monkeypatch.setattr(sweep, "_run_on_ray", lambda *a, **kw: pytest.fail("trained with a bad --eval-envs"))
+    monkeypatch.setattr(sweep_trials, "_run_on_ray", lambda *a, **kw: pytest.fail("trained with a bad --eval-envs"))
     with pytest.raises(ConfigError, match=r"\[bad\].*unknown key 'nope'"):
         sweep.run(_args(cfg, tmp_path / "other", eval_envs=str(_eval_file(tmp_path, {"bad": {"nope": 1}}, "b.yaml"))))
     assert not (tmp_path / "other").exists()
@@ -204,10 +204,10 @@ def test_eval_sets_match_a_hand_run_and_a_changed_file_reevaluates_on_resume(tmp
     assert sweep.run_trial(vars(spec), str(cfg), episodes=2, eval_seed=3)["status"] == "ok"  # the trial's own env
     run_dir = pathlib.Path(spec.run_dir)
     stamp = (run_dir / "model.zip").stat().st_mtime_ns
-    monkeypatch.setattr(sweep, "_run_on_ray", lambda *a, **kw: pytest.fail("a finished trial was retrained"))
+    monkeypatch.setattr(sweep_trials, "_run_on_ray", lambda *a, **kw: pytest.fail("a finished trial was retrained"))
     calls = []
-    real = sweep._evaluate_policy
-    monkeypatch.setattr(sweep, "_evaluate_policy", lambda env_id, kw, policy, *a, **k: (
+    real = sweep_trials._evaluate_policy
+    monkeypatch.setattr(sweep_trials, "_evaluate_policy", lambda env_id, kw, policy, *a, **k: (
         calls.append(kw) if policy is not None else None) or real(env_id, kw, policy, *a, **k))
 
     def resume(sets):
@@ -259,7 +259,7 @@ def test_run_trial_resumes_an_unfinished_run(tmp_path, monkeypatch):
 
     seen = []
     monkeypatch.setattr(train, "run", lambda args: seen.append(args) or 0)
-    monkeypatch.setattr(sweep, "evaluate_trial", lambda *a: {})
+    monkeypatch.setattr(sweep_trials, "evaluate_trial", lambda *a: {})
     spec = sweep.plan_trials(tmp_path / "s", ["n_envs=1"], [("base", [])], [5])[0]
     assert sweep.run_trial(vars(spec), "cfg.yaml", 1, 0)["status"] == "ok"
     _fake_run(pathlib.Path(spec.run_dir), 128, 64, model=False)
@@ -280,10 +280,11 @@ def test_a_ray_trial_gets_the_eval_sets(tmp_path, monkeypatch):
     fake_ray = types.ModuleType("ray")
     fake_ray.tune = types.SimpleNamespace(report=reports.append)
     monkeypatch.setitem(sys.modules, "ray", fake_ray)
-    monkeypatch.setattr(sweep, "run_trial", lambda *a: seen.append(a) or {"status": "ok", "error": ""})
+    monkeypatch.setattr(sweep_trials, "run_trial", lambda *a: seen.append(a) or {"status": "ok", "error": ""})
     spec = sweep.plan_trials(tmp_path, [], [("base", [])], [0])[0]
     sets = [("default", {"randomize": None}), ("heavy", EVAL_SETS["heavy"])]
-    sweep._ray_trainable({"trial": dataclasses.asdict(spec), **sweep._shared_config("c.yaml", 3, 7, sets)})
+    shared = sweep_trials._shared_config("c.yaml", 3, 7, sets)
+    sweep_trials._ray_trainable({"trial": dataclasses.asdict(spec), **shared})
     assert seen == [(dataclasses.asdict(spec), "c.yaml", 3, 7, sets)] and reports == [{"status": "ok", "error": ""}]
 
 
@@ -310,8 +311,8 @@ def test_resume_skips_finished_trials_and_summarizes(tmp_path, monkeypatch, caps
         return {todo[2].name: "RuntimeError: boom"}
 
     returns = {s.run_dir: float(i) for i, s in enumerate(specs)}
-    monkeypatch.setattr(sweep, "_run_on_ray", fake_ray)
-    monkeypatch.setattr(sweep, "evaluate_trial", lambda run_dir, *a: {"train": _fake_summary(returns[run_dir])})
+    monkeypatch.setattr(sweep_trials, "_run_on_ray", fake_ray)
+    monkeypatch.setattr(sweep_trials, "evaluate_trial", lambda run_dir, *a: {"train": _fake_summary(returns[run_dir])})
     with pytest.raises(ConfigError, match="--resume"):
         sweep.run(_args(cfg, out, grid=grid))
     rc = sweep.run(_args(cfg, out, grid=grid, resume=True))
@@ -352,8 +353,8 @@ def test_report_summarises_the_finished_trials_and_trains_nothing(tmp_path, monk
         raise AssertionError("--report must not train")
 
     returns = {specs[0].run_dir: 1.0, specs[1].run_dir: 3.0}
-    monkeypatch.setattr(sweep, "_run_on_ray", no_ray)
-    monkeypatch.setattr(sweep, "evaluate_trial", lambda run_dir, *a: {"train": _fake_summary(returns[run_dir])})
+    monkeypatch.setattr(sweep_trials, "_run_on_ray", no_ray)
+    monkeypatch.setattr(sweep_trials, "evaluate_trial", lambda run_dir, *a: {"train": _fake_summary(returns[run_dir])})
     with pytest.raises(ConfigError, match="--report: .* holds no trial"):
         sweep.run(_args(cfg, tmp_path / "empty", seeds=3, report=True))
     assert sweep.run(_args(cfg, out, seeds=3, report=True)) == 1  # the stopped trial is listed, not hidden
@@ -487,8 +488,8 @@ def test_rebaseline_reruns_the_classical_rows_and_keeps_the_trials(monkeypatch):
         calls.append((env_id, json.dumps(env_kwargs, sort_keys=True), episodes, seed, controller))
         return {"peak_stump_decel_g": {"mean": 2.0}}
 
-    monkeypatch.setattr(sweep, "_evaluate_policy", fake_eval)
-    monkeypatch.setattr(sweep, "trial_values", lambda s: {"peak_stump_decel_g": s["peak_stump_decel_g"]["mean"]})
+    monkeypatch.setattr(sweep_trials, "_evaluate_policy", fake_eval)
+    monkeypatch.setattr(sweep_report, "trial_values", lambda s: {"peak_stump_decel_g": s["peak_stump_decel_g"]["mean"]})
     row = {"name": "constant", "controller": "constant", "eval_set": "train", "env_id": "E", "env_kwargs": {"a": 1},
            "configurations": ["a"], "values": {"peak_stump_decel_g": 4.0}}
     trials = [{"label": "a", "seed": k, "status": "ok", "error": "", "values": {"train": {"peak_stump_decel_g": 1.0}}}
