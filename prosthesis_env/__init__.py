@@ -37,8 +37,8 @@ _ENVS = {
                           "prosthesis_env.envs.walk_vector:ProsthesisWalkVectorEnv", WALK_TASK),
     "ProsthesisWalk-v0": ("prosthesis_env.envs.walk_env:ProsthesisWalkEnv", 2000,
                           "prosthesis_env.envs.walk_vector:ProsthesisWalkVectorEnv", {**WALK_TASK, "gait": "v0"}),
-    # the semi-active knee stays on the v0 gait (its class default): on the re-tuned gait its fsm knee
-    # walks the default patient but 23 of the 29 robustness scenarios (docs/walking.md), on v0 28
+    # the semi-active knee stays on the v0 gait (its class default; why: docs/walking.md,
+    # "The semi-active prosthesis")
     "ProsthesisKnee-v0": ("prosthesis_env.envs.knee_env:ProsthesisKneeEnv", 2000,
                           "prosthesis_env.envs.walk_vector:ProsthesisKneeVectorEnv", {}),
 }

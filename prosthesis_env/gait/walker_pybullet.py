@@ -41,8 +41,8 @@ steps with exactly the torques that were checked.  What differs from the in-hous
 * the recorded joint torques (``tau_*`` signals) are the torques Bullet applied (in-house: the
   realised implicit torques), so the two are the same quantity.
 
-``counts``: [sub-steps, 0, 0, 0, 0, limit switches] (Bullet reports no fallbacks, regularised
-solves or pivots).
+``counts``: the sub-steps (``C_STEPS``) and the limit switches (``C_SATURATED``); Bullet reports
+no fallbacks, regularised solves or pivots.
 
 A Bullet failure (a non-finite state, a joint speed at Bullet's cap) ends the period where it
 happens and is raised by :meth:`Walker.step` as on the in-house backend: a
@@ -62,18 +62,8 @@ Agreement and the one known difference
 --------------------------------------
 With the default gait config both backends walk 20 s at the same speed, cadence, step length,
 socket force and stump deceleration to within 1 % (``tests/test_walk_backends.py``).  They differ
-in the first step: from :meth:`Walker.initial_state` the prosthetic heel touches down at 0.095 s
-with the knee still flexed (−0.6 rad).  There the backend's prediction treats its rows as
-*equalities*: at the impact step the pylon, at its upper limit, is held at zero speed (its
-damper predicted to push 0 N where the LCP's realised force is about 110 N), and on the next step
-the heel is held to the ground, predicting a 560 N *tension* in the pylon.  Bullet applies those
-forces: the pylon compresses at 1 m/s, the knee extends at 14 rad/s, the heel bounces and chatters
-and lifts off (a scuff at 0.15 s), and the first stance swap comes 0.3 s later than in-house.  A
-prediction whose contact and limit rows are unilateral (an active-set pass that drops a normal
-row with a pulling impulse and a limit row pushing the wrong way) removes the bounce and the
-scuff and follows the in-house heel strike (pylon speed −0.12 vs −0.10 m/s) — a change for
-:mod:`prosthesis_env.physics.pybullet_backend`, not made here.  Steady-gait heel strikes (knee
-near extension) are not affected.
+in the first step, a heel strike with the knee still flexed, where Bullet bounces and scuffs
+(docs/walking.md, "On PyBullet").
 """
 
 from __future__ import annotations
