@@ -163,3 +163,12 @@ def test_the_manual_s_observation_table_is_the_observation_table():
     (h_lo, h_hi), _ = PATIENT_RANGES["height_m"]
     (f_lo, f_hi), _ = PATIENT_RANGES["friction"]
     assert f"mass [{m_lo:g}, {m_hi:g}] kg, height [{h_lo:g}, {h_hi:g}] m, μ [{f_lo:g}, {f_hi:g}]" in doc
+
+
+def test_the_kernels_coordinate_names_are_the_model_s():
+    from prosthesis_env.gait.motor_noise import NOISE_JOINTS
+    from prosthesis_env.model.biped import COORDINATES, IDX
+
+    short = ("BX", "BY", "PEL", "HIP_R", "PYL", "KNEE_R", "ANK_R", "HIP_L", "KNEE_L", "ANK_L")
+    assert [getattr(gc, s) for s in short] == [IDX[n] for n in COORDINATES] == list(range(len(COORDINATES)))
+    assert [COORDINATES[i] for i in NOISE_JOINTS] == ["hip_r", "hip_l", "knee_l", "ankle_l"]

@@ -54,6 +54,7 @@ import numpy as np
 from numba import njit
 
 from ..devices.powered_knee_ankle import FSM_NAMES
+from ..model.biped import COORDINATES, IDX
 
 # ---- parameter vector layout (GaitParams packs into this order) ----------------------------
 PARAM_NAMES = (
@@ -126,8 +127,8 @@ NSTATE = 34
 # before the trunk is handed to the leading leg (loading response), and after it (pre-swing)
 PH_SINGLE, PH_LOADING, PH_PRESWING = 0, 1, 2
 
-# coordinate (= body) indices of the biped (model.biped.COORDINATES)
-BX, BY, PEL, HIP_R, PYL, KNEE_R, ANK_R, HIP_L, KNEE_L, ANK_L = range(10)
+# coordinate (= body) indices of the biped, short names for model.biped.IDX in the kernels
+BX, BY, PEL, HIP_R, PYL, KNEE_R, ANK_R, HIP_L, KNEE_L, ANK_L = (IDX[name] for name in COORDINATES)
 
 
 @njit(cache=True)

@@ -16,12 +16,14 @@ import math
 import numpy as np
 from numba import njit
 
+from ..model.biped import IDX
+
 __all__ = ["NOISE_TAU_S", "NOISE_JOINTS", "noise_torques"]
 
 #: s, the noise's low-pass time constant (a muscle's activation dynamics, tens of ms)
 NOISE_TAU_S = 0.05
-#: the model's coordinates of the patient's own joints (docs/model.md §2): hip_r, hip_l, knee_l, ankle_l
-NOISE_JOINTS = (3, 7, 8, 9)
+#: the model's coordinates of the patient's own joints (docs/model.md §2)
+NOISE_JOINTS = tuple(IDX[name] for name in ("hip_r", "hip_l", "knee_l", "ankle_l"))
 
 _GOLDEN = np.uint64(0x9E3779B97F4A7C15)
 _M1 = np.uint64(0xBF58476D1CE4E5B9)
