@@ -50,7 +50,6 @@ from prosthesis_env.config import apply_mapping, load_yaml
 from prosthesis_env.gait.cycle import gait_cycle
 from prosthesis_env.gait.metrics import gait_metrics
 from prosthesis_env.gait.walker import GaitParams, WalkConfig, Walker
-from prosthesis_env.model.biped import FRICTION_RANGE, HEIGHT_RANGE_M, MASS_RANGE_KG
 
 # name: (low, high) search range
 SPACE = {
@@ -84,15 +83,16 @@ BOUNDS = {"hip": 2.0, "knee": 1.5, "ankle": 2.5}
 
 SCENARIOS = {
     "default": {},
-    # the smallest patient and the lowest μ of the ranges that hold (the config refuses smaller)
-    "small": {"biped.patient.mass_kg": MASS_RANGE_KG[0], "biped.patient.height_m": HEIGHT_RANGE_M[0]},
+    # the smallest patient and the lowest μ of the ranges the v1 gait was tuned over (50 kg, 1.70 m,
+    # μ 0.6: the ranges that held then; kept so that its search reproduces)
+    "small": {"biped.patient.mass_kg": 50.0, "biped.patient.height_m": 1.70},
     "large": {"biped.patient.mass_kg": 100.0, "biped.patient.height_m": 1.90},
     # tall and light: a search on small and large alone lost it (cadence 57, step-length SI -18 %)
-    "tall_light": {"biped.patient.mass_kg": MASS_RANGE_KG[0], "biped.patient.height_m": 1.90},
+    "tall_light": {"biped.patient.mass_kg": 50.0, "biped.patient.height_m": 1.90},
     # short and heavy: the robustness table's 1.70-m rows were the re-tuned gaits' worst (step-length SI
     # -19...-62 % on candidate_bars.yaml) and no scenario held one
-    "short_heavy": {"biped.patient.mass_kg": 100.0, "biped.patient.height_m": HEIGHT_RANGE_M[0]},
-    "slippery": {"biped.contact.mu": FRICTION_RANGE[0]},
+    "short_heavy": {"biped.patient.mass_kg": 100.0, "biped.patient.height_m": 1.70},
+    "slippery": {"biped.contact.mu": 0.6},
     # the pylon under the finite-state impedance controller (the others: its constant design values;
     # on a semi-active prosthesis the knee's fsm controller runs and the pylon stays constant)
     "fsm_device": {"_device": "fsm"},

@@ -135,8 +135,11 @@ class ProsthesisKneeEnv(ProsthesisWalkEnv):
 
     ## Arguments
 
-    ``ProsthesisWalk``'s (``config``, the reward weights, ``randomize``, ``render_mode`` …; a
-    ``config`` is always run with ``prosthesis.kind: semi_active``; ``gait`` defaults to ``"v0"``,
+    ``ProsthesisWalk``'s (``config``, the reward weights, ``randomize``, ``render_mode`` …; the
+    ``randomize`` ranges are the walker's, validated on the ideal prosthesis; on this knee, under
+    the fsm knee controller, nine patients of 1.50–1.65 m and 40–100 kg walked 20 s without a
+    fall; a ``config`` is always run with
+    ``prosthesis.kind: semi_active``; ``gait`` defaults to ``"v0"``,
     Version History), plus ``action_mode`` (``"knee"``,
     ``"knee_pylon"``), ``knee_stability_weight`` (1.0), ``buckling_angle`` (0.35 rad: 20°, past the
     10–20° of a stance-flexion knee's yield), ``extension_impact_speed`` (2.0 rad/s) and

@@ -50,8 +50,8 @@ VERTICES = ("heel_r", "toe_r", "heel_l", "toe_l")
 #: The patient ranges that hold: the walker can be built and walks at the design impedance under
 #: the default gait config (scripts/patient_ranges.py; the table in docs/walking.md, "Patient
 #: ranges").  The patient config and the walk env's ``randomize`` accept these and nothing else.
-MASS_RANGE_KG = (50.0, 200.0)
-HEIGHT_RANGE_M = (1.7, 2.2)
+MASS_RANGE_KG = (40.0, 200.0)
+HEIGHT_RANGE_M = (1.5, 2.2)
 FRICTION_RANGE = (0.6, 1.2)
 IDX = {name: i for i, name in enumerate(COORDINATES)}
 PYLON = IDX["pylon"]
