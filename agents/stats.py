@@ -12,8 +12,10 @@ Both follow ``rliable`` exactly (``tests/test_stats.py`` checks them against it 
   (column), the statistic is recomputed, and the interval is the (2.5, 97.5) percentiles of the
   replicates (numpy's linear interpolation, like ``arch``).
 
-The ``rliable`` package itself is not a dependency: its ``arch`` dependency fails to import with
-pandas >= 3 (what a fresh install resolves to), and the two functions are small.  The sweep
+``rliable`` is in the extra ``sweep`` (pinned with ``pandas<3``: its ``arch < 8`` does not import
+beside pandas 3), and the tests hold these functions to it.  The sweep computes with these,
+vectorised: rliable's bootstrap resamples in a Python loop (``arch``), 14 s for one 5-seed interval
+at 50 000 replicates on this 2-core machine, against 0.016 s here, with the same interval.  The sweep
 (:mod:`prosthesis_agents.sweep`) reports these per configuration; ``docs/sweeps.md`` says how.
 
 Only numpy and scipy.
