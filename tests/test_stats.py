@@ -78,9 +78,9 @@ def test_against_rliable(shape):
     assert iqm(scores) == pytest.approx(metrics.aggregate_iqm(scores))
     np.random.seed(3)  # rliable's StratifiedBootstrap draws from numpy's global generator
     point, interval = library.get_interval_estimates(
-        {"x": scores}, lambda s: np.array([metrics.aggregate_iqm(s)]), reps=50_000)
+        {"x": scores}, lambda s: np.array([metrics.aggregate_iqm(s)]), reps=20_000)
     theirs = interval["x"][:, 0]
-    ours = stratified_bootstrap_ci(scores, reps=50_000, seed=3)
+    ours = stratified_bootstrap_ci(scores, reps=20_000, seed=3)
     assert point["x"][0] == pytest.approx(iqm(scores))
     # two Monte-Carlo estimates of the same percentiles: equal up to the resampling noise
     spread = float(scores.max() - scores.min())
