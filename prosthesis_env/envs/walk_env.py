@@ -16,7 +16,7 @@ from gymnasium import spaces
 
 from prosthesis_env.devices.mr_damper import MRDamperParams, action_to_value, value_to_action
 from prosthesis_env.gait.controller import S_VCOM
-from prosthesis_env.gait.metrics import STUMP_WINDOW_S, GaitEvents, clean_events, step_table, symmetry_index
+from prosthesis_env.gait.metrics import STUMP_WINDOW_S
 from prosthesis_env.gait.walk_kernel import SIG
 from prosthesis_env.gait.walker import WalkConfig, Walker
 from prosthesis_env.gait.walker_pybullet import check_walking_backend, make_walker
@@ -42,6 +42,7 @@ from .walk_setup import (
     draw_episode,
 )
 from .walk_step import OneWalker, row_info, walk_period
+from .walk_symmetry import SI_CLIP, StepSymmetry
 from .walk_terms import JOINTS, REWARD_KEYS, observation_into
 
 __all__ = [
@@ -79,10 +80,7 @@ OBSERVATION_NAMES = tuple(name for name, _, _ in OBSERVATION)
 _G = 9.81
 _COL = {name: i for i, name in enumerate(SIG)}
 _DEFAULT_RECORD_S = 60.0
-_SI_CLIP = 2.0  # |SI| of positive quantities never exceeds 2
-_SI_BOUNDS = (np.array([-_SI_CLIP, -_SI_CLIP], np.float32), np.array([_SI_CLIP, _SI_CLIP], np.float32))
-#: s: a contact registered this early is the stance foot standing at reset, not a heel strike
-_START_CONTACT_S = 0.05
+_SI_BOUNDS = (np.array([-SI_CLIP, -SI_CLIP], np.float32), np.array([SI_CLIP, SI_CLIP], np.float32))
 _ONE_WALKER = OneWalker()
 
 
@@ -478,9 +476,7 @@ class ProsthesisWalkEnv(ProsthesisEnv):
         self._last_obs = np.zeros(self.observation_space.shape, dtype=np.float32)
         self._steps = 0
         self._time_limit: Optional[int] = None
-        self._n_events_seen = 0
-        self._last_hs_time = -math.inf
-        self._si = (None, None)
+        self._symmetry = StepSymmetry()
         self._metrics: dict[str, Any] = {}
         self._metrics_time = None
         self._walker_record_s: Optional[float] = None
@@ -532,9 +528,7 @@ class ProsthesisWalkEnv(ProsthesisEnv):
         self._prev_action = self._action_of_commands()
         self._steps = 0
         self._time_limit = self.registered_time_limit()
-        self._n_events_seen = w.n_events
-        self._last_hs_time = -math.inf
-        self._si = (None, None)
+        self._symmetry.reset(w.n_events)
         self._metrics = _empty_metrics()
         self._metrics_time = None
         obs = self._observation()
@@ -663,7 +657,7 @@ class ProsthesisWalkEnv(ProsthesisEnv):
         period (``_steps`` counted); None: none.  The walk's: the two SIs with ``observe_symmetry``."""
         if not self.observe_symmetry:
             return None
-        si = [0.0 if x is None else x for x in self._si]
+        si = [0.0 if x is None else x for x in self._symmetry.si]
         return np.clip(np.array(si, dtype=np.float32), _SI_BOUNDS[0], _SI_BOUNDS[1])
 
     def _step_extra(self) -> tuple[float, dict]:
@@ -720,33 +714,6 @@ class ProsthesisWalkEnv(ProsthesisEnv):
         if self.asymmetry_time_weight is None:  # one weight: the sum's arithmetic as it always was
             return self.asymmetry_weight * (abs(si[0]) + abs(si[1]))
         return self.asymmetry_weight * abs(si[0]) + self.asymmetry_time_weight * abs(si[1])
-
-    def _heel_strike(self):
-        """(side name or None, (SI_length, SI_time) or None) for a heel strike new in this step."""
-        w = self._walker
-        ne = w.n_events
-        if ne == self._n_events_seen:
-            return None, None
-        self._n_events_seen = ne
-        # the recent transitions are enough for the term's steps a side (48 rows: two steps a side)
-        ev = clean_events(w.events_array[max(0, ne - 24 * max(self.asymmetry_steps, 2)):ne].copy())
-        # the stance foot's contact registered in the first sub-steps is where it stood, not a strike
-        hs = ev.heel_strikes[ev.heel_strikes[:, 0] > _START_CONTACT_S]
-        steps = step_table(GaitEvents(hs, ev.toe_offs, ev.scuffs))
-        if not len(steps) or steps[-1, 0] <= self._last_hs_time:
-            return None, None
-        self._last_hs_time = float(steps[-1, 0])
-        side = "prosthetic" if steps[-1, 1] == 0 else "sound"
-        m = self.asymmetry_steps
-        r, l = steps[steps[:, 1] == 0][-m:], steps[steps[:, 1] == 1][-m:]
-        if not len(r) or not len(l):
-            return side, None
-        si = []
-        for col in (2, 3):
-            x = symmetry_index(float(r[:, col].mean()), float(l[:, col].mean()))
-            si.append(float(np.clip(x, -_SI_CLIP, _SI_CLIP)) if np.isfinite(x) else _SI_CLIP)
-        self._si = (si[0], si[1])
-        return side, self._si
 
     def _refresh_metrics(self) -> None:
         w = self._walker

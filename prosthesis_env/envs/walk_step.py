@@ -168,8 +168,8 @@ def walk_period(envs: list, rows, a: np.ndarray, physics, obs: np.ndarray, paral
         par[i] = (cmd_b[i], cmd_k[i], e.comfort_decel_g, e._decel_window(), e._v_target, walkers[i].rest,
                   e._step_time, *e._device_ranges(), *reward_weights(e), err[i] is not None)
         prev[i] = e._prev_action
-        if ncs[i] != e._n_events_seen:
-            hs[i], si = e._heel_strike()
+        if ncs[i] != e._symmetry.n_events_seen:
+            hs[i], si = e._symmetry.update(e._walker, e.asymmetry_steps)
             if si is not None:
                 asym[i] = e._asymmetry(si)
     nsig = np.array(ns, dtype=np.int64)
@@ -213,7 +213,7 @@ def walk_period(envs: list, rows, a: np.ndarray, physics, obs: np.ndarray, paral
     objects = np.full((5, n), None, dtype=object)  # fell, heel strike, the SIs, the metrics' time
     for i in rows_l:
         e = envs[i]
-        x, y = e._si
+        x, y = e._symmetry.si
         objects[0, i] = np.bool_(fell[i])
         objects[1, i] = hs[i]
         objects[2, i] = None if x is None else np.float64(x)
