@@ -25,13 +25,14 @@ from prosthesis_env.gait.controller import (
     S_VCOM,
 )
 from prosthesis_env.gait.walk_kernel import SIG
-from prosthesis_env.model.biped import IDX
+from prosthesis_env.model.biped import ACTUATED, IDX
 
 __all__ = ["JOINTS", "REWARD_KEYS", "observation_into", "period_terms", "reward_terms", "reward_weights",
            "period_rows_into", "NPAR"]
 
-#: The seven joints in the observation, in order (docs/model.md §2: q1 … q7).
-JOINTS = ("hip_r", "pylon", "knee_r", "ankle_r", "hip_l", "knee_l", "ankle_l")
+#: The seven joints in the observation, in order: the model's actuated coordinates (docs/model.md
+#: §2: q1 … q7)
+JOINTS = ACTUATED
 
 _G = 9.81
 _T, _ACC, _VX = SIG.index("time"), SIG.index("acc_axial"), SIG.index("com_vx")
