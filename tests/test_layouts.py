@@ -65,8 +65,8 @@ def test_the_gait_parameter_vector_follows_the_dataclass():
 
 
 def test_each_named_index_of_the_gait_vector_is_its_slot():
-    """controller.py names the packed vector's slots twice (PARAM_NAMES and the I_* constants): each
-    I_* is the slot of the name it spells."""
+    """The packed vector's slots are GaitParams' fields, then the model's (controller.PARAM_NAMES);
+    the kernels read them by the I_* constants: each is the slot of the name it spells."""
     for name, i in gc.P.items():
         const = getattr(gc, f"I_{name.upper()}", None)
         if name.startswith("fsm_"):

@@ -50,39 +50,22 @@ its impedance belongs to the prosthesis controller or the agent.  The phase chan
 
 from __future__ import annotations
 
+from dataclasses import fields
+
 import numpy as np
 from numba import njit
 
 from ..devices.powered_knee_ankle import FSM_NAMES
 from ..model.biped import COORDINATES, IDX
+from .params import GaitParams
 
 # ---- parameter vector layout (GaitParams packs into this order) ----------------------------
-PARAM_NAMES = (
-    "v_target", "step_time", "swing_time", "min_swing_fraction",
-    "trunk_target", "kp_trunk", "kd_trunk",
-    "place_angle", "c_d", "c_v", "swing_clearance", "swing_peak", "land_phase", "pushoff_distance",
-    "kp_swing_hip", "kd_swing_hip", "kp_swing_knee", "kd_swing_knee",
-    "swing_ankle", "pushoff_ankle", "kp_swing_ankle", "kd_swing_ankle",
-    "stance_knee", "kp_stance_knee", "kd_stance_knee",
-    "stance_ankle", "kp_stance_ankle", "kd_stance_ankle",
-    "pushoff_torque", "pushoff_phase", "speed_gain",
-    "handover_fraction", "max_loading_time", "max_preswing_time",
-    "preswing_thigh", "preswing_knee", "kp_preswing_knee",
-    "speed_integral_gain", "speed_integral_limit",
-    "hip_torque_limit", "knee_torque_limit", "ankle_torque_limit",
-    "prosthetic_hip_scale", "prosthetic_knee_scale", "prosthetic_ankle_scale", "prosthetic_pushoff_scale",
-    "prosthetic_place_offset", "place_com", "place_reach", "prosthetic_length_comp",
-    "heelrise_moment", "heelrise_start", "heelrise_peak", "heelrise_end", "heelrise_release",
-    "heelrise_pushoff", "prosthetic_heelrise_scale", "prosthetic_preswing_scale",
-    "sound_preswing_ankle_gain", "sound_preswing_pushoff", "place_commit",
-    "activation_time",
-    "gravity", "ankle_height", "leg_length", "spring_nominal",
-    "semi_active", "knee_assist", "foot_stiffness", "foot_damping", "powered", "motor_noise",
-) + tuple(f"fsm_{name}" for name in FSM_NAMES)  # the powered device's (devices/powered_knee_ankle.py)
 #: entries of the vector that come from the model description, not from GaitParams
 MODEL_PARAMS = ("gravity", "ankle_height", "leg_length", "spring_nominal",
                 "semi_active", "knee_assist", "foot_stiffness", "foot_damping", "powered", "motor_noise",
-                ) + tuple(f"fsm_{name}" for name in FSM_NAMES)
+                ) + tuple(f"fsm_{name}" for name in FSM_NAMES)  # the powered device's (devices/powered_knee_ankle.py)
+#: the packed vector's slots: GaitParams' fields in their order (gait/params.py), then the model's
+PARAM_NAMES = tuple(f.name for f in fields(GaitParams) if f.name not in GaitParams.CONFIG_ONLY) + MODEL_PARAMS
 P = {name: i for i, name in enumerate(PARAM_NAMES)}
 NPARAM = len(PARAM_NAMES)
 (I_V_TARGET, I_STEP_TIME, I_SWING_TIME, I_MIN_SWING_FRACTION,
@@ -98,7 +81,7 @@ NPARAM = len(PARAM_NAMES)
  I_SPEED_INTEGRAL_GAIN, I_SPEED_INTEGRAL_LIMIT,
  I_HIP_TORQUE_LIMIT, I_KNEE_TORQUE_LIMIT, I_ANKLE_TORQUE_LIMIT,
  I_PROSTHETIC_HIP_SCALE, I_PROSTHETIC_KNEE_SCALE, I_PROSTHETIC_ANKLE_SCALE, I_PROSTHETIC_PUSHOFF_SCALE,
- I_PROSTHETIC_PLACE_OFFSET, I_PLACE_COM, I_PLACE_REACH, I_PROSTHETIC_LENGTH_COMP,
+ I_PROSTHETIC_PLACE_OFFSET, I_PLACE_COM, I_PROSTHETIC_LENGTH_COMP, I_PLACE_REACH,
  I_HEELRISE_MOMENT, I_HEELRISE_START, I_HEELRISE_PEAK, I_HEELRISE_END, I_HEELRISE_RELEASE,
  I_HEELRISE_PUSHOFF, I_PROSTHETIC_HEELRISE_SCALE, I_PROSTHETIC_PRESWING_SCALE,
  I_SOUND_PRESWING_ANKLE_GAIN, I_SOUND_PRESWING_PUSHOFF, I_PLACE_COMMIT,

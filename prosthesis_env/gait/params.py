@@ -11,7 +11,6 @@ import numpy as np
 
 from ..config import ConfigError, check_positive, load_config
 from ..model.biped import BipedConfig
-from . import controller as gc
 
 
 @dataclass(frozen=True)
@@ -148,6 +147,8 @@ class GaitParams:
         """The packed parameters for this patient, with the model's geometry the controller plans
         with (the model description's ``meta``): the ankle's height above the ground with the foot
         flat, the sound leg's length, the prosthesis spring's nominal (loaded) length."""
+        from . import controller as gc  # the vector's layout (its names are this class's fields)
+
         factor = self._similar_factor if self.similarity else self._legacy_factor
         vec = np.zeros(gc.NPARAM)
         vec[gc.I_GRAVITY] = gravity
