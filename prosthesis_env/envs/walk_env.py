@@ -333,7 +333,7 @@ class ProsthesisWalkEnv(ProsthesisEnv):
     ``mass_kg``, ``height_m``, ``friction`` (ground μ) rebuild the walker (and re-size the damper
     for the new design load), device keys ``beta_scale`` (factor on β_min and β_max) and
     ``tau_s`` (lag, s) do not.  Off by default.  Patient ranges must lie inside the ones the walker
-    holds, ``PATIENT_RANGES`` (mass [40, 200] kg, height [1.5, 2.2] m, μ [0.6, 1.2]; docs/walking.md,
+    holds, ``PATIENT_RANGES`` (mass [40, 200] kg, height [1.5, 2.2] m, μ [0.5, 1.2]; docs/walking.md,
     "Patient ranges"): a range reaching outside is refused here, at construction, naming its key.
 
     ### Backends

@@ -52,7 +52,7 @@ VERTICES = ("heel_r", "toe_r", "heel_l", "toe_l")
 #: ranges").  The patient config and the walk env's ``randomize`` accept these and nothing else.
 MASS_RANGE_KG = (40.0, 200.0)
 HEIGHT_RANGE_M = (1.5, 2.2)
-FRICTION_RANGE = (0.6, 1.2)
+FRICTION_RANGE = (0.5, 1.2)
 IDX = {name: i for i, name in enumerate(COORDINATES)}
 PYLON = IDX["pylon"]
 
