@@ -1,19 +1,13 @@
 """scripts/env_traces.py: the hashes it prints repeat, and they see a change of the walk."""
 
-import importlib.util
-import pathlib
 
 import pytest
-
-REPO = pathlib.Path(__file__).resolve().parents[1]
+from _helpers import load_script
 
 
 @pytest.fixture(scope="module")
 def traces():
-    spec = importlib.util.spec_from_file_location("env_traces", REPO / "scripts" / "env_traces.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+    return load_script("env_traces")
 
 
 def test_a_trace_repeats_and_a_changed_walk_changes_it(traces):

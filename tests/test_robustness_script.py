@@ -1,19 +1,16 @@
 """scripts/robustness.py's fall count over many perturbed starts (``--starts``)."""
 
-import importlib.util
 import pathlib
 
 import pytest
+from _helpers import load_script
 
 REPO = pathlib.Path(__file__).resolve().parents[1]
 
 
 @pytest.fixture(scope="module")
 def robustness():
-    spec = importlib.util.spec_from_file_location("robustness", REPO / "scripts" / "robustness.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+    return load_script("robustness")
 
 
 def test_falls_are_counted_by_seed_with_their_time(robustness):

@@ -3,20 +3,13 @@ env id and action mode with randomised patients, no NaN, no exception, no physic
 
 from __future__ import annotations
 
-import importlib.util
-import pathlib
-
 import pytest
-
-SCRIPT = pathlib.Path(__file__).resolve().parents[1] / "scripts" / "soak.py"
+from _helpers import load_script
 
 
 @pytest.fixture(scope="module")
 def soak():
-    spec = importlib.util.spec_from_file_location("soak", SCRIPT)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return load_script("soak")
 
 
 def test_short_soak_finds_nothing(soak):

@@ -1,23 +1,17 @@
 """scripts/tune_gait.py's pieces: the heel rise's window kept valid, the scenarios' devices used."""
 
 import dataclasses
-import importlib.util
-import pathlib
 
 import numpy as np
 import pytest
+from _helpers import load_script
 
 from prosthesis_env.gait.walker import GaitParams
-
-SCRIPTS = pathlib.Path(__file__).resolve().parents[1] / "scripts"
 
 
 @pytest.fixture(scope="module")
 def tune_gait():
-    spec = importlib.util.spec_from_file_location("tune_gait", SCRIPTS / "tune_gait.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+    return load_script("tune_gait")
 
 
 def test_heel_rise_window_is_always_one_gait_params_accepts(tune_gait):
