@@ -179,7 +179,7 @@ def run(args: argparse.Namespace) -> int:
               file=sys.stderr)
     if kw_sets:
         env_kwargs = json.loads(kw_sets[0])
-    overrides = cfgmod.yaml_numbers(cfgmod.parse_overrides(args.env_overrides))
+    overrides = cfgmod.yaml_numbers(cfgmod.parse_assignments(args.env_overrides))
     if overrides:
         env_kwargs = cfgmod.deep_merge(env_kwargs, cfgmod.nest_dotted(overrides))
     cfgmod.validate_env(env_id, env_kwargs)

@@ -29,7 +29,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any, Optional
 
-from prosthesis_env.config import (  # noqa: F401  (the YAML bounds: re-exported for agents/)
+from prosthesis_env.config import (  # noqa: F401  (the YAML bounds and parse_assignments: re-exported for agents/)
     MAX_YAML_BYTES,
     MAX_YAML_DEPTH,
     MAX_YAML_NODES,
@@ -248,12 +248,6 @@ def field_help(cls=RunConfig, prefix: str = "") -> list[tuple[str, str, str]]:
 
 
 # ---- loading -------------------------------------------------------------------------------------
-
-def parse_overrides(items: Optional[list[str]]) -> dict[str, Any]:
-    """``--set KEY=VALUE`` assignments, each value bounded
-    (:func:`prosthesis_env.config.parse_assignments`)."""
-    return parse_assignments(items)
-
 
 def _hyperparams_path(explicit: Optional[str], config_path: Optional[pathlib.Path]) -> Optional[pathlib.Path]:
     base = config_path.parent if config_path is not None else pathlib.Path.cwd()

@@ -58,11 +58,10 @@ import time
 from collections.abc import Mapping, Sequence
 from typing import Any, Optional
 
-from prosthesis_env.config import ConfigError
+from prosthesis_env.config import ConfigError, parse_assignments
 
 from . import config as cfgmod
 from . import sweep_trials
-from .run_config import parse_overrides as parse_assignments
 from .sweep_plan import (
     DEFAULT_EVAL_SETS,
     DID_NOT_FINISH,

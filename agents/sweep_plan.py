@@ -13,11 +13,10 @@ import re
 from collections.abc import Mapping, Sequence
 from typing import Any, Optional
 
-from prosthesis_env.config import ConfigError
+from prosthesis_env.config import ConfigError, parse_assignments
 
 from . import config as cfgmod
 from .run_config import load_yaml
-from .run_config import parse_overrides as parse_assignments
 
 EVALUATION_FILE = "sweep_evaluation.json"
 #: The one eval set of a sweep without ``--eval-envs``: the trial's own training env.

@@ -83,7 +83,7 @@ from .config import (
     load_run_config,
     load_yaml,
     make_env,
-    parse_overrides,
+    parse_assignments,
     read_json,
     refused_on_resume,
     seed_at,
@@ -257,7 +257,7 @@ def _record(paths: RunPaths, cfg: RunConfig, notes: list[str], command: str, res
 def run(args: argparse.Namespace) -> int:
     """``prosthesis train``: every check first (the module docstring says which), under the folder's
     lock when the folder exists, then the run's files (:func:`_record`), then :func:`train`."""
-    overrides = parse_overrides(args.overrides)
+    overrides = parse_assignments(args.overrides)
     if args.total_timesteps is not None:
         overrides["total_timesteps"] = args.total_timesteps
     if args.seed is not None:
