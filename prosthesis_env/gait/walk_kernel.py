@@ -21,17 +21,13 @@ from ..devices.device_state import DEV_BETA, DEV_FSM_PHASE, DEV_K, DEV_KNEE_B, D
 from ..devices.powered_knee_ankle import I_FSM_ANKLE_LIMIT, I_FSM_KNEE_LIMIT, fsm_phase_step, powered_joints
 from ..physics.dynamics import com_position, forward_kinematics, point_jacobian, point_world
 from ..physics.stepper import (
-    C_FALLBACKS,
     C_PIVOTS,
-    C_REGULARIZED,
-    C_STEPS,
     FAILED,
-    FALLBACK,
-    SOLVED_REGULARIZED,
     WS_ANG,
     WS_JX,
     WS_JY,
     WS_POS,
+    count_step,
     model_views,
     step_kernel,
     ws_views,
@@ -352,12 +348,7 @@ def walk_kernel(mf, mi, wsf, wsi, q, v, gp, cs, dev, nsteps, h, gap_tol, erp,
                 v[i] = v0[i]
             st, piv, rows, res = step_kernel(model, ws, q, v, tau, K, B, qref, vref, h, gap_tol, erp,
                                              False, max_pivots, lcp_tol, pn_out, pt_out, plim_out)
-        counts[C_STEPS] += 1
-        counts[C_PIVOTS] += piv
-        if st == FALLBACK:
-            counts[C_FALLBACKS] += 1
-        elif st == SOLVED_REGULARIZED:
-            counts[C_REGULARIZED] += 1
+        count_step(counts, st, piv)
         if st >= FAILED:
             return st, s
         if post_step(model, pos, ang, Jx, Jy, q, v, gp, cs, dev, h, pn_out, pt_out, filt, fstate, sock, sig, s,

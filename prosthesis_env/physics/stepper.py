@@ -416,6 +416,18 @@ def step_kernel(model, ws, q, v, tau, K, B, qref, vref, h, gap_tol, erp, explici
 
 
 @njit(cache=True)
+def count_step(counts, status, pivots):
+    """Book one step of status ``status`` and ``pivots`` pivots in ``counts`` (C_STEPS, C_PIVOTS,
+    and C_FALLBACKS or C_REGULARIZED)."""
+    counts[C_STEPS] += 1
+    counts[C_PIVOTS] += pivots
+    if status == FALLBACK:
+        counts[C_FALLBACKS] += 1
+    elif status == SOLVED_REGULARIZED:
+        counts[C_REGULARIZED] += 1
+
+
+@njit(cache=True)
 def add_counts(total, counts):
     """A backend's running counters after a call that counted ``counts`` (:func:`step_n_kernel`'s):
     steps, fallbacks, regularised solves and pivots summed, the most rows kept."""
@@ -467,14 +479,9 @@ def step_n_views(model, ws, q, v, tau, K, B, qref, vref, h, gap_tol, erp, explic
                 cone = abs(pt_out[c]) / (mu * pn_out[c]) - 1.0 if mu > 0.0 else 0.0
                 if cone > fstats[2]:
                     fstats[2] = cone
-        counts[C_STEPS] += 1
-        counts[C_PIVOTS] += piv
+        count_step(counts, st, piv)
         if rows > counts[C_MAX_ROWS]:
             counts[C_MAX_ROWS] = rows
-        if st == FALLBACK:
-            counts[C_FALLBACKS] += 1
-        elif st == SOLVED_REGULARIZED:
-            counts[C_REGULARIZED] += 1
         for c in range(pn_sum.shape[0]):
             pn_sum[c] += pn_out[c]
             pt_sum[c] += pt_out[c]
