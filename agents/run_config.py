@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import math
 import os
 import pathlib
 import re
@@ -154,6 +155,32 @@ class VecNormalizeConfig:
 
 
 @dataclass(frozen=True)
+class ConstraintConfig:
+    """Gait symmetry as a constraint (PPO-Lagrangian, agents/constraint.py): the walking envs'
+    asymmetry weights become Lagrange multipliers that hold the mean |step SIs| under a bound."""
+
+    enabled: bool = _doc(False, "hold |step-length SI| and |step-time SI| under their bounds by Lagrange "
+                                "multipliers in place of the fixed asymmetry weights (walking envs)")
+    bound_length: Optional[float] = _doc(None, "bound on the mean |step-length SI| (a fraction; null: the "
+                                               "sized constant device's on the eval episodes + margin)")
+    bound_time: Optional[float] = _doc(None, "bound on the mean |step-time SI| (null: as bound_length)")
+    margin: float = _doc(0.01, "added to the constant device's |SI| for a null bound (0.01: 1 point)")
+    multiplier_lr: float = _doc(50.0, "dual-ascent step per rollout, per unit of |SI| above the bound (> 0)")
+    initial_multiplier: Optional[float] = _doc(None, "both multipliers at step 0 (null: env_kwargs.asymmetry_weight "
+                                                     "and asymmetry_time_weight, else the env's default 5)")
+    max_multiplier: float = _doc(200.0, "upper clip of each multiplier (> 0)")
+
+    def __post_init__(self):
+        for name in ("bound_length", "bound_time", "initial_multiplier"):
+            v = getattr(self, name)
+            _check(v is None or (isinstance(v, (int, float)) and not isinstance(v, bool) and 0.0 <= v < math.inf),
+                   name, "must be a number >= 0 or null", v)
+        _check(0.0 <= self.margin < 1.0, "margin", "must be in [0, 1)", self.margin)
+        _check(0.0 < self.multiplier_lr < math.inf, "multiplier_lr", "must be > 0", self.multiplier_lr)
+        _check(0.0 < self.max_multiplier < math.inf, "max_multiplier", "must be > 0", self.max_multiplier)
+
+
+@dataclass(frozen=True)
 class RunConfig:
     """One training run: the environment, the budget, evaluation, checkpoints, PPO."""
 
@@ -174,6 +201,8 @@ class RunConfig:
     keep_checkpoints: int = _doc(3, "rolling checkpoints kept in checkpoints/")
     vecnormalize: VecNormalizeConfig = _doc(help="VecNormalize settings", default_factory=VecNormalizeConfig)
     ppo: PPOConfig = _doc(help="PPO hyperparameters (over configs/ppo.yaml)", default_factory=PPOConfig)
+    constraint: ConstraintConfig = _doc(help="gait symmetry as a constraint (PPO-Lagrangian)",
+                                        default_factory=ConstraintConfig)
     ppo_hyperparams: Optional[str] = _doc(
         None, "zoo-style PPO file keyed by env id (relative to this config); null: the nearest "
               "ppo.yaml in this config's folder or its parent, else configs/ppo.yaml")

@@ -293,6 +293,10 @@ def run(args: argparse.Namespace) -> int:
             raise ConfigError(f"--out: {paths.root} already holds a run; continue it with --resume or choose "
                               "another --out")
         spaces = validate_env(cfg.env_id, cfg.env_kwargs)
+        if cfg.constraint.enabled:
+            from .constraint import check_constraint_env
+
+            check_constraint_env(cfg)
         point = (find_resume_point(paths, cfg.vecnormalize.enabled, trust_pickles=trust)
                  if args.resume else None)
         if point is not None and point.note:
@@ -555,6 +559,15 @@ def train(cfg: RunConfig, paths: RunPaths, resume: bool = False, point: Optional
     bar = _progress_bar_available()
     cb = RunCallback(cfg, paths, make_eval_env, history, best_mean, last_checkpoint_step=start,
                      total_timesteps=cfg.total_timesteps, progress_line=not bar, baselines=baselines)
+    callbacks = [cb]
+    if cfg.constraint.enabled:  # the asymmetry weights as Lagrange multipliers (agents/constraint.py)
+        from .constraint import SymmetryConstraint, initial_multipliers
+
+        mult = initial_multipliers(cfg, paths, make_eval_env, eval_seed, int(model.num_timesteps))
+        print(f"train: symmetry constraint: mean |step-length SI| <= {mult.bound_length:.4f}, "
+              f"|step-time SI| <= {mult.bound_time:.4f}; multipliers from {mult.length:.3g}, {mult.time:.3g}",
+              flush=True)
+        callbacks.append(SymmetryConstraint(cfg, paths, mult))
     remaining = cfg.total_timesteps - int(model.num_timesteps)
     print(f"train: {cfg.env_id}, {cfg.n_envs} env(s), PPO to {cfg.total_timesteps} steps "
           f"(rollout {cfg.rollout_size}), run folder {paths.root}"
@@ -565,7 +578,8 @@ def train(cfg: RunConfig, paths: RunPaths, resume: bool = False, point: Optional
     stop_hook = torch.nn.modules.module.register_module_forward_pre_hook(lambda module, args: check_stop())
     try:
         if remaining > 0:
-            model.learn(total_timesteps=remaining, callback=cb, reset_num_timesteps=point is None,
+            model.learn(total_timesteps=remaining, callback=callbacks if len(callbacks) > 1 else cb,
+                        reset_num_timesteps=point is None,
                         progress_bar=bar, tb_log_name="ppo")
             learn_seconds = time.time() - t0
         if getattr(cb, "model", None) is None:  # nothing learnt (SB3 sets .model in init_callback): evaluate, save

@@ -277,6 +277,37 @@ def test_observe_symmetry_appends_the_terms_sis():
         gym.make("prosthesis_env:ProsthesisKnee-v0", observe_symmetry=True)
 
 
+def test_observe_fitting_appends_the_patient_and_the_design():
+    """The prosthetist's entries: the default patient's are 1, a drawn patient's are its ratios,
+    and they come after the SIs (walk) or the knee's entries (knee); the first 29 are the walk's."""
+    from prosthesis_env.envs.walk_env import FITTING_REFERENCE
+
+    e = ProsthesisWalkEnv(observe_fitting=True)
+    assert e.observation_space.shape == (33,)
+    obs, _ = e.reset(seed=4)
+    assert np.allclose(obs[29:], 1.0, atol=1e-4)  # the reference is the default patient and device
+    assert np.array_equal(ProsthesisWalkEnv().reset(seed=4)[0], obs[:29])
+    e = ProsthesisWalkEnv(observe_fitting=True, observe_symmetry=True,
+                          randomize={"mass_kg": [50.0, 110.0], "height_m": [1.6, 1.9]})
+    assert e.observation_space.shape == (35,)
+    for seed in (1, 2):
+        obs, info = e.reset(seed=seed)
+        w = e._walker
+        want = [info["patient_mass_kg"] / 75.0, info["patient_height_m"] / 1.75,
+                w.k_design / FITTING_REFERENCE["design_k"], w.beta_design / FITTING_REFERENCE["design_beta"]]
+        assert obs[31:] == pytest.approx(want, rel=1e-6) and abs(obs[31] - 1.0) > 0.01
+        fixed = obs[31:].copy()
+        for _ in range(50):
+            obs, *_ = e.step(DESIGN)
+            assert e.observation_space.contains(obs) and np.array_equal(obs[31:], fixed)
+    knee = gym.make("prosthesis_env:ProsthesisKnee-v0", observe_fitting=True)
+    obs, _ = knee.reset(seed=0)
+    assert obs.shape == (36,) and knee.observation_space.contains(obs) and np.allclose(obs[32:], 1.0, atol=1e-4)
+    for bad in ("yes", 1):
+        with pytest.raises(ValueError, match="observe_fitting"):
+            ProsthesisWalkEnv(observe_fitting=bad)
+
+
 def test_same_seed_same_trajectory_side_by_side(env):
     other = ProsthesisWalkEnv()
     acts = _actions(150, seed=1)

@@ -86,11 +86,11 @@ def test_batched_env_equals_sync_vector_env(mode, parallel):
           # the registered task (both, the whole stride) on one; damping in the loading window, the
           # step-time SI's own weight and the SIs observed on the other
           **({"deceleration_window_s": 0.2, "action_mode": "damping", "asymmetry_time_weight": 10.0,
-              "observe_symmetry": True} if parallel else {})}
+              "observe_symmetry": True, "observe_fitting": True} if parallel else {})}
     n = 4
     vec, ends = _run_against_sync(ENV_ID, n, 300, mode, parallel, kw)
     assert isinstance(vec.unwrapped, ProsthesisWalkVectorEnv) and vec.unwrapped.parallel is parallel
-    assert vec.single_observation_space.shape == ((31,) if parallel else (29,))
+    assert vec.single_observation_space.shape == ((35,) if parallel else (29,))
     # the run must have had both kinds of episode end inside it, or it compared too little
     assert ends["truncated"] >= n and ends["terminated"] >= 1, ends
 
@@ -103,10 +103,10 @@ def test_batched_knee_env_equals_sync_vector_env(action_mode, mode, parallel):
     the patient fall within ~1 s (9 falls in each run), so the run holds falls' autoresets (on the
     v1 gait the patient mostly walks on through them: its runs end by truncation)."""
     kw = {"action_mode": action_mode, "randomize": {k: RANDOMIZE[k] for k in ("mass_kg", "beta_scale", "tau_s")},
-          "metrics_every": 50, "gait": "v0"}
+          "metrics_every": 50, "gait": "v0", **({"observe_fitting": True} if parallel else {})}
     vec, ends = _run_against_sync(KNEE_ID, 3, 300, mode, parallel, kw)
     assert isinstance(vec.unwrapped, ProsthesisKneeVectorEnv) and vec.unwrapped.parallel is parallel
-    assert vec.single_observation_space.shape == (32,)
+    assert vec.single_observation_space.shape == ((36,) if parallel else (32,))
     assert ends["terminated"] >= 3, ends
 
 

@@ -6,7 +6,6 @@ from __future__ import annotations
 from typing import Any, Optional
 
 import numpy as np
-from gymnasium import spaces
 from numba import njit
 
 from prosthesis_env.config import apply_overrides
@@ -115,6 +114,9 @@ class ProsthesisKneeEnv(ProsthesisWalkEnv):
     | 30  | knee damping command b*, normalised the same way                   | -3  | 3   | –    |
     | 31  | pylon load: the spring–damper's force / body weight (compression +) | -1  | 5   | BW   |
 
+    With ``observe_fitting=True``, 32–35 are the walk's fitting entries (the patient's mass and
+    height, the design k and β, as ratios to the default patient's: ``ProsthesisWalk``'s manual).
+
     ## Rewards
 
     ``ProsthesisWalk-v1``'s terms (alive, speed, the stump's deceleration in the prosthetic loading
@@ -194,8 +196,8 @@ class ProsthesisKneeEnv(ProsthesisWalkEnv):
         self.initial_knee_damping = positive("initial_knee_damping", initial_knee_damping)
         self._knee_low = np.array([-3.0, -3.0, -1.0], dtype=np.float32)
         self._knee_high = np.array([3.0, 3.0, 5.0], dtype=np.float32)
-        self.observation_space = spaces.Box(np.concatenate([self._obs_low, self._knee_low]),
-                                            np.concatenate([self._obs_high, self._knee_high]), dtype=np.float32)
+        self.observation_space = self._space_with_fitting(np.concatenate([self._obs_low, self._knee_low]),
+                                                          np.concatenate([self._obs_high, self._knee_high]))
         self._knee_cmd = self.initial_knee_damping
         self._knee_q_prev = 0.0
         self._bw = 1.0  # the patient's body weight (N), set by reset

@@ -76,6 +76,12 @@ OBSERVATION = (
 )
 #: Names of the observation entries, in order (see the class docstring for units and bounds).
 OBSERVATION_NAMES = tuple(name for name, _, _ in OBSERVATION)
+#: The reference patient and device of ``observe_fitting``'s entries: the default patient (75 kg,
+#: 1.75 m) and its design k and β (docs/model.md §3.4), so that each entry is 1 for that patient
+FITTING_REFERENCE = {"patient_mass": 75.0, "patient_height": 1.75, "design_k": 13080.0, "design_beta": 1022.9}
+#: ``observe_fitting``'s entries, appended last: (name, low, high), each a ratio to FITTING_REFERENCE
+FITTING = (("patient_mass", 0.0, 4.0), ("patient_height", 0.0, 2.0), ("design_k", 0.0, 8.0),
+           ("design_beta", 0.0, 8.0))
 
 _G = 9.81
 _COL = {name: i for i, name in enumerate(SIG)}
@@ -177,6 +183,13 @@ class ProsthesisWalkEnv(ProsthesisEnv):
     step-time SI, as ``info["step_length_si"]`` / ``["step_time_si"]`` after the latest heel strike
     (0 before both sides have stepped; ±2).  The term rewards steps already taken, which the 29
     entries do not show; with them the reward is a function of what the agent observes.
+
+    With ``observe_fitting=True`` four entries come last (after the SIs, or after a derived env's
+    own): the patient's mass and height and the device's design k and β, what a prosthetist enters
+    when fitting a microprocessor device, each as a ratio to the default patient's
+    (``FITTING_REFERENCE``: 75 kg, 1.75 m, 13 080 N/m, 1 022.9 N·s/m; clipped to [0, 4], [0, 2],
+    [0, 8], [0, 8]).  They are fixed for the episode; with ``randomize`` they tell a policy whom it
+    is fitted to.
 
     ## Rewards
 
@@ -302,6 +315,7 @@ class ProsthesisWalkEnv(ProsthesisEnv):
     | `asymmetry_steps`       | int                 | `2`           | steps of each side in the term's SI (and ``info``'s) |
     | `asymmetry_time_weight` | float or None       | `None`        | per unit of \|SI_time\|; None: `asymmetry_weight` |
     | `observe_symmetry`      | bool                | `False`       | append the two SIs to the observation (Observation Space) |
+    | `observe_fitting`       | bool                | `False`       | append the patient's mass and height and the design k, β (Observation Space) |
     | `impedance_rate_weight` | float               | `0.1`         | per unit² of action change |
     | `failure_penalty`       | float               | `50.0`        | once, on a fall or physics failure |
     | `stiffness_range`       | (float, float)      | `(0.5, 2.0)`  | k_min, k_max as factors of the design k |
@@ -392,6 +406,7 @@ class ProsthesisWalkEnv(ProsthesisEnv):
         asymmetry_steps: int = 2,
         asymmetry_time_weight: Optional[float] = None,
         observe_symmetry: bool = False,
+        observe_fitting: bool = False,
         impedance_rate_weight: float = 0.1,
         failure_penalty: float = 50.0,
         stiffness_range: tuple[float, float] = (0.5, 2.0),
@@ -435,6 +450,9 @@ class ProsthesisWalkEnv(ProsthesisEnv):
         if not isinstance(observe_symmetry, (bool, np.bool_)):
             raise ValueError(f"observe_symmetry: expected True or False, got {observe_symmetry!r}")
         self.observe_symmetry = bool(observe_symmetry)
+        if not isinstance(observe_fitting, (bool, np.bool_)):
+            raise ValueError(f"observe_fitting: expected True or False, got {observe_fitting!r}")
+        self.observe_fitting = bool(observe_fitting)
         self.impedance_rate_weight = nonnegative("impedance_rate_weight", impedance_rate_weight)
         self.failure_penalty = nonnegative("failure_penalty", failure_penalty)
         self.stiffness_range = value_range("stiffness_range", stiffness_range, lower=0.0, distinct=True)
@@ -460,7 +478,7 @@ class ProsthesisWalkEnv(ProsthesisEnv):
         low, high = self._obs_low, self._obs_high
         if self.observe_symmetry:
             low, high = np.append(low, _SI_BOUNDS[0]), np.append(high, _SI_BOUNDS[1])
-        self.observation_space = spaces.Box(low, high, dtype=np.float32)
+        self.observation_space = self._space_with_fitting(low, high)
 
         # episode state (set by reset)
         self._walker: Optional[Walker] = None
@@ -477,6 +495,7 @@ class ProsthesisWalkEnv(ProsthesisEnv):
         self._steps = 0
         self._time_limit: Optional[int] = None
         self._symmetry = StepSymmetry()
+        self._fitting = np.zeros(len(FITTING) if self.observe_fitting else 0, np.float32)
         self._metrics: dict[str, Any] = {}
         self._metrics_time = None
         self._walker_record_s: Optional[float] = None
@@ -514,6 +533,12 @@ class ProsthesisWalkEnv(ProsthesisEnv):
         self._k_hold = float(w.k_design)
         self._beta_hold = float(min(max(w.beta_design, dp.beta_min), dp.beta_max))
         self._k_cmd, self._beta_cmd = self._k_hold, self._beta_hold
+        if self.observe_fitting:  # what a prosthetist enters at fitting: the patient and the design
+            ref = FITTING_REFERENCE
+            self._fitting = np.clip(np.array(
+                [b.patient.mass_kg / ref["patient_mass"], b.patient.height_m / ref["patient_height"],
+                 w.k_design / ref["design_k"], w.beta_design / ref["design_beta"]], np.float32),
+                [lo for _, lo, _ in FITTING], [hi for _, _, hi in FITTING]).astype(np.float32)
         self._v_target = float(cfg.gait.v_target if self.target_speed is None else self.target_speed)
         self._step_time = float(cfg.gait.step_time)
 
@@ -652,6 +677,29 @@ class ProsthesisWalkEnv(ProsthesisEnv):
         semi-active knee's: knee_env.py)."""
         return {}
 
+    def set_asymmetry_weights(self, length: float, time: Optional[float] = None) -> None:
+        """The asymmetry term's weights from the next step on: ``asymmetry_weight`` = ``length``,
+        ``asymmetry_time_weight`` = ``time`` (None: ``length``).  A constrained learner's Lagrange
+        multipliers (agents/constraint.py) set them through ``VecEnv.env_method``, which reaches the
+        env under its wrappers (an attribute set on a wrapper would not)."""
+        self.asymmetry_weight = nonnegative("asymmetry_weight", length)
+        self.asymmetry_time_weight = None if time is None else nonnegative("asymmetry_time_weight", time)
+
+    def _space_with_fitting(self, low: np.ndarray, high: np.ndarray) -> spaces.Box:
+        """The observation space of the entries ``low``/``high``, with ``observe_fitting``'s last."""
+        if self.observe_fitting:
+            low = np.append(low, [lo for _, lo, _ in FITTING])
+            high = np.append(high, [hi for _, _, hi in FITTING])
+        return spaces.Box(low.astype(np.float32), high.astype(np.float32), dtype=np.float32)
+
+    def observation_tail(self) -> Optional[np.ndarray]:
+        """Every entry after the walk's 29 (the derived env's or the SIs, then the fitting's), read
+        after the period; None: none.  The single and the batched step both append it."""
+        extra = self._observation_extra()
+        if not self.observe_fitting:
+            return extra
+        return self._fitting.copy() if extra is None else np.concatenate([extra, self._fitting])
+
     def _observation_extra(self) -> Optional[np.ndarray]:
         """The entries after the 29 of the walk's observation (float32, clipped), read after the
         period (``_steps`` counted); None: none.  The walk's: the two SIs with ``observe_symmetry``."""
@@ -698,7 +746,7 @@ class ProsthesisWalkEnv(ProsthesisEnv):
         obs = np.empty(len(OBSERVATION_NAMES), dtype=np.float32)
         observation_into(obs, w.sim.q, w.sim.v, w.cs, w.rest, acc, self._step_time, self._device_ranges(),
                          np.array([b_now, self._beta_cmd, k_now, self._k_cmd]), self._obs_low, self._obs_high)
-        extra = self._observation_extra()
+        extra = self.observation_tail()
         return obs if extra is None else np.concatenate([obs, extra])
 
     def _device_ranges(self) -> np.ndarray:

@@ -181,9 +181,9 @@ def walk_period(envs: list, rows, a: np.ndarray, physics, obs: np.ndarray, paral
     fell = cs[:, S_FELL] != 0.0
     errors = np.array(err, dtype=object)
     ok = [i for i in rows_l if err[i] is None]
-    if obs.shape[1] > nw:  # a derived env's further entries (the knee's), or the walk's SIs
+    if obs.shape[1] > nw:  # a derived env's further entries (the knee's), the walk's SIs, the fitting's
         for i in ok:
-            obs[i, nw:] = envs[i]._observation_extra()
+            obs[i, nw:] = envs[i].observation_tail()
     terminated = np.zeros(n, bool)
     for i in rows_l:
         terminated[i] = fell[i] or err[i] is not None or not live[i]
