@@ -7,6 +7,11 @@ Both follow ``rliable`` exactly (``tests/test_stats.py`` checks them against it 
 * :func:`iqm` is ``rliable.metrics.aggregate_iqm``, i.e. ``scipy.stats.trim_mean(scores, 0.25)``
   over all entries: ``floor(0.25 n)`` values cut from each end, the rest averaged (5 seeds: the
   middle 3; 8 seeds: the middle 4).
+* :func:`probability_of_improvement` is ``rliable.metrics.probability_of_improvement``: per task,
+  the Mann–Whitney U statistic of X's runs against Y's over (runs_x · runs_y), ties counting
+  one half, then the mean over tasks: the probability that a run of X beats a run of Y on a
+  task drawn at random.  :func:`poi_estimate` adds its interval, each replicate resampling X's
+  and Y's runs within each task (rliable's ``StratifiedBootstrap`` of a pair of score arrays).
 * :func:`stratified_bootstrap_ci` is ``rliable.library.get_interval_estimates(method="percentile")``:
   each bootstrap replicate resamples the runs (seeds) with replacement *within each task*
   (column), the statistic is recomputed, and the interval is the (2.5, 97.5) percentiles of the
@@ -28,7 +33,8 @@ from typing import Any, Optional
 
 import numpy as np
 
-__all__ = ["iqm", "stratified_bootstrap_ci", "interval_estimate"]
+__all__ = ["iqm", "stratified_bootstrap_ci", "interval_estimate", "probability_of_improvement",
+           "poi_estimate"]
 
 
 def iqm(scores, axis: Optional[int] = None) -> Any:
@@ -97,3 +103,34 @@ def interval_estimate(values: Sequence[Optional[float]], reps: int = 50_000, con
         return {"iqm": None, "ci_low": None, "ci_high": None, "n": 0}
     low, high = stratified_bootstrap_ci(finite, iqm, reps=reps, confidence=confidence, seed=seed)
     return {"iqm": float(iqm(finite)), "ci_low": low, "ci_high": high, "n": len(finite)}
+
+
+def probability_of_improvement(x, y, axis: Optional[int] = None) -> Any:
+    """P(X > Y) of ``x`` ``(runs_x, tasks)`` against ``y`` ``(runs_y, tasks)`` (module docstring).
+    ``axis`` is ignored (the signature of a bootstrap statistic)."""
+    a, b = _as_runs_by_tasks(x), _as_runs_by_tasks(y)
+    if a.shape[1] != b.shape[1]:
+        raise ValueError(f"x and y: the same tasks (columns) expected, got {a.shape} and {b.shape}")
+    diff = a[:, None, :] - b[None, :, :]  # (runs_x, runs_y, tasks)
+    u = (diff > 0).sum(axis=(0, 1)) + 0.5 * (diff == 0).sum(axis=(0, 1))
+    return float(np.mean(u / (a.shape[0] * b.shape[0])))
+
+
+def poi_estimate(x, y, reps: int = 2_000, confidence: float = 0.95, seed: int = 0) -> dict[str, Any]:
+    """P(X > Y) with its percentile stratified-bootstrap interval: each replicate draws X's runs
+    and Y's runs with replacement within each task.  ``{"poi", "ci_low", "ci_high", "runs_x",
+    "runs_y", "tasks"}``."""
+    if not 0.0 < confidence < 1.0:
+        raise ValueError(f"confidence: must be in (0, 1), got {confidence}")
+    a, b = _as_runs_by_tasks(x), _as_runs_by_tasks(y)
+    point = probability_of_improvement(a, b)
+    rng = np.random.default_rng(seed)
+    (nx, nt), ny = a.shape, b.shape[0]
+    cols = np.arange(nt)[None, :]
+    values = np.empty(reps)
+    for r in range(reps):
+        values[r] = probability_of_improvement(a[rng.integers(0, nx, size=(nx, nt)), cols],
+                                               b[rng.integers(0, ny, size=(ny, nt)), cols])
+    alpha = (1.0 - confidence) / 2.0
+    low, high = np.percentile(values, [100.0 * alpha, 100.0 * (1.0 - alpha)])
+    return {"poi": point, "ci_low": float(low), "ci_high": float(high), "runs_x": nx, "runs_y": ny, "tasks": nt}

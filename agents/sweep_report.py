@@ -12,7 +12,7 @@ from typing import Any, Optional
 from . import config as cfgmod
 from . import sweep_trials
 from .episodes import format_number  # the numbers as evaluate's table writes them
-from .stats import interval_estimate
+from .stats import interval_estimate, poi_estimate
 from .sweep_plan import DEFAULT_EVAL_SETS
 
 #: (key in summary.json, table heading, where it is in a :func:`prosthesis_agents.evaluate.summarize`
@@ -36,9 +36,10 @@ SWEEP_METRICS: tuple[tuple[str, str, tuple[str, ...]], ...] = (
 REDUCTION_METRICS = ("peak_stump_decel_g", "peak_stump_decel_stride_g")
 
 
-def trial_values(summary: Mapping[str, Any]) -> dict[str, Optional[float]]:
-    """The :data:`SWEEP_METRICS` of one ``summarize`` result (episode means; None where absent)."""
-    out: dict[str, Optional[float]] = {}
+def trial_values(summary: Mapping[str, Any]) -> dict[str, Any]:
+    """The :data:`SWEEP_METRICS` of one ``summarize`` result (episode means; None where absent), and
+    ``episode_returns``, each episode's return in seed order (the probability of improvement's)."""
+    out: dict[str, Any] = {}
     for key, _, where in SWEEP_METRICS:
         if where[0] == "return":
             out[key] = summary["return"]["mean"]
@@ -47,6 +48,7 @@ def trial_values(summary: Mapping[str, Any]) -> dict[str, Optional[float]]:
         else:
             found = next((summary["metrics"][k] for k in where[1:] if k in summary.get("metrics", {})), None)
             out[key] = found["mean"] if found else None
+    out["episode_returns"] = [float(e["return"]) for e in summary.get("per_episode", [])] or None
     return out
 
 
@@ -69,6 +71,19 @@ def _reductions(ok: Sequence[Mapping[str, Any]], name: str, ref: Optional[Mappin
         vals = [(t["values"].get(name) or {}).get(key) for t in ok]
         out[key] = interval_estimate([None if v is None else 1.0 - v / k for v in vals], reps=reps)
     return out
+
+
+def _poi(ok: Sequence[Mapping[str, Any]], name: str, ref: Optional[Mapping[str, Any]],
+         reps: int) -> Optional[dict[str, Any]]:
+    """P(a seed's return > the constant device's) on an episode of the eval set drawn at random
+    (rliable's probability of improvement; tasks: the episodes, which every policy and the
+    constant device run with the same seeds; runs: the training seeds).  None without the
+    episodes' returns (a summary from before they were kept) or on a different episode count."""
+    y = ((ref or {}).get("values") or {}).get("episode_returns")
+    x = [((t["values"].get(name) or {}).get("episode_returns")) for t in ok]
+    if not y or not x or any(not r or len(r) != len(y) for r in x):
+        return None
+    return poi_estimate(x, [y], reps=max(1, min(reps, 2_000)))
 
 
 def summarize_sweep(request: Mapping[str, Any], trials: Sequence[Mapping[str, Any]],
@@ -98,6 +113,8 @@ def summarize_sweep(request: Mapping[str, Any], trials: Sequence[Mapping[str, An
             "reduction_vs_constant": {name: _reductions(ok, name, _constant_row(controllers.get(name, []), label),
                                                         reps)
                                       for name, _ in eval_sets},
+            "poi_vs_constant": {name: _poi(ok, name, _constant_row(controllers.get(name, []), label), reps)
+                                for name, _ in eval_sets},
             "trials": [dict(t) for t in ts],
         })
     return {
@@ -174,6 +191,9 @@ def format_sweep_table(summary: Mapping[str, Any]) -> str:
             red = (c.get("reduction_vs_constant") or {}).get(es["name"]) or {}
             parts = [f"{heading} {-100 * a['iqm']:+.1f} % [{-100 * a['ci_high']:+.1f}, {-100 * a['ci_low']:+.1f}]"
                      for key, heading, _ in SWEEP_METRICS if (a := red.get(key)) and a["iqm"] is not None]
+            poi = (c.get("poi_vs_constant") or {}).get(es["name"])
+            if poi:
+                parts.append(f"P(return > constant's) {poi['poi']:.2f} [{poi['ci_low']:.2f}, {poi['ci_high']:.2f}]")
             if parts:
                 lines.append(f"  {c['label']} against the constant device (IQM [CI] over seeds): " + "; ".join(parts))
         for ctl in ctls:

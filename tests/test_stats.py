@@ -85,3 +85,19 @@ def test_against_rliable(shape):
     # two Monte-Carlo estimates of the same percentiles: equal up to the resampling noise
     spread = float(scores.max() - scores.min())
     assert ours == pytest.approx(tuple(theirs), abs=0.02 * spread)
+
+
+def test_probability_of_improvement_against_rliable():
+    _, metrics = _rliable()
+    from prosthesis_agents.stats import poi_estimate, probability_of_improvement
+
+    rng = np.random.default_rng(11)
+    for nx, ny, tasks in ((5, 1, 20), (4, 6, 3)):
+        x, y = rng.normal(0.3, 1.0, (nx, tasks)), rng.normal(0.0, 1.0, (ny, tasks))
+        assert probability_of_improvement(x, y) == pytest.approx(metrics.probability_of_improvement(x, y), abs=1e-12)
+    same = np.ones((3, 2))
+    assert probability_of_improvement(same, same) == 0.5  # ties count one half
+    est = poi_estimate(x, y, reps=500)
+    assert est["ci_low"] <= est["poi"] <= est["ci_high"]
+    with pytest.raises(ValueError, match="the same tasks"):
+        probability_of_improvement(np.ones((2, 3)), np.ones((2, 2)))

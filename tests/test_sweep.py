@@ -478,6 +478,26 @@ def test_the_reduction_against_the_constant_device_is_per_seed():
                                  reps=10)["configurations"][0]["reduction_vs_constant"] == {"train": {}}
 
 
+def test_the_probability_of_improvement_is_over_the_episodes_and_seeds():
+    """P(a seed's return > the constant's) with the episodes as tasks: seed 0 beats the constant on
+    2 of 3 episodes, seed 1 on all 3, seed 2 ties one and loses two: (2 + 3 + 0.5) / 9."""
+    ctl = {"train": [{"name": "constant", "controller": "constant", "configurations": ["a"],
+                      "values": {"return": 2.0, "episode_returns": [1.0, 2.0, 3.0]}}]}
+    runs = ([2.0, 3.0, 2.0], [1.5, 2.5, 3.5], [1.0, 1.0, 1.0])
+    trials = [{"label": "a", "seed": k, "status": "ok", "error": "",
+               "values": {"train": {"return": sum(r) / 3, "episode_returns": list(r)}}} for k, r in enumerate(runs)]
+    s = sweep.summarize_sweep({"episodes": 3, "eval_seed": 0}, trials, ctl, reps=300)
+    poi = s["configurations"][0]["poi_vs_constant"]["train"]
+    assert poi["poi"] == pytest.approx(5.5 / 9) and (poi["runs_x"], poi["runs_y"], poi["tasks"]) == (3, 1, 3)
+    assert 0.0 <= poi["ci_low"] <= poi["poi"] <= poi["ci_high"] <= 1.0
+    assert "P(return > constant's) 0.61" in sweep.format_sweep_table(s)
+    # a summary from before the episodes' returns were kept, or another episode count: none
+    for bad in (None, [1.0, 2.0]):
+        ctl["train"][0]["values"]["episode_returns"] = bad
+        assert sweep.summarize_sweep({"episodes": 3, "eval_seed": 0}, trials, ctl,
+                                     reps=10)["configurations"][0]["poi_vs_constant"] == {"train": None}
+
+
 def test_rebaseline_reruns_the_classical_rows_and_keeps_the_trials(monkeypatch):
     """scripts/rebaseline_sweep.py's function: the controllers' rows run again on their own env and
     episode seeds (here a stale constant row is replaced by what evaluating it gives), the trials'
