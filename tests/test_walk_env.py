@@ -308,6 +308,26 @@ def test_observe_fitting_appends_the_patient_and_the_design():
             ProsthesisWalkEnv(observe_fitting=bad)
 
 
+def test_randomize_bmi_draws_the_population_mass_from_the_height():
+    e = ProsthesisWalkEnv(randomize={"height_m": [1.5, 2.0], "bmi": [18.0, 35.0], "friction": [0.5, 1.2]})
+    seen = []
+    for seed in range(6):
+        _, info = e.reset(seed=seed)
+        h, bmi, m = info["randomized_height_m"], info["randomized_bmi"], info["randomized_mass_kg"]
+        assert m == pytest.approx(bmi * h * h, rel=1e-12) and info["patient_mass_kg"] == pytest.approx(m)
+        assert 1.5 <= h <= 2.0 and 18.0 <= bmi <= 35.0
+        seen.append(m)
+    assert max(seen) - min(seen) > 10.0
+    _, info = e.reset(seed=0, options={"bmi": 20.0, "height_m": 1.6})
+    assert info["patient_mass_kg"] == pytest.approx(20.0 * 1.6 ** 2)
+    with pytest.raises(ValueError, match="mass_kg or bmi"):
+        ProsthesisWalkEnv(randomize={"mass_kg": [50.0, 90.0], "bmi": [18.0, 35.0]})
+    with pytest.raises(ValueError, match="mass_kg or bmi"):
+        e.reset(seed=0, options={"mass_kg": 70.0})
+    with pytest.raises(ValueError, match="bmi 60 at 2 m: the mass"):
+        e.reset(seed=0, options={"bmi": 60.0, "height_m": 2.0})
+
+
 def test_same_seed_same_trajectory_side_by_side(env):
     other = ProsthesisWalkEnv()
     acts = _actions(150, seed=1)

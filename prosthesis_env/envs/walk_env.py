@@ -349,6 +349,10 @@ class ProsthesisWalkEnv(ProsthesisEnv):
     ``tau_s`` (lag, s) do not.  Off by default.  Patient ranges must lie inside the ones the walker
     holds, ``PATIENT_RANGES`` (mass [40, 200] kg, height [1.5, 2.2] m, μ [0.5, 1.2]; docs/walking.md,
     "Patient ranges"): a range reaching outside is refused here, at construction, naming its key.
+    ``bmi`` (kg/m², in place of ``mass_kg``) draws the body-mass index and sets the mass to
+    bmi · height² of the episode's height, as the population of transfemoral users is drawn
+    (``{"height_m": [1.5, 2.0], "bmi": [18, 35], "friction": [0.5, 1.2]}``); the mass it gives is
+    held to the walker's range at each reset, and ``info["randomized_mass_kg"]`` reports it.
 
     ### Backends
     ``backend="lcp"`` (default): the walker runs in the in-house compiled loop.

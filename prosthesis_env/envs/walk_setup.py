@@ -27,7 +27,11 @@ PATIENT_KEYS = {
 #: The ranges the patient keys may take: the ones the walker holds (docs/walking.md, "Patient ranges")
 PATIENT_RANGES = {"mass_kg": (MASS_RANGE_KG, "kg"), "height_m": (HEIGHT_RANGE_M, "m"), "friction": (FRICTION_RANGE, "")}
 DEVICE_KEYS = ("beta_scale", "tau_s")
-RANDOMIZE_KEYS = tuple(PATIENT_KEYS) + DEVICE_KEYS
+#: ``bmi`` (kg/m²) sets the mass from the height, mass = bmi · height², as the population of
+#: transfemoral users is drawn (height and BMI: docs/walking.md, "The patient issue"); drawn after
+#: the patient keys, so a range without it draws as before
+BMI_KEY = "bmi"
+RANDOMIZE_KEYS = tuple(PATIENT_KEYS) + (BMI_KEY,) + DEVICE_KEYS
 
 
 def draw_episode(config: WalkConfig, randomize: Mapping[str, tuple[float, float]], options: Mapping[str, Any],
@@ -46,6 +50,13 @@ def draw_episode(config: WalkConfig, randomize: Mapping[str, tuple[float, float]
         if key in PATIENT_RANGES:
             (lo, hi), unit = PATIENT_RANGES[key]
             check_range(f"reset options: {key}", draw[key], lo, hi, unit)
+    if BMI_KEY in draw:
+        if "mass_kg" in options:
+            raise ValueError("reset options: give mass_kg or bmi, not both (bmi sets the mass from the height)")
+        h = draw.get("height_m", float(config.biped.patient.height_m))
+        draw["mass_kg"] = draw[BMI_KEY] * h * h
+        (lo, hi), unit = PATIENT_RANGES["mass_kg"]
+        check_range(f"bmi {draw[BMI_KEY]:g} at {h:g} m: the mass", draw["mass_kg"], lo, hi, unit)
     patient = {PATIENT_KEYS[k]: v for k, v in draw.items() if k in PATIENT_KEYS}
     cfg = apply_overrides(config, patient) if patient else config
     return cfg, draw
@@ -86,4 +97,6 @@ def _randomize_ranges(spec) -> dict[str, tuple[float, float]]:
                                   f"{' ' + unit if unit else ''}, the range the walker holds (docs/walking.md, "
                                   "\"Patient ranges\")")
         out[key] = (lo, hi)
+    if BMI_KEY in out and "mass_kg" in out:
+        raise ValueError("randomize: give mass_kg or bmi, not both (bmi sets the mass from the height)")
     return out
