@@ -563,3 +563,25 @@ def test_sigterm_on_a_sweep_says_how_to_resume(tmp_path):
     assert proc.returncode == 130, stdout + err
     assert "sweep: interrupted" in err and f"continue with: prosthesis sweep --config {cfg}" in err, err
     assert "SIGTERM received" not in err and "Traceback" not in err, err
+
+
+def test_the_population_eval_sets_build_over_their_config_and_draw_what_they_say():
+    """configs/eval/population.yaml over configs/envs/walk_population.yaml: every set builds, the
+    population set draws the training population at the eval seeds, the out-of-range set patients
+    taller and heavier than any in training."""
+    from prosthesis_agents import config as cfgmod
+    from prosthesis_agents.sweep_plan import eval_env_kwargs
+
+    cfg, _ = cfgmod.load_run_config(ROOT / "configs" / "envs" / "walk_population.yaml", {})
+    sets = yaml.safe_load((ROOT / "configs" / "eval" / "population.yaml").read_text())
+    assert set(sets) == {"default", "population", "out_of_range"}
+    drawn = {}
+    for name, overrides in sets.items():
+        env = cfgmod.make_env(cfg.env_id, eval_env_kwargs(cfg.env_kwargs, overrides))
+        drawn[name] = [env.reset(seed=1_000_000 + i)[1] for i in range(3)]
+        env.close()
+    assert all(i["patient_mass_kg"] == 75.0 for i in drawn["default"])
+    for i in drawn["population"]:
+        assert 1.5 <= i["patient_height_m"] <= 2.0 and 18.0 <= i["randomized_bmi"] <= 35.0
+    for i in drawn["out_of_range"]:
+        assert i["patient_height_m"] >= 2.0 and i["patient_mass_kg"] >= 120.0
