@@ -227,10 +227,15 @@ def test_eval_sets_match_a_hand_run_and_a_changed_file_reevaluates_on_resume(tmp
     s = resume({"train": {}, **EVAL_SETS})
     assert calls == [EVAL_SETS["light"], EVAL_SETS["heavy"]]  # train: the trial's own evaluation, cached
     values = s["configurations"][0]["trials"][0]["values"]
+    def same(got, want, name):  # per key: pytest.approx takes no list inside a dict (episode_returns)
+        assert got.keys() == want.keys(), name
+        for key in want:
+            assert got[key] == pytest.approx(want[key], nan_ok=True), (name, key)
+
     for name, overrides in {"train": {}, **EVAL_SETS}.items():
-        assert values[name] == pytest.approx(by_hand(overrides), nan_ok=True), name
+        same(values[name], by_hand(overrides), name)
         ctl = next(c for c in s["controllers"][name] if c["controller"] == "constant")
-        assert ctl["values"] == pytest.approx(by_hand(overrides, "constant"), nan_ok=True), name
+        same(ctl["values"], by_hand(overrides, "constant"), name)
     assert values["light"]["return"] != values["heavy"]["return"]
 
     assert resume({"train": {}, **EVAL_SETS})["configurations"][0]["trials"][0]["values"] == values
@@ -238,7 +243,7 @@ def test_eval_sets_match_a_hand_run_and_a_changed_file_reevaluates_on_resume(tmp
     heavier = {"load_mass_range": [48.0, 50.0]}
     s = resume({"light": EVAL_SETS["light"], "heavy": heavier})
     assert calls == [heavier]  # only the changed set
-    assert s["configurations"][0]["trials"][0]["values"]["heavy"] == pytest.approx(by_hand(heavier), nan_ok=True)
+    same(s["configurations"][0]["trials"][0]["values"]["heavy"], by_hand(heavier), "heavy")
     assert list(json.loads((run_dir / sweep.EVALUATION_FILE).read_text())["sets"]) == ["light", "heavy"]
     assert (run_dir / "model.zip").stat().st_mtime_ns == stamp  # not retrained
 
