@@ -65,6 +65,16 @@ def heel_strike_sis(info: dict) -> Optional[tuple[Optional[float], Optional[floa
     return out[0], out[1]
 
 
+def collect_heel_strike_sis(seen: dict[str, list[float]], info: dict) -> None:
+    """Append a step's |SI|s to ``seen["length"]`` / ``seen["time"]`` if its ``info`` holds a heel
+    strike (the training rollouts' and the constant device's reference, measured alike)."""
+    sis = heel_strike_sis(info)
+    if sis is not None:
+        for (side, _), v in zip(_SIDES, sis):
+            if v is not None:
+                seen[side].append(v)
+
+
 def check_constraint_env(cfg: RunConfig) -> None:
     """A ConfigError unless ``cfg.env_id`` has the walking envs' asymmetry term to constrain."""
     from prosthesis_env.config import ConfigError
@@ -84,36 +94,28 @@ def constant_device_sis(cfg: RunConfig, make_env, episodes: int, seed: int) -> d
     """Mean |SI_length| and |SI_time| at the heel strikes of the sized constant device on ``episodes``
     episodes (seeds ``seed + i``), the bound's reference."""
     from .baselines import make_baseline
+    from .episodes import run_episodes
 
     env = make_env()
-    sums = {"length": [], "time": []}
+    seen: dict[str, list[float]] = {"length": [], "time": []}
     try:
-        policy = make_baseline("constant", env)
-        for i in range(episodes):
-            obs, _ = env.reset(seed=seed + i)
-            done = False
-            while not done:
-                a, _ = policy.predict(obs, deterministic=True)
-                obs, _, term, trunc, info = env.step(a)
-                done = term or trunc
-                sis = heel_strike_sis(info)
-                if sis is not None:
-                    for (side, _), v in zip(_SIDES, sis):
-                        if v is not None:
-                            sums[side].append(v)
+        run_episodes(env, make_baseline("constant", env), episodes, seed,
+                     on_info=lambda info: collect_heel_strike_sis(seen, info))
     finally:
         env.close()
-    return {side: float(np.mean(v)) if v else 0.0 for side, v in sums.items()}
+    return {side: float(np.mean(v)) if v else 0.0 for side, v in seen.items()}
 
 
 @dataclass
 class Multipliers:
-    """The two multipliers and their bounds."""
+    """The two multipliers and their bounds, and ``record``: constraint.json's content (the rows up to
+    the run's start), which :class:`SymmetryConstraint` extends."""
 
     length: float
     time: float
     bound_length: float
     bound_time: float
+    record: dict
 
 
 def initial_multipliers(cfg: RunConfig, paths: RunPaths, make_env, eval_seed: int, start: int) -> Multipliers:
@@ -137,14 +139,13 @@ def initial_multipliers(cfg: RunConfig, paths: RunPaths, make_env, eval_seed: in
     w_time = float(kw["asymmetry_time_weight"]) if kw.get("asymmetry_time_weight") is not None else w_length
     if c.initial_multiplier is not None:
         w_length = w_time = c.initial_multiplier
-    m = Multipliers(w_length, w_time, bl, bt)
     rows = [r for r in saved.get("rows", []) if isinstance(r, dict) and isinstance(r.get("timesteps"), int)
             and r["timesteps"] <= start] if start > 0 else []
     if rows and all(isinstance(rows[-1].get(f"lambda_{s}"), (int, float)) for s, _ in _SIDES):
-        m.length, m.time = float(rows[-1]["lambda_length"]), float(rows[-1]["lambda_time"])
-    atomic_write_json(paths.root / CONSTRAINT_JSON, {"key": key, "constant_device": ref or None,
-                                                     "bound_length": bl, "bound_time": bt, "rows": rows})
-    return m
+        w_length, w_time = float(rows[-1]["lambda_length"]), float(rows[-1]["lambda_time"])
+    record = {"key": key, "constant_device": ref or None, "bound_length": bl, "bound_time": bt, "rows": rows}
+    atomic_write_json(paths.root / CONSTRAINT_JSON, record)
+    return Multipliers(w_length, w_time, bl, bt, record)
 
 
 class SymmetryConstraint(BaseCallback):
@@ -155,9 +156,8 @@ class SymmetryConstraint(BaseCallback):
         self.cfg = cfg.constraint
         self.paths = paths
         self.m = multipliers
+        self.record = multipliers.record
         self._sis: dict[str, list[float]] = {"length": [], "time": []}
-        data = read_json(paths.root / CONSTRAINT_JSON)
-        self.record = data if isinstance(data, dict) else {"rows": []}
 
     def _apply(self) -> None:
         self.training_env.env_method("set_asymmetry_weights", self.m.length, self.m.time)
@@ -167,11 +167,7 @@ class SymmetryConstraint(BaseCallback):
 
     def _on_step(self) -> bool:
         for info in self.locals.get("infos", ()):
-            sis = heel_strike_sis(info)
-            if sis is not None:
-                for (side, _), v in zip(_SIDES, sis):
-                    if v is not None:
-                        self._sis[side].append(v)
+            collect_heel_strike_sis(self._sis, info)
         return True
 
     def _on_rollout_end(self) -> None:
@@ -192,7 +188,7 @@ class SymmetryConstraint(BaseCallback):
                 self.logger.record(f"constraint/abs_si_{side}", j)
             self._sis[side] = []
         self._apply()
-        self.record.setdefault("rows", []).append(row)
+        self.record["rows"].append(row)
         atomic_write_json(self.paths.root / CONSTRAINT_JSON, self.record)
 
     def _on_training_end(self) -> None:

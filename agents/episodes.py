@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from typing import Any, Optional
 
 import numpy as np
@@ -88,8 +88,10 @@ def episode_end_metrics(info: Mapping[str, Any]) -> dict[str, float]:
     return out
 
 
-def run_episode(env, policy, seed: int, deterministic: bool = True, record: bool = False) -> EpisodeResult:
-    """Run one episode of ``policy`` on ``env`` from ``env.reset(seed=seed)``."""
+def run_episode(env, policy, seed: int, deterministic: bool = True, record: bool = False,
+                on_info: Optional[Callable[[Mapping[str, Any]], None]] = None) -> EpisodeResult:
+    """Run one episode of ``policy`` on ``env`` from ``env.reset(seed=seed)``; ``on_info``, if
+    given, sees every step's ``info`` (what a caller measures beyond the episode's result)."""
     obs, info = env.reset(seed=int(seed))
     reset = getattr(policy, "reset", None)
     if callable(reset):
@@ -107,6 +109,8 @@ def run_episode(env, policy, seed: int, deterministic: bool = True, record: bool
         obs, reward, terminated, truncated, info = env.step(action)
         ret += float(reward)
         length += 1
+        if on_info is not None:
+            on_info(info)
         for k, v in info.items():
             if k.startswith("reward_") and _is_number(v):
                 terms[k] = terms.get(k, 0.0) + float(v)
@@ -133,9 +137,12 @@ def run_episode(env, policy, seed: int, deterministic: bool = True, record: bool
 
 
 def run_episodes(env, policy, n: int, seed: int = 0, deterministic: bool = True,
-                 record_first: bool = False) -> list[EpisodeResult]:
-    """``n`` episodes with seeds ``seed, seed + 1, ...`` (the first one recorded if asked)."""
-    return [run_episode(env, policy, seed + i, deterministic, record=record_first and i == 0) for i in range(n)]
+                 record_first: bool = False,
+                 on_info: Optional[Callable[[Mapping[str, Any]], None]] = None) -> list[EpisodeResult]:
+    """``n`` episodes with seeds ``seed, seed + 1, ...`` (the first one recorded if asked;
+    ``on_info``: :func:`run_episode`'s)."""
+    return [run_episode(env, policy, seed + i, deterministic, record=record_first and i == 0, on_info=on_info)
+            for i in range(n)]
 
 
 # ---- aggregation ---------------------------------------------------------------------------------

@@ -578,8 +578,7 @@ def train(cfg: RunConfig, paths: RunPaths, resume: bool = False, point: Optional
     stop_hook = torch.nn.modules.module.register_module_forward_pre_hook(lambda module, args: check_stop())
     try:
         if remaining > 0:
-            model.learn(total_timesteps=remaining, callback=callbacks if len(callbacks) > 1 else cb,
-                        reset_num_timesteps=point is None,
+            model.learn(total_timesteps=remaining, callback=callbacks, reset_num_timesteps=point is None,
                         progress_bar=bar, tb_log_name="ppo")
             learn_seconds = time.time() - t0
         if getattr(cb, "model", None) is None:  # nothing learnt (SB3 sets .model in init_callback): evaluate, save
