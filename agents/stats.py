@@ -116,21 +116,28 @@ def probability_of_improvement(x, y, axis: Optional[int] = None) -> Any:
     return float(np.mean(u / (a.shape[0] * b.shape[0])))
 
 
-def poi_estimate(x, y, reps: int = 2_000, confidence: float = 0.95, seed: int = 0) -> dict[str, Any]:
+def poi_estimate(x, y, reps: int = 50_000, confidence: float = 0.95, seed: int = 0) -> dict[str, Any]:
     """P(X > Y) with its percentile stratified-bootstrap interval: each replicate draws X's runs
-    and Y's runs with replacement within each task.  ``{"poi", "ci_low", "ci_high", "runs_x",
-    "runs_y", "tasks"}``."""
+    and Y's runs with replacement within each task (vectorised in blocks, as
+    :func:`stratified_bootstrap_ci`).  ``{"poi", "ci_low", "ci_high", "runs_x", "runs_y", "tasks"}``."""
     if not 0.0 < confidence < 1.0:
         raise ValueError(f"confidence: must be in (0, 1), got {confidence}")
+    if reps < 1:
+        raise ValueError(f"reps: must be >= 1, got {reps}")
     a, b = _as_runs_by_tasks(x), _as_runs_by_tasks(y)
     point = probability_of_improvement(a, b)
     rng = np.random.default_rng(seed)
     (nx, nt), ny = a.shape, b.shape[0]
-    cols = np.arange(nt)[None, :]
-    values = np.empty(reps)
-    for r in range(reps):
-        values[r] = probability_of_improvement(a[rng.integers(0, nx, size=(nx, nt)), cols],
-                                               b[rng.integers(0, ny, size=(ny, nt)), cols])
+    cols = np.arange(nt)[None, None, :]
+    block = max(1, 2_000_000 // (nx * ny * nt))
+    values = []
+    for start in range(0, reps, block):
+        k = min(block, reps - start)
+        ax = a[rng.integers(0, nx, size=(k, nx, nt)), cols]
+        by = b[rng.integers(0, ny, size=(k, ny, nt)), cols]
+        diff = ax[:, :, None, :] - by[:, None, :, :]  # (k, runs_x, runs_y, tasks)
+        u = (diff > 0).sum(axis=(1, 2)) + 0.5 * (diff == 0).sum(axis=(1, 2))
+        values.append((u / (nx * ny)).mean(axis=1))
     alpha = (1.0 - confidence) / 2.0
-    low, high = np.percentile(values, [100.0 * alpha, 100.0 * (1.0 - alpha)])
+    low, high = np.percentile(np.concatenate(values), [100.0 * alpha, 100.0 * (1.0 - alpha)])
     return {"poi": point, "ci_low": float(low), "ci_high": float(high), "runs_x": nx, "runs_y": ny, "tasks": nt}

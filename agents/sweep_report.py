@@ -83,7 +83,7 @@ def _poi(ok: Sequence[Mapping[str, Any]], name: str, ref: Optional[Mapping[str, 
     x = [((t["values"].get(name) or {}).get("episode_returns")) for t in ok]
     if not y or not x or any(not r or len(r) != len(y) for r in x):
         return None
-    return poi_estimate(x, [y], reps=max(1, min(reps, 2_000)))
+    return poi_estimate(x, [y], reps=reps)
 
 
 def summarize_sweep(request: Mapping[str, Any], trials: Sequence[Mapping[str, Any]],
