@@ -43,15 +43,25 @@ _ENVS = {
                           "prosthesis_env.envs.walk_vector:ProsthesisKneeVectorEnv", {}),
 }
 
+#: The tuning envs: a step is one trial (a walk of 20 s), not a control period, so they stay out of
+#: :data:`ENV_IDS` (the control envs the ecosystem tests, the soak and the zoo file run).  The clinic
+#: visit (docs/personalize.md) truncates itself after its ``visit_trials`` (an env argument): no step
+#: limit here, no batched vector env.
+_TUNE_ENVS = {
+    "ProsthesisTune-v0": ("prosthesis_env.envs.tune_env:ProsthesisTuneEnv", None, None, {}),
+}
+
 
 #: The ids this package registers (a test or a user may register more on the same entry points).
 ENV_IDS = tuple(_ENVS)
+#: The tuning envs' ids
+TUNE_ENV_IDS = tuple(_TUNE_ENVS)
 
 
 def _register_envs() -> None:
     from gymnasium.envs.registration import register, registry
 
-    for env_id, (entry_point, limit, vector_entry_point, kwargs) in _ENVS.items():
+    for env_id, (entry_point, limit, vector_entry_point, kwargs) in {**_ENVS, **_TUNE_ENVS}.items():
         if env_id not in registry:
             register(id=env_id, entry_point=entry_point, max_episode_steps=limit,
                      vector_entry_point=vector_entry_point, kwargs=dict(kwargs))
