@@ -148,9 +148,9 @@ class ParamSpace:
     (the others held at the default fit).  ``ValueError`` names an unknown or repeated parameter."""
 
     def __init__(self, names: Sequence[str] | None = None):
-        names = PARAM_NAMES if names is None else tuple(names)
-        if isinstance(names, str) or not names:
+        if isinstance(names, str) or (names is not None and not len(names)):
             raise ValueError(f"params: expected a non-empty list of names from {', '.join(PARAM_NAMES)}, got {names!r}")
+        names = PARAM_NAMES if names is None else tuple(names)
         unknown = [n for n in names if n not in KNEE_PARAMS]
         if unknown:
             raise ValueError(f"params: unknown {unknown} (known: {', '.join(PARAM_NAMES)})")
