@@ -10,7 +10,7 @@ import sys
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 PKG = ROOT / "prosthesis_env"
-COMMANDS = ("stand", "bench", "drop", "walk", "train", "evaluate", "sweep", "quickstart")
+COMMANDS = ("stand", "bench", "drop", "walk", "train", "evaluate", "sweep", "quickstart", "personalize")
 
 
 def _module_name(path: pathlib.Path) -> str:
