@@ -234,6 +234,7 @@ def plot_curves(curves: Mapping[str, Mapping[str, Sequence[float]]], path, ylabe
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    from matplotlib.ticker import MaxNLocator
 
     from prosthesis_env.atomic import atomic_path
 
@@ -244,6 +245,7 @@ def plot_curves(curves: Mapping[str, Mapping[str, Sequence[float]]], path, ylabe
         (line,) = ax.plot(x, y, marker=".", label=m)
         if "ci_low" in c:
             ax.fill_between(x, c["ci_low"], c["ci_high"], color=line.get_color(), alpha=0.2)
+    ax.xaxis.set_major_locator(MaxNLocator(integer=True))
     ax.set_xlabel("trials")
     ax.set_ylabel(ylabel)
     ax.set_title(title, fontsize=9)
