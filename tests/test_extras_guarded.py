@@ -22,7 +22,7 @@ EXTRA_MODULES = {
     "stable_baselines3": "train", "torch": "train", "tensorboard": "train",
     "pybullet": "pybullet", "mujoco": "bench",
     "torchrl": "interop", "rl_zoo3": "interop",
-    "ray": "sweep", "moviepy": "dev",
+    "ray": "sweep", "moviepy": "dev", "cma": "tune", "optuna": "tune",
 }
 
 

@@ -29,6 +29,8 @@ def sphere(x):
 
 
 def _tune(method, seed, n):
+    if method == "bo":  # optuna's GPSampler fits its Gaussian process with torch (the extra train)
+        pytest.importorskip("torch")
     t = make_tuner(method, 3, seed=seed, x0=np.zeros(3))
     for _ in range(n):
         x = t.ask()
