@@ -45,7 +45,8 @@ def main(argv=None) -> int:
     venv = DummyVecEnv([make(i) for i in range(a.n_envs)])
     venv.seed(a.seed)
     # gamma 0.95: a trial's reward matters for the next few trials of the visit, not the next visit
-    batch = min(64, a.n_steps * a.n_envs)
+    rollout = a.n_steps * a.n_envs
+    batch = max(b for b in range(1, min(64, rollout) + 1) if rollout % b == 0)  # a factor of the rollout, <= 64
     model = PPO("MlpPolicy", venv, n_steps=a.n_steps, batch_size=batch, gamma=0.95, learning_rate=3e-4,
                 seed=a.seed, device="cpu", verbose=0)
     model.learn(total_timesteps=a.timesteps)
