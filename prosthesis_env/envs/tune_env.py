@@ -74,7 +74,7 @@ class ProsthesisTuneEnv(gym.Env):
     | 3         | prosthetic knee peak swing flexion / 100                            | 0   | 1.5 | 100 deg     |
     | 4         | sound-side vertical loading rate / 100                              | 0   | 1   | 100 BW/s    |
     | 5         | fell (1) or walked the trial (0)                                    | 0   | 1   | –           |
-    | 6         | the trial's objective / 10                                          | 0   | 3.2 | –           |
+    | 6         | the trial's objective / 10                                          | 0   | 2.4 | –           |
     | 7…7+n−1   | the trial's setting (the action as applied)                         | -1  | 1   | –           |
     | 7+n       | the patient's mass / 75 kg                                          | 0.5 | 2.7 | –           |
     | 8+n       | the patient's height / 1.75 m                                       | 0.8 | 1.3 | –           |
