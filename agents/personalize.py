@@ -352,6 +352,10 @@ def add_cli(subparsers) -> None:
     p.add_argument("--seed", type=_int_at_least(0, "seed"), default=0, help="the tuner's seed (default 0)")
     p.add_argument("--trial-seconds", type=_positive_float, default=20.0, metavar="S",
                    help="the walk of one trial, s (default 20)")
+    p.add_argument("--params", default=None, metavar="NAME,NAME",
+                   help="the knee parameters to tune (default all seven: stance_damping, swing_flexion_damping, "
+                        "swing_extension_damping, terminal_damping, load_on, load_off, terminal_angle); the others "
+                        "stay at the default fit")
     p.add_argument("--model", default=None, metavar="MODEL.zip",
                    help=f"the policy tuner's PPO model (default {DEFAULT_POLICY})")
     p.add_argument("--reference", default=None, metavar="FILE.json",
@@ -375,6 +379,13 @@ def add_cli(subparsers) -> None:
 
 def _run(args) -> int:
     env_kwargs = {"trial_seconds": args.trial_seconds}
+    if args.params:
+        from prosthesis_env.envs.tune_task import ParamSpace
+
+        try:
+            env_kwargs["params"] = ParamSpace([n.strip() for n in args.params.split(",") if n.strip()]).names
+        except ValueError as exc:
+            raise UsageError(f"--params: {exc}") from None
     if args.benchmark:
         from .personalize_bench import benchmark, print_summary, write_json
 

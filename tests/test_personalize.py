@@ -132,6 +132,7 @@ def _cli(*argv, cwd=ROOT):
     (["--patient-seed", "0", "--method", "grid"], "invalid choice"),
     ([], "--patient-seed"),
     (["--benchmark"], "--out"),
+    (["--patient-seed", "0", "--params", "stance_damping,knee_stiffness"], "--params: params: unknown"),
 ])
 def test_the_command_refuses_bad_input(argv, match):
     out = _cli(*argv)
@@ -147,6 +148,11 @@ def test_the_command_prints_the_best_setting_and_writes_its_files(tmp_path):
     assert f"best {v['best']['objective']:.4f}, default fit {v['default']['objective']:.4f}" in out.stdout
     assert len(v["regret"]) == 3 and v["regret"][-1] == 0.0 and v["regret_reference"] == "the best of this visit"
     assert (tmp_path / "r.png").stat().st_size > 1000
+    sub = _cli("--patient-seed", "1", "--method", "cma", "--trials", "2", "--trial-seconds", "4",
+               "--params", "terminal_damping,load_on", "--json", str(tmp_path / "s.json"))
+    assert sub.returncode == 0, sub.stderr
+    s = json.loads((tmp_path / "s.json").read_text())
+    assert list(s["best"]["params"]) == ["terminal_damping", "load_on"] and len(s["trials"][0]["setting"]) == 2
 
 
 # ---- the benchmark ----------------------------------------------------------------------------------
