@@ -222,17 +222,21 @@ class PolicyTuner(Tuner):
 
 
 def load_policy(model):
-    """The PPO model at ``model`` (a path to its .zip; default :data:`DEFAULT_POLICY`), or ``model``
-    itself if it is one already."""
+    """The trained tuner's policy: ``model`` itself if it is one already, else the weights file beside
+    the ``.zip`` at ``model`` (default :data:`DEFAULT_POLICY`), ``model.pt``, loaded as data
+    (:mod:`prosthesis_agents.safe_format`: a saved tuner never runs code it carries; SB3's
+    ``model.zip`` is pickled and is not read)."""
     if model is not None and hasattr(model, "predict"):
         return model
-    path = pathlib.Path(model) if model is not None else DEFAULT_POLICY
+    from .safe_format import weights_file
+
+    path = weights_file(pathlib.Path(model) if model is not None else DEFAULT_POLICY)
     if not path.is_file():
         raise UsageError(f"policy: no trained tuner at {path}: train one with scripts/train_tune_policy.py "
                          "(docs/personalize.md, \"The RL tuner\") and pass --model")
-    from stable_baselines3 import PPO
+    from .safe_format import build_policy, load_weights
 
-    return PPO.load(str(path), device="cpu")
+    return build_policy(load_weights(path))
 
 
 _TUNERS = {"random": RandomTuner, "cma": CMATuner, "bo": BOTuner, "policy": PolicyTuner}

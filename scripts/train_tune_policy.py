@@ -21,7 +21,7 @@ import sys
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--out", required=True, help="folder for model.zip and train.json")
+    ap.add_argument("--out", required=True, help="folder for model.zip, its weights as data (model.pt) and train.json")
     ap.add_argument("--timesteps", type=int, default=100_000, help="PPO steps (trials) in all")
     ap.add_argument("--n-envs", type=int, default=2, help="visits walked side by side (DummyVecEnv)")
     ap.add_argument("--n-steps", type=int, default=200, help="PPO's rollout length per env (trials)")
@@ -35,6 +35,7 @@ def main(argv=None) -> int:
     from stable_baselines3 import PPO
     from stable_baselines3.common.vec_env import DummyVecEnv
 
+    from prosthesis_agents.safe_format import save_weights, weights_file
     from prosthesis_env.atomic import atomic_path
     from prosthesis_env.envs.tune_env import ProsthesisTuneEnv
 
@@ -53,7 +54,8 @@ def main(argv=None) -> int:
     out = pathlib.Path(a.out)
     out.mkdir(parents=True, exist_ok=True)
     with atomic_path(out / "model.zip") as tmp:
-        model.save(tmp)
+        model.save(tmp)  # SB3's own format, for its tools; the tuner loads only the weights beside it
+    save_weights(model, weights_file(out / "model.zip"))
     (out / "train.json").write_text(json.dumps(vars(a), indent=2) + "\n", encoding="utf-8")
     print(f"wrote {out / 'model.zip'} ({model.num_timesteps} trials)")
     return 0

@@ -206,6 +206,9 @@ def test_the_policy_training_script_smoke_and_the_policy_tuner(tmp_path):
     assert out.returncode == 0, out.stderr[-3000:]
     model = tmp_path / "model.zip"
     assert model.is_file() and json.loads((tmp_path / "train.json").read_text())["timesteps"] == 8
+    # the tuner loads the weights as data (model.pt), never SB3's pickled zip: it may be gone
+    assert (tmp_path / "model.pt").is_file()
+    model.unlink()
     a = run_visit("policy", 0, trials=2, env_kwargs={"trial_seconds": 1.0}, model=model, heldout=False)
     b = run_visit("policy", 0, trials=2, env_kwargs={"trial_seconds": 1.0}, model=model, heldout=False)
     assert len(a["trials"]) == 2
