@@ -39,7 +39,7 @@ def test_help_lists_every_command_on_one_line(monkeypatch):
     monkeypatch.setenv("COLUMNS", "80")  # a narrow terminal: the lines run on rather than wrap
     text = _help(["--help"])
     commands = _subparsers()
-    assert len(commands) == 8
+    assert len(commands) == 9
     for name in commands:
         (line,) = [ln for ln in text.splitlines() if re.match(rf"\s+{name}\s", ln)]
         assert len(line.split()) > 2, f"{name}: its help is not on its line: {line!r}"
@@ -49,7 +49,7 @@ def test_help_lists_every_command_on_one_line(monkeypatch):
 
 
 @pytest.mark.parametrize("name", ["stand", "bench", "drop", "walk", "train", "evaluate", "sweep",
-                                  "quickstart"])
+                                  "quickstart", "personalize"])
 def test_every_command_help_is_whole(name):
     """No description or epilog ends mid-sentence (on ':' or ','), and every option is described."""
     p = _subparsers()[name]
