@@ -34,26 +34,31 @@ def draw(n: int, seed: int = 2026) -> list[tuple[float, float, float]]:
     return out
 
 
-def walk(mass, height, mu, seconds, kind, speed, overrides):
+def walk(mass, height, mu, seconds, kind, speed, overrides, gait="default"):
     from prosthesis_env.commands.walk import run_walk
+    from prosthesis_env.resources import gait_config_path
 
     ov = {"biped.patient.mass_kg": mass, "biped.patient.height_m": height, **overrides}
     if mu is not None:
         ov["biped.contact.mu"] = mu
     controller = "fsm" if kind == "semi_active" else "constant"
-    m, *_ = run_walk(seconds, controller=controller, overrides=ov, prosthesis=kind, speed=speed)
+    m, *_ = run_walk(seconds, controller=controller, overrides=ov, prosthesis=kind, speed=speed,
+                     config=gait_config_path(gait))
     return m
 
 
 def main(argv=None) -> int:
     from prosthesis_env.config import parse_assignments
     from prosthesis_env.model import biped
+    from prosthesis_env.resources import GAITS
 
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--patients", type=int, default=100)
     ap.add_argument("--seconds", type=float, default=60.0)
     ap.add_argument("--prosthesis", choices=("ideal", "powered", "semi_active"), default="ideal")
     ap.add_argument("--speed", type=float, default=None, help="commanded speed, m/s (default: the gait's)")
+    ap.add_argument("--gait", default="default", choices=GAITS,
+                    help="the package gait (prosthesis_env/configs/gait/NAME.yaml) the overrides apply to")
     ap.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE")
     ap.add_argument("--markdown", action="store_true")
     a = ap.parse_args(argv)
@@ -69,7 +74,7 @@ def _report(a, overrides) -> int:
     names: list[str] = []
     falls = 0
     for mass, height, mu in draw(a.patients):
-        res = check(walk(mass, height, mu, a.seconds, a.prosthesis, a.speed, overrides), a.prosthesis)
+        res = check(walk(mass, height, mu, a.seconds, a.prosthesis, a.speed, overrides, a.gait), a.prosthesis)
         for t, _, ok in res:
             if t.name not in met_count:
                 names.append(t.name)
@@ -77,7 +82,8 @@ def _report(a, overrides) -> int:
             met_count[t.name] += ok
         falls += not res[0][2]
     bar = "|" if a.markdown else ""
-    print(f"{a.patients} patients, {a.seconds:g} s on {a.prosthesis}{' ' + str(overrides) if overrides else ''}: "
+    print(f"{a.patients} patients, {a.seconds:g} s on {a.prosthesis}, gait {a.gait}"
+          f"{' ' + str(overrides) if overrides else ''}: "
           f"{falls} fell")
     if a.markdown:
         print("| target | walks that meet it |\n|---|---|")
@@ -85,7 +91,7 @@ def _report(a, overrides) -> int:
         print(f"{bar} {name} {bar} {met_count[name]}/{a.patients} {bar}".strip())
     print("\ncorners (mass kg, height m): what each misses")
     for mass, height in CORNERS:
-        res = check(walk(mass, height, None, a.seconds, a.prosthesis, a.speed, overrides), a.prosthesis)
+        res = check(walk(mass, height, None, a.seconds, a.prosthesis, a.speed, overrides, a.gait), a.prosthesis)
         miss = [f"{t.name} ({v if v is None else round(v, 2)})" for t, v, ok in res if not ok]
         print(f"- {mass:g} kg / {height:.2f} m: {len(res) - len(miss)}/{len(res)} met; misses: "
               + ("; ".join(miss) or "none"))
