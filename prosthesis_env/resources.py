@@ -49,8 +49,9 @@ def config_path(kind: str, name: str = "default.yaml") -> pathlib.Path:
 
 #: the package's gaits (``configs/gait/<name>.yaml``): ``default`` the tuned gait of ``prosthesis walk``
 #: and the ``-v1`` envs; ``v0`` the earlier gait, frozen: ``ProsthesisWalk-v0``'s and
-#: ``ProsthesisKnee-v0``'s (their published results were measured on it)
-GAITS = ("default", "v0")
+#: ``ProsthesisKnee-v0``'s (their published results were measured on it); ``wbc`` the whole-body
+#: controller's prototype (gait/wbc.py), opt-in (``gait="wbc"`` in an env, ``--config`` in a walk)
+GAITS = ("default", "v0", "wbc")
 
 
 def gait_config_path(name: str = "default") -> str:

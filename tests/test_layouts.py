@@ -78,11 +78,11 @@ def test_each_named_index_of_the_gait_vector_is_its_slot():
 
 def test_the_controller_state_slots_are_distinct():
     slots = {k: v for k, v in vars(gc).items() if k.startswith("S_") and isinstance(v, int)}
-    width = {k: 4 if k == "S_NOISE" else 1 for k in slots}  # S_NOISE holds four joints' states
+    width = {k: 4 if k in ("S_NOISE", "S_VC") else 1 for k in slots}  # four joints' states, four vertices
     cells = [i for k, v in slots.items() for i in range(v, v + width[k])]
     assert len(set(cells)) == len(cells)  # no two slots overlap
     assert 0 <= min(cells) and max(cells) < gc.NSTATE
-    assert (gc.S_ACT_R, gc.S_ACT_L) == (gc.NSTATE - 2, gc.NSTATE - 1)  # the hips' activation states, last
+    assert gc.S_VC == gc.NSTATE - 4  # the vertices' contact flags, last
 
 
 def test_the_signal_columns_the_loop_writes_are_named_in_order():

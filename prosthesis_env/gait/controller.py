@@ -86,6 +86,12 @@ NPARAM = len(PARAM_NAMES)
  I_HEELRISE_PUSHOFF, I_PROSTHETIC_HEELRISE_SCALE, I_PROSTHETIC_PRESWING_SCALE,
  I_SOUND_PRESWING_ANKLE_GAIN, I_SOUND_PRESWING_PUSHOFF, I_PLACE_COMMIT,
  I_ACTIVATION_TIME,
+ I_WBC, I_WBC_HEIGHT, I_WBC_AMPLITUDE, I_WBC_PHASE, I_WBC_HEIGHT_FREQ, I_WBC_TRUNK_FREQ, I_WBC_SWING_FREQ,
+ I_WBC_DS, I_WBC_COP_LEAD, I_WBC_COP_SPEED, I_WBC_SPEED_FREQ, I_WBC_TRAIL_KNEE, I_WBC_TORQUE_REG, I_WBC_LAND_KNEE,
+ I_WBC_STANCE_KNEE, I_WBC_KNEE_FREQ, I_WBC_KNEE_WEIGHT, I_WBC_SWING, I_WBC_PLACE_LEAD, I_WBC_PLACE_GAIN,
+ I_WBC_CLEARANCE, I_WBC_LAND, I_WBC_SWING_FOOT, I_WBC_SHARE_WEIGHT, I_WBC_ANKLE_MAX,
+ I_WBC_SWING_ACC, I_WBC_EFFORT_REG, I_WBC_LAND_REACH, I_WBC_PUSHOFF, I_WBC_PUSHOFF_ANKLE,
+ I_WBC_EFFORT_SWING,
  I_GRAVITY, I_ANKLE_HEIGHT, I_LEG_LENGTH, I_SPRING_NOMINAL,
  I_SEMI_ACTIVE, I_KNEE_ASSIST, I_FOOT_STIFFNESS, I_FOOT_DAMPING, I_POWERED, I_MOTOR_NOISE) = range(
      NPARAM - len(FSM_NAMES))
@@ -105,7 +111,10 @@ S_TRAIL_T = 25  # the trailing leg's time from its own heel strike to the leadin
 S_NOISE_SEED, S_NOISE_STEP = 26, 27  # the motor noise's seed and sub-step count (gait/motor_noise.py)
 S_NOISE = 28  # its four joints' filtered states, S_NOISE .. S_NOISE + 3
 S_ACT_R, S_ACT_L = 32, 33  # the hips' activated torques (activation_time > 0)
-NSTATE = 34
+S_LIFT_AX = 34  # the swing leg's ankle x at its toe-off
+S_W0 = 35  # the leading foot's share of the load at its heel strike (gait/wbc.py)
+S_VC = 36  # each foot vertex in contact on the last sub-step (heel_r, toe_r, heel_l, toe_l): 1 or 0
+NSTATE = 40
 # phases of a step (docs/walking.md): single support (the other leg swings), double support
 # before the trunk is handed to the leading leg (loading response), and after it (pre-swing)
 PH_SINGLE, PH_LOADING, PH_PRESWING = 0, 1, 2
@@ -253,6 +262,78 @@ def leg_joints(side):
 
 
 @njit(cache=True)
+def swing_targets(p, cs, q, pos, com_x, v_err, st_foot, wh, o_thigh, o_shank, o_foot, th_o):
+    """The swing leg's targets in single support: (world thigh angle, knee angle, ankle angle).
+
+    A planned ankle path from the toe-off point to the placement target (the module docstring),
+    put into joint angles by the leg's inverse kinematics; the ankle returns from its toe-off angle
+    to ``swing_ankle``.  Writes the placement angle to ``cs[S_TARGET_X]``."""
+    hx, hy = pos[o_thigh, 0], pos[o_thigh, 1]
+    l1 = np.hypot(pos[o_shank, 0] - hx, pos[o_shank, 1] - hy)
+    l2 = np.hypot(pos[o_foot, 0] - pos[o_shank, 0], pos[o_foot, 1] - pos[o_shank, 1])
+    d = com_x - pos[st_foot, 0]
+    # placement: a world angle of the swing leg at touchdown, with SIMBICON balance feedback
+    th0 = p[I_PLACE_ANGLE] + (p[I_PROSTHETIC_PLACE_OFFSET] if wh == HIP_R else 0.0)
+    th_place = th0 + p[I_C_D] * d + p[I_C_V] * v_err + cs[S_VINT]
+    th_place = min(th0 + 0.2, max(th0 - 0.2, th_place))
+    Tsw = p[I_SWING_TIME]
+    land = p[I_LAND_PHASE]
+    s_sw = cs[S_TSW] / Tsw
+    if p[I_PLACE_COMMIT] > 0.0 and s_sw > p[I_PLACE_COMMIT]:
+        # committed: a swing that outlasts its plan keeps its placement angle (the feedback is
+        # frozen; with place_com the point still rides with the centre of mass).  Chasing the
+        # body with the feedback, a late foot waited above an ever further target while the
+        # stance leg pushed on, faster each step — a few perturbed starts in a hundred fell so
+        # (docs/walking.md)
+        th_place = cs[S_TARGET_X]
+    cs[S_TARGET_X] = th_place
+    sig = _smooth(s_sw / land)
+    th_leg = cs[S_LIFT_X] + (th_place - cs[S_LIFT_X]) * sig
+    ground = p[I_ANKLE_HEIGHT]
+    if wh == HIP_R:
+        # the prosthetic leg swings with its spring at rest length, longer than the loaded leg it
+        # will stand on: aim its ankle higher by that extension (× prosthetic_length_comp), so it
+        # touches down in the geometry of a sound leg, not earlier and further ahead
+        ground += p[I_PROSTHETIC_LENGTH_COMP] * (q[PYL] - p[I_SPRING_NOMINAL]) * np.cos(th_o)
+    clear = p[I_SWING_CLEARANCE]
+    s_pk = p[I_SWING_PEAK] * land
+    if s_sw < land:
+        # from the toe-off height up by the clearance (highest at ``swing_peak`` of the way: the
+        # knee flexes early in the swing, as in people), down to the ground height at `land`
+        if s_sw < s_pk:
+            bump = np.sin(0.5 * np.pi * s_sw / s_pk)
+        else:
+            bump = np.cos(0.5 * np.pi * (s_sw - s_pk) / (land - s_pk))
+        ay_d = ground + (cs[S_LIFT_Y] - ground) * (1.0 - _smooth(s_sw / s_pk)) + clear * bump
+    else:
+        # then on down at the bump's final speed (continuous in position and speed): the leg
+        # reaches for the ground instead of stepping its target
+        ay_d = ground - 0.5 * np.pi * clear / ((land - s_pk) * Tsw) * (cs[S_TSW] - land * Tsw)
+    if p[I_PLACE_COM] > 0.0:
+        # placement as a point on the ground: the ankle lands leg_length·sin(th_place) ahead of
+        # the centre of mass, whatever this leg's length now (the prosthetic leg is longer in
+        # swing, its spring at rest length); the path blends from the toe-off leg angle to it and
+        # then reaches straight down
+        ax_d = hx + (1.0 - sig) * (hy - ay_d) * np.tan(cs[S_LIFT_X]) + sig * (
+            com_x + p[I_LEG_LENGTH] * np.sin(th_place) - hx)
+        # a reachable target: while the hip is too high for the leg (of its length now) to
+        # reach the ground there, the ankle waits above that point with the knee a little
+        # flexed (place_reach of the leg's length) instead of the knee snapping straight and
+        # flinging the foot past it; the hip's descent then brings the foot down
+        dx = ax_d - hx
+        reach = p[I_PLACE_REACH] * (l1 + l2)
+        if dx * dx + (hy - ay_d) ** 2 > reach * reach and abs(dx) < reach:
+            ay_d = hy - np.sqrt(reach * reach - dx * dx)
+    else:
+        ax_d = hx + (hy - ay_d) * np.tan(th_leg)
+    th_d, knee_d = leg_ik(hx, hy, ax_d, ay_d, l1, l2)
+    # the swing ankle: from its toe-off angle back to near neutral (``swing_ankle``) in the
+    # first 30 % of the swing, then held (clearance comes from the hip and knee, as in people)
+    a_d = cs[S_LIFT_A] + (p[I_SWING_ANKLE] - cs[S_LIFT_A]) * _smooth(s_sw / 0.3)
+    return th_d, knee_d, a_d, l1, l2
+
+
+@njit(cache=True)
 def gait_control(p, cs, q, v, pos, ang, mass, com, com_x, com_vx, h, tau, K, B, qref):
     """Joint inputs for the current state.  Writes tau, K, B, qref for joints 3 and 5..9.
 
@@ -278,72 +359,12 @@ def gait_control(p, cs, q, v, pos, ang, mass, com, com_x, com_vx, h, tau, K, B, 
 
     if phase == PH_SINGLE:
         # ---- swing: a planned ankle path from the toe-off point to the placement target
-        hx, hy = pos[o_thigh, 0], pos[o_thigh, 1]
-        l1 = np.hypot(pos[o_shank, 0] - hx, pos[o_shank, 1] - hy)
-        l2 = np.hypot(pos[o_foot, 0] - pos[o_shank, 0], pos[o_foot, 1] - pos[o_shank, 1])
-        d = com_x - pos[st_foot, 0]
-        # placement: a world angle of the swing leg at touchdown, with SIMBICON balance feedback
-        th0 = p[I_PLACE_ANGLE] + (p[I_PROSTHETIC_PLACE_OFFSET] if wh == HIP_R else 0.0)
-        th_place = th0 + p[I_C_D] * d + p[I_C_V] * v_err + cs[S_VINT]
-        th_place = min(th0 + 0.2, max(th0 - 0.2, th_place))
-        Tsw = p[I_SWING_TIME]
-        land = p[I_LAND_PHASE]
-        s_sw = cs[S_TSW] / Tsw
-        if p[I_PLACE_COMMIT] > 0.0 and s_sw > p[I_PLACE_COMMIT]:
-            # committed: a swing that outlasts its plan keeps its placement angle (the feedback is
-            # frozen; with place_com the point still rides with the centre of mass).  Chasing the
-            # body with the feedback, a late foot waited above an ever further target while the
-            # stance leg pushed on, faster each step — a few perturbed starts in a hundred fell so
-            # (docs/walking.md)
-            th_place = cs[S_TARGET_X]
-        cs[S_TARGET_X] = th_place
-        sig = _smooth(s_sw / land)
-        th_leg = cs[S_LIFT_X] + (th_place - cs[S_LIFT_X]) * sig
-        ground = p[I_ANKLE_HEIGHT]
-        if wh == HIP_R:
-            # the prosthetic leg swings with its spring at rest length, longer than the loaded leg it
-            # will stand on: aim its ankle higher by that extension (× prosthetic_length_comp), so it
-            # touches down in the geometry of a sound leg, not earlier and further ahead
-            ground += p[I_PROSTHETIC_LENGTH_COMP] * (q[PYL] - p[I_SPRING_NOMINAL]) * np.cos(th_o)
-        clear = p[I_SWING_CLEARANCE]
-        s_pk = p[I_SWING_PEAK] * land
-        if s_sw < land:
-            # from the toe-off height up by the clearance (highest at ``swing_peak`` of the way: the
-            # knee flexes early in the swing, as in people), down to the ground height at `land`
-            if s_sw < s_pk:
-                bump = np.sin(0.5 * np.pi * s_sw / s_pk)
-            else:
-                bump = np.cos(0.5 * np.pi * (s_sw - s_pk) / (land - s_pk))
-            ay_d = ground + (cs[S_LIFT_Y] - ground) * (1.0 - _smooth(s_sw / s_pk)) + clear * bump
-        else:
-            # then on down at the bump's final speed (continuous in position and speed): the leg
-            # reaches for the ground instead of stepping its target
-            ay_d = ground - 0.5 * np.pi * clear / ((land - s_pk) * Tsw) * (cs[S_TSW] - land * Tsw)
-        if p[I_PLACE_COM] > 0.0:
-            # placement as a point on the ground: the ankle lands leg_length·sin(th_place) ahead of
-            # the centre of mass, whatever this leg's length now (the prosthetic leg is longer in
-            # swing, its spring at rest length); the path blends from the toe-off leg angle to it and
-            # then reaches straight down
-            ax_d = hx + (1.0 - sig) * (hy - ay_d) * np.tan(cs[S_LIFT_X]) + sig * (
-                com_x + p[I_LEG_LENGTH] * np.sin(th_place) - hx)
-            # a reachable target: while the hip is too high for the leg (of its length now) to
-            # reach the ground there, the ankle waits above that point with the knee a little
-            # flexed (place_reach of the leg's length) instead of the knee snapping straight and
-            # flinging the foot past it; the hip's descent then brings the foot down
-            dx = ax_d - hx
-            reach = p[I_PLACE_REACH] * (l1 + l2)
-            if dx * dx + (hy - ay_d) ** 2 > reach * reach and abs(dx) < reach:
-                ay_d = hy - np.sqrt(reach * reach - dx * dx)
-        else:
-            ax_d = hx + (hy - ay_d) * np.tan(th_leg)
-        th_d, knee_d = leg_ik(hx, hy, ax_d, ay_d, l1, l2)
+        th_d, knee_d, a_d, l1, l2 = swing_targets(p, cs, q, pos, com_x, v_err, st_foot, wh, o_thigh, o_shank,
+                                                  o_foot, th_o)
         gh, gk = _leg_gravity(p, pos, ang, mass, com, o_thigh, o_thigh, o_foot, o_shank, p[I_GRAVITY])
         tau_o = ohs * (p[I_KP_SWING_HIP] * (th_d - th_o) - p[I_KD_SWING_HIP] * w_o) + gh
         _pd_joint(wk, knee_d, oks * p[I_KP_SWING_KNEE], oks * p[I_KD_SWING_KNEE], knee_lim, q, v, tau, K, B, qref,
                   h, gk)
-        # the swing ankle: from its toe-off angle back to near neutral (``swing_ankle``) in the
-        # first 30 % of the swing, then held (clearance comes from the hip and knee, as in people)
-        a_d = cs[S_LIFT_A] + (p[I_SWING_ANKLE] - cs[S_LIFT_A]) * _smooth(s_sw / 0.3)
         _pd_joint(wa, a_d, oas * p[I_KP_SWING_ANKLE], oas * p[I_KD_SWING_ANKLE], ankle_lim, q, v, tau, K, B, qref,
                   h, 0.0)
     elif phase == PH_LOADING:

@@ -96,6 +96,50 @@ class GaitParams:
     # the hips' muscle activation lag (s; 0: none, the v0 and v1 gaits): their torques follow their
     # commands through a first-order lag of this time constant (docs/walking.md)
     activation_time: float = 0.0
+    # the whole-body controller (gait/wbc.py; a prototype, 0: off): inverse dynamics with the
+    # contacts, the pelvis height y = L (wbc_height - wbc_amplitude cos 2π(s - wbc_phase)) over the
+    # step phase s, natural frequencies in √(g/L), the double support's load hand-over over wbc_ds
+    # of the step, the stance centre of pressure at the centre of mass + (wbc_cop_lead +
+    # wbc_cop_speed · Δv/√(gL)) L within the foot; wbc_swing_acc: the bound on the swing ankle's
+    # path feedback acceleration, in g (0: none; the catch-up saturates there, so that the swing
+    # leg's reaction stays within what the stance hip can hold against the trunk); wbc_effort_reg:
+    # the weight of Σ (τ/τ_max)² among the tasks (each joint's effort relative to its torque limit);
+    # wbc_land_reach > 0: the swing ankle's target kept within the leg's reach at wbc_land_knee of
+    # knee flexion (the leg lands off its extension stop); wbc_pushoff > 0: the weight with which
+    # the trailing ankle plantarflexes toward wbc_pushoff_ankle (rad, plantarflexion −) over the
+    # double support (push-off), in place of its dorsiflexion cap; wbc_effort_swing: the factor on
+    # wbc_effort_reg for the swing leg's joints in single support
+    wbc: float = 0.0
+    wbc_height: float = 1.034
+    wbc_amplitude: float = 0.026
+    wbc_phase: float = 0.0
+    wbc_height_freq: float = 3.0
+    wbc_trunk_freq: float = 4.0
+    wbc_swing_freq: float = 5.0
+    wbc_ds: float = 0.2
+    wbc_cop_lead: float = 0.04
+    wbc_cop_speed: float = 2.0
+    wbc_speed_freq: float = 1.0
+    wbc_trail_knee: float = 1.0
+    wbc_torque_reg: float = 0.1
+    wbc_land_knee: float = 0.1
+    wbc_stance_knee: float = 0.15
+    wbc_knee_freq: float = 3.0
+    wbc_knee_weight: float = 1.0
+    wbc_swing: float = 1.0
+    wbc_place_lead: float = 0.5
+    wbc_place_gain: float = 0.3
+    wbc_clearance: float = 0.06
+    wbc_land: float = 0.85
+    wbc_swing_foot: float = 0.15
+    wbc_share_weight: float = 3.0
+    wbc_ankle_max: float = 0.2
+    wbc_swing_acc: float = 0.0
+    wbc_effort_reg: float = 0.0
+    wbc_land_reach: float = 0.0
+    wbc_pushoff: float = 0.0
+    wbc_pushoff_ankle: float = -0.26
+    wbc_effort_swing: float = 1.0
     # how the parameters above, the reference patient's (75 kg, 1.75 m, v_ref), carry over to another
     # patient and speed (docs/walking.md, "One gait for every patient"): 0, the gains × mass × height²
     # and nothing else (the v0 and v1 gaits); 1, dynamic similarity (Hof 1996): with s the height

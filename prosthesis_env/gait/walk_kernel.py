@@ -50,6 +50,7 @@ from .controller import (
     I_SPEED_INTEGRAL_LIMIT,
     I_SWING_TIME,
     I_V_TARGET,
+    I_WBC,
     KNEE_R,
     PEL,
     PH_LOADING,
@@ -61,6 +62,7 @@ from .controller import (
     S_FELL,
     S_HOLD,
     S_LIFT_A,
+    S_LIFT_AX,
     S_LIFT_X,
     S_LIFT_Y,
     S_LOAD_L,
@@ -81,6 +83,7 @@ from .controller import (
     S_TPH,
     S_TRAIL_T,
     S_TSW,
+    S_VC,
     S_VCOM,
     S_VINT,
     gait_control,
@@ -89,6 +92,7 @@ from .controller import (
     semi_active_joints,
 )
 from .motor_noise import noise_torques
+from .wbc import wbc_control
 
 # recorded signals per sub-step (columns of ``sig``)
 # pylon_rate: the spring–damper's rate q̇2 (m/s), the velocity the damper resists (its length is q_pylon)
@@ -130,30 +134,9 @@ def torque_limits(gp, limits):
 
 
 @njit(cache=True)
-def pre_step(model, pos, ang, q, v, gp, cs, dev, h, first, tau, K, B, qref):
-    """Controller and device for the coming sub-step: writes tau, K, B, qref (all coordinates).
-
-    pos/ang must hold the kinematics of q except on the ``first`` sub-step of a call: every later
-    one follows a :func:`post_step`, which has just computed them for this q."""
-    parent, jtype, origin, axis, mass, com, inertia, lower, upper, vbody, vpos, gravity, mu, eps, vstiff, vdamp = model
-    if first:
-        forward_kinematics(parent, jtype, origin, axis, q, pos, ang)
-    cx, cy, mt = com_position(jtype, mass, com, pos, ang)
-    if cs[S_COMX] != cs[S_COMX]:  # NaN = first call
-        cs[S_COMX] = cx
-    vcom = (cx - cs[S_COMX]) / h if (not first) or cs[S_TIME] > 0.0 else cs[S_VCOM]
-    cs[S_COMX] = cx
-    cs[S_VCOM] = vcom
-    gait_control(gp, cs, q, v, pos, ang, mass, com, cx, vcom, h, tau, K, B, qref)
-    if gp[I_MOTOR_NOISE] > 0.0:  # the patient's motor noise (gait/motor_noise.py)
-        noise_torques(cs[S_NOISE_SEED], cs[S_NOISE_STEP], gp[I_MOTOR_NOISE], h, cs[S_NOISE:S_NOISE + 4], tau)
-        cs[S_NOISE_STEP] += 1.0
-    for j in range(3):  # the floating base is not actuated
-        tau[j] = 0.0
-        K[j] = 0.0
-        B[j] = 0.0
-    # the prosthesis device (devices/device_state.py): the pylon's damper, the MR knee's
-    semi_active = gp[I_SEMI_ACTIVE] > 0.0
+def _device_joints(gp, q, v, dev, h, semi_active, tau, K, B, qref):
+    """The device's sub-step and its joints' inputs: the pylon's impedance, and the MR knee's or the
+    powered knee–ankle's (which replace the gait controller's at the prosthetic knee and ankle)."""
     device_substep(dev, h, semi_active)
     if semi_active:
         semi_active_joints(gp, q, dev[DEV_KNEE_B], tau, K, B, qref)
@@ -168,6 +151,50 @@ def pre_step(model, pos, ang, q, v, gp, cs, dev, h, first, tau, K, B, qref):
     K[PYL] = dev[DEV_K]
     B[PYL] = dev[DEV_BETA]
     qref[PYL] = dev[DEV_REST]
+
+
+@njit(cache=True)
+def pre_step(model, pos, ang, q, v, gp, cs, dev, h, first, tau, K, B, qref):
+    """Controller and device for the coming sub-step: writes tau, K, B, qref (all coordinates).
+
+    pos/ang must hold the kinematics of q except on the ``first`` sub-step of a call: every later
+    one follows a :func:`post_step`, which has just computed them for this q."""
+    parent, jtype, origin, axis, mass, com, inertia, lower, upper, vbody, vpos, gravity, mu, eps, vstiff, vdamp = model
+    if first:
+        forward_kinematics(parent, jtype, origin, axis, q, pos, ang)
+    cx, cy, mt = com_position(jtype, mass, com, pos, ang)
+    if cs[S_COMX] != cs[S_COMX]:  # NaN = first call
+        cs[S_COMX] = cx
+    vcom = (cx - cs[S_COMX]) / h if (not first) or cs[S_TIME] > 0.0 else cs[S_VCOM]
+    cs[S_COMX] = cx
+    cs[S_VCOM] = vcom
+    wbc = gp[I_WBC] > 0.0
+    if not wbc:
+        gait_control(gp, cs, q, v, pos, ang, mass, com, cx, vcom, h, tau, K, B, qref)
+        _motor_noise(gp, cs, h, tau)
+    for j in range(3):  # the floating base is not actuated
+        tau[j] = 0.0
+        K[j] = 0.0
+        B[j] = 0.0
+    # the prosthesis device (devices/device_state.py): the pylon's damper, the MR knee's
+    semi_active = gp[I_SEMI_ACTIVE] > 0.0
+    _device_joints(gp, q, v, dev, h, semi_active, tau, K, B, qref)
+    if wbc:
+        # the whole-body controller (gait/wbc.py) plans with the device's joints as the device set them
+        passive = np.zeros(q.shape[0], dtype=np.bool_)
+        if semi_active or gp[I_POWERED] > 0.0:
+            passive[KNEE_R] = True
+            passive[ANK_R] = True
+        wbc_control(gp, cs, model, q, v, pos, ang, cx, vcom, h, tau, K, B, qref, passive)
+        _motor_noise(gp, cs, h, tau)
+
+
+@njit(cache=True)
+def _motor_noise(gp, cs, h, tau):
+    """The patient's motor noise (gait/motor_noise.py), added to its joints' torques."""
+    if gp[I_MOTOR_NOISE] > 0.0:
+        noise_torques(cs[S_NOISE_SEED], cs[S_NOISE_STEP], gp[I_MOTOR_NOISE], h, cs[S_NOISE:S_NOISE + 4], tau)
+        cs[S_NOISE_STEP] += 1.0
 
 
 @njit(cache=True)
@@ -223,6 +250,8 @@ def post_step(model, pos, ang, Jx, Jy, q, v, gp, cs, dev, h, pn_out, pt_out, fil
     for side in range(2):
         c0 = 2 * side
         cs[S_LOAD_R + side] = (pn_out[c0] + pn_out[c0 + 1]) / h
+    for c in range(4):
+        cs[S_VC + c] = 1.0 if pn_out[c] > 0.0 else 0.0
     cs[S_TPH] += h
     cs[S_TSW] += h
     st = int(cs[S_STANCE])
@@ -265,6 +294,7 @@ def post_step(model, pos, ang, Jx, Jy, q, v, gp, cs, dev, h, pn_out, pt_out, fil
             hip, _k, _a, _t, _s, foot = leg_joints(o)
             cs[S_LIFT_X] = np.arctan2(pos[foot, 0] - pos[hip, 0], pos[hip, 1] - pos[foot, 1])
             cs[S_LIFT_Y] = pos[foot, 1]
+            cs[S_LIFT_AX] = pos[foot, 0]
             cs[S_LIFT_A] = q[foot]  # its ankle angle (coordinate = foot body)
             cs[S_PHASE] = PH_SINGLE
             cs[S_TPH] = 0.0

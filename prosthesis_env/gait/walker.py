@@ -189,6 +189,7 @@ class Walker:
         cs[S_LIFT_X] = -0.1  # the swing leg's world angle then
         cs[S_LIFT_Y] = self.gp[gc.I_ANKLE_HEIGHT] + 0.03
         cs[S_LIFT_A] = q[IDX["ankle_r"]]
+        cs[gc.S_LIFT_AX] = self.sim.body_poses(q)[IDX["ankle_r"], 0] - 0.05  # its ankle then
         self._fstate[:] = 0.0
         self._sock[:] = 0.0
         self._nrec = 0

@@ -1,0 +1,32 @@
+# The whole-body controller (gait/wbc.py; a prototype of issue 26, docs/walking.md, "A whole-body controller"):
+# inverse dynamics with the contacts, every parameter dimensionless under dynamic similarity.  The fields the
+# whole-body controller and the gait's phase logic read; the planned-swing, PD and push-off fields of the v1 gait
+# (default.yaml) play no part.  The timing, trunk target and phase thresholds are the v1 gait's (default.yaml), the
+# swing time 0.5 s; the wbc_* settings are the ones measured there (helper-designed: an effort cost and a bound on
+# the swing's catch-up, a halved vertical excursion).
+#   prosthesis walk --config prosthesis_env/configs/gait/wbc.yaml --prosthesis ideal
+#   python scripts/population.py --gait wbc --patients 30 --seconds 20
+gait:
+  similarity: 1
+  v_target: 1.2
+  step_time: 0.6047588546098369
+  swing_time: 0.5
+  min_swing_fraction: 0.8965946177374133
+  trunk_target: -0.07443384362899402
+  swing_ankle: 0.12445241748708753
+  handover_fraction: 0.2529041652606364
+  max_loading_time: 0.11611026341552291
+  max_preswing_time: 0.12964
+  preswing_knee: -0.6193729908113819
+  speed_integral_gain: 0.048566240338437344
+  speed_integral_limit: 0.2
+  hip_torque_limit: 2.0
+  knee_torque_limit: 1.5
+  ankle_torque_limit: 2.5
+  wbc: 1
+  wbc_trail_knee: 10
+  wbc_ds: 0.15
+  wbc_effort_reg: 0.03
+  wbc_swing_acc: 4
+  wbc_share_weight: 1
+  wbc_amplitude: 0.013

@@ -1,0 +1,618 @@
+"""Whole-body control of the patient (a prototype, ``gait.wbc`` > 0): inverse dynamics with contact.
+
+Instead of one PD loop per joint, each sub-step solves for the joint torques, the contact forces of
+the supporting feet and the accelerations together, from the patient's equations of motion
+A q̈ + H = Sᵀτ + τ_passive + Jcᵀf (docs/model.md), such that
+
+* the supporting feet do not accelerate (a foot flat on heel and toe, or rolling on one of them),
+  and no vertex pulls on the ground (an active set on the normal forces: the centre of pressure
+  stays within the foot by construction);
+* a joint at its stop is held there by the stop's own reaction (an active set too);
+* the pelvis height follows a reference that rises and falls once a step, lowest in double
+  support (the centre of mass's vertical excursion, so the total vGRF is m(g + ÿ_ref): the double
+  hump by construction, no flight), and the trunk's pitch a target;
+* the swing leg follows the gait controller's planned swing (:func:`~.controller.swing_targets`:
+  the same foot placement and balance feedback), with the swing leg's own dynamics compensated;
+* in double support the load passes from the trailing to the leading foot over a set share of the
+  step, the trailing foot's centre of pressure at its toe (push-off) and its knee flexing.
+
+These are least-squares tasks with weights, under the equations of motion and the contacts as
+equality constraints (one KKT solve, a few active-set passes).  Gains are natural frequencies in
+units of √(g/L), so that one parameter set fits every patient (dynamic similarity).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from ..physics.dynamics import mass_matrix_and_bias, point_jacobian, point_world
+from .controller import (
+    ANK_L,
+    ANK_R,
+    BX,
+    BY,
+    HIP_L,
+    HIP_R,
+    I_ANKLE_TORQUE_LIMIT,
+    I_GRAVITY,
+    I_HIP_TORQUE_LIMIT,
+    I_KNEE_TORQUE_LIMIT,
+    I_LEG_LENGTH,
+    I_PRESWING_KNEE,
+    I_STEP_TIME,
+    I_SWING_ANKLE,
+    I_SWING_TIME,
+    I_TRUNK_TARGET,
+    I_V_TARGET,
+    I_WBC_AMPLITUDE,
+    I_WBC_ANKLE_MAX,
+    I_WBC_CLEARANCE,
+    I_WBC_COP_LEAD,
+    I_WBC_COP_SPEED,
+    I_WBC_DS,
+    I_WBC_EFFORT_REG,
+    I_WBC_EFFORT_SWING,
+    I_WBC_HEIGHT,
+    I_WBC_HEIGHT_FREQ,
+    I_WBC_KNEE_FREQ,
+    I_WBC_KNEE_WEIGHT,
+    I_WBC_LAND,
+    I_WBC_LAND_KNEE,
+    I_WBC_LAND_REACH,
+    I_WBC_PHASE,
+    I_WBC_PLACE_GAIN,
+    I_WBC_PLACE_LEAD,
+    I_WBC_PUSHOFF,
+    I_WBC_PUSHOFF_ANKLE,
+    I_WBC_SHARE_WEIGHT,
+    I_WBC_SPEED_FREQ,
+    I_WBC_STANCE_KNEE,
+    I_WBC_SWING,
+    I_WBC_SWING_ACC,
+    I_WBC_SWING_FOOT,
+    I_WBC_SWING_FREQ,
+    I_WBC_TORQUE_REG,
+    I_WBC_TRAIL_KNEE,
+    I_WBC_TRUNK_FREQ,
+    KNEE_L,
+    KNEE_R,
+    PEL,
+    PH_LOADING,
+    PH_SINGLE,
+    PYL,
+    S_LIFT_AX,
+    S_LIFT_Y,
+    S_LOAD_L,
+    S_LOAD_R,
+    S_PHASE,
+    S_STANCE,
+    S_T,
+    S_TSW,
+    S_VC,
+    _smooth,
+    leg_joints,
+    swing_targets,
+)
+
+ACTUATED = (HIP_R, KNEE_R, ANK_R, HIP_L, KNEE_L, ANK_L)
+MAXZ = 40  # unknowns: 10 accelerations, 6 torques, 8 vertex forces, joint-limit reactions
+MAXE = 36  # equality rows
+MAXT = 32  # task rows
+
+
+@njit(cache=True)
+def _foot_body(c):
+    return 6 if c < 2 else 9
+
+
+@njit(cache=True)
+def _min_jerk(s):
+    """Minimum-jerk blend of s in [0, 1]: (value, d/ds, d²/ds²)."""
+    if s <= 0.0:
+        return 0.0, 0.0, 0.0
+    if s >= 1.0:
+        return 1.0, 0.0, 0.0
+    return (s ** 3 * (10.0 - 15.0 * s + 6.0 * s * s), 30.0 * s * s * (1.0 - s) ** 2,
+            60.0 * s * (1.0 - s) * (1.0 - 2.0 * s))
+
+
+@njit(cache=True)
+def _cartesian_swing(p, cs, model, q, v, pos, ang, om, ao, com_x, com_vx, foot, ankle, passive, Tm, tv, wt, nt,
+                     Jx, Jy, g, L, ws, vpos_heel):
+    """The swing ankle's path as tasks (``wbc_swing`` > 0): from its toe-off point to the placement
+    x_f = x_com + ``wbc_place_lead``·v·T_step + ``wbc_place_gain``·(v − v_target)·√(L/g) (Raibert's
+    rule: half a step ahead, more when too fast), reached at ``wbc_land`` of the swing time by a
+    minimum-jerk blend, rising by ``wbc_clearance``·L over the ground height on the way; then reaching
+    down.  The knee follows from the path (it flexes as the ankle passes under the hip); the foot's
+    world angle turns to ``wbc_swing_foot`` (toe up) for the heel strike.  Returns the task count."""
+    parent, jtype, axis = model[0], model[1], model[3]
+    n = q.shape[0]
+    Tsw = p[I_SWING_TIME]
+    t = cs[S_TSW]
+    land = p[I_WBC_LAND]
+    sl = t / (land * Tsw)
+    x0, y0 = cs[S_LIFT_AX], cs[S_LIFT_Y]
+    xf = com_x + p[I_WBC_PLACE_LEAD] * com_vx * p[I_STEP_TIME] + p[I_WBC_PLACE_GAIN] * (
+        com_vx - p[I_V_TARGET]) * np.sqrt(L / g)
+    b, db, ddb = _min_jerk(sl)
+    T1 = land * Tsw
+    x_d = x0 + (xf - x0) * b
+    xd_d = (xf - x0) * db / T1 + b * com_vx  # the target rides with the centre of mass
+    xdd_d = (xf - x0) * ddb / (T1 * T1)
+    # the ankle's height when the heel, the foot turned toe up by wbc_swing_foot, touches the ground
+    hx, hy = vpos_heel[0], vpos_heel[1]
+    phi = p[I_WBC_SWING_FOOT]
+    yg = -(np.sin(phi) * hx + np.cos(phi) * hy)
+    clear = p[I_WBC_CLEARANCE] * L
+    if sl < 1.0:
+        # a bump sin² (π s): it leaves and reaches the ground height at rest (a soft touchdown)
+        by, dby, ddby = _min_jerk(min(sl / 0.5, 1.0))
+        sn, cn = np.sin(np.pi * sl), np.cos(np.pi * sl)
+        y_d = y0 + (yg - y0) * by + clear * sn * sn
+        yd_d = ((yg - y0) * dby / 0.5 + clear * np.pi * 2.0 * sn * cn) / T1
+        ydd_d = ((yg - y0) * ddby / 0.25 + clear * 2.0 * np.pi * np.pi * (cn * cn - sn * sn)) / (T1 * T1)
+    else:
+        vdown = 0.1 * np.sqrt(g * L)  # then on down slowly, reaching for the ground
+        y_d = yg - vdown * (t - T1)
+        yd_d, ydd_d = -vdown, 0.0
+    if p[I_WBC_LAND_REACH] > 0.0:
+        # the target within the leg's reach with its knee wbc_land_knee flexed (Winter 2009: ~5° at
+        # heel strike): the leg lands off its extension stop, its knee free to yield under the load
+        # (the loading response), instead of a rigid strut whose stop takes the impact
+        _h, _k, _a, bt, bs, bf = leg_joints(0 if foot == 6 else 1)
+        l1 = np.hypot(pos[bs, 0] - pos[bt, 0], pos[bs, 1] - pos[bt, 1])
+        l2 = np.hypot(pos[bf, 0] - pos[bs, 0], pos[bf, 1] - pos[bs, 1])
+        r = np.sqrt(l1 * l1 + l2 * l2 + 2.0 * l1 * l2 * np.cos(p[I_WBC_LAND_KNEE]))
+        dy = pos[bt, 1] - y_d
+        if abs(dy) < r:
+            dxm = np.sqrt(r * r - dy * dy)
+            if x_d - pos[bt, 0] > dxm:
+                x_d = pos[bt, 0] + dxm
+                xd_d, xdd_d = com_vx, 0.0
+    px, py = pos[foot, 0], pos[foot, 1]
+    point_jacobian(parent, jtype, axis, pos, ang, foot, px, py, Jx, Jy)
+    vx, vy = 0.0, 0.0
+    for k in range(n):
+        vx += Jx[k] * v[k]
+        vy += Jy[k] * v[k]
+    ax = xdd_d + ws * ws * (x_d - px) + 2.0 * ws * (xd_d - vx) - ao[foot, 0]
+    ay = ydd_d + ws * ws * (y_d - py) + 2.0 * ws * (yd_d - vy) - ao[foot, 1]
+    # the path's feedback bounded by wbc_swing_acc g (0: unbounded): far off its path, the swing leg
+    # catches up at a bounded pace instead of asking the hips for torques whose reaction the stance
+    # hip (the residual limb's, on the prosthetic side) cannot hold against the trunk
+    amax = p[I_WBC_SWING_ACC] * g
+    if amax > 0.0:
+        fx = ws * ws * (x_d - px) + 2.0 * ws * (xd_d - vx)
+        fy = ws * ws * (y_d - py) + 2.0 * ws * (yd_d - vy)
+        fn = np.hypot(fx, fy)
+        if fn > amax:
+            ax = xdd_d + fx * amax / fn - ao[foot, 0]
+            ay = ydd_d + fy * amax / fn - ao[foot, 1]
+    for k in range(n):
+        Tm[nt, k] = Jx[k] / g
+        Tm[nt + 1, k] = Jy[k] / g
+    tv[nt] = ax / g
+    tv[nt + 1] = ay / g
+    wt[nt] = 3.0
+    wt[nt + 1] = 3.0
+    nt += 2
+    if not passive[ankle]:
+        # the ankle back to neutral (``swing_ankle``) after toe-off, then the foot's world angle to
+        # wbc_swing_foot (toe up) over the last 40 % of the way, for the heel strike
+        wf = _smooth((sl - 0.6) / 0.4)
+        th = 0.0
+        w = 0.0
+        j = foot
+        while j >= 0:
+            if jtype[j] == 0:
+                Tm[nt, j] = wf * L / g
+                th += q[j]
+                w += v[j]
+            j = parent[j]
+        Tm[nt, ankle] += (1.0 - wf) * L / g
+        err = wf * (p[I_WBC_SWING_FOOT] - th) + (1.0 - wf) * (p[I_SWING_ANKLE] - q[ankle])
+        werr = wf * w + (1.0 - wf) * v[ankle]
+        tv[nt] = (ws * ws * err - 2.0 * ws * werr) * L / g
+        wt[nt] = 1.0
+        nt += 1
+    return nt
+
+
+@njit(cache=True)
+def wbc_control(p, cs, model, q, v, pos, ang, com_x, com_vx, h, tau, K, B, qref, passive):
+    """Joint torques for the current state (explicit: K = B = 0 on the actuated joints).
+
+    ``passive[j]``: joint j is driven by the device (its tau, K, B, qref already set and kept).
+    Returns the plan, for tests and diagnosis: (z, the task rows Tm, their targets tv and weights wt,
+    the task count, the unknowns' count); z[:n] is the planned q̈."""
+    parent, jtype, origin, axis, mass, com, inertia, lower, upper, vbody, vpos, gravity, mu, eps, vstiff, vdamp = model
+    n = q.shape[0]
+    g, L = p[I_GRAVITY], p[I_LEG_LENGTH]
+    w0 = np.sqrt(g / L)
+    m_tot = 0.0
+    for b in range(n):
+        m_tot += mass[b]
+    A = np.zeros((n, n))
+    H = np.zeros(n)
+    Jx = np.zeros(n)
+    Jy = np.zeros(n)
+    om = np.zeros(n)
+    vo = np.zeros((n, 2))
+    ao = np.zeros((n, 2))
+    mass_matrix_and_bias(parent, jtype, origin, axis, mass, com, inertia, gravity, q, v, pos, ang, A, H, Jx, Jy,
+                         om, vo, ao)
+    st = int(cs[S_STANCE])
+    o = 1 - st
+    phase = int(cs[S_PHASE])
+    T = p[I_STEP_TIME]
+    s = cs[S_T] / T
+    v_err = com_vx - p[I_V_TARGET]
+    lead = o if phase == PH_LOADING else st
+    trail = 1 - lead
+
+    # ---- the supporting feet and their vertices in contact (last sub-step's contact impulses)
+    support = np.zeros(2, dtype=np.bool_)
+    support[st] = True
+    if phase != PH_SINGLE:
+        support[o] = True
+    vin = np.zeros(4, dtype=np.bool_)
+    nfoot_v = np.zeros(2, dtype=np.int64)
+    for c in range(4):
+        side = 0 if c < 2 else 1
+        if support[side] and cs[S_VC + c] > 0.0:
+            vin[c] = True
+            nfoot_v[side] += 1
+
+    # ---- known generalized forces: the device's joints and the pylon's spring–damper
+    tk = np.zeros(n)
+    for j in range(n):
+        if passive[j] or j == PYL:
+            tk[j] = tau[j] + K[j] * (qref[j] - q[j] - h * v[j]) - B[j] * v[j]
+    act = np.zeros(6, dtype=np.int64)
+    na = 0
+    for jj in range(6):
+        j = ACTUATED[jj]
+        if not passive[j]:
+            act[na] = j
+            na += 1
+    # joint stops in contact
+    lim_j = np.zeros(n, dtype=np.int64)
+    lim_s = np.zeros(n)
+    nl = 0
+    for j in range(3, n):
+        if q[j] - lower[j] < 2e-3 and v[j] < 0.05:
+            lim_j[nl] = j
+            lim_s[nl] = 1.0
+            nl += 1
+        elif upper[j] - q[j] < 2e-3 and v[j] > -0.05:
+            lim_j[nl] = j
+            lim_s[nl] = -1.0
+            nl += 1
+
+    # ---- references
+    # pelvis height: lowest at wbc_phase of the step (double support), highest half a step later;
+    # held once a step is late; capped by the supporting legs' reach
+    Aamp = p[I_WBC_AMPLITUDE] * L
+    wst = 2.0 * np.pi / T
+    if s < 1.0:
+        ph = wst * cs[S_T] - 2.0 * np.pi * p[I_WBC_PHASE]
+        y_ref = p[I_WBC_HEIGHT] * L - Aamp * np.cos(ph)
+        yd_ref = Aamp * wst * np.sin(ph)
+        ydd_ref = Aamp * wst * wst * np.cos(ph)
+    else:
+        y_ref = p[I_WBC_HEIGHT] * L - Aamp * np.cos(2.0 * np.pi * (1.0 - p[I_WBC_PHASE]))
+        yd_ref, ydd_ref = 0.0, 0.0
+    for side in range(2):
+        if support[side] and nfoot_v[side] > 0:
+            _h, _k, _a, bt, bs, bf = leg_joints(side)
+            lmax = np.hypot(pos[bs, 0] - pos[bt, 0], pos[bs, 1] - pos[bt, 1]) + np.hypot(
+                pos[bf, 0] - pos[bs, 0], pos[bf, 1] - pos[bs, 1])
+            dx = pos[bt, 0] - pos[bf, 0]
+            r2 = (0.985 * lmax) ** 2 - dx * dx
+            if r2 > 0.0:
+                cap = pos[bf, 1] + np.sqrt(r2) + (q[BY] - pos[bt, 1])
+                if y_ref > cap:
+                    y_ref, yd_ref, ydd_ref = cap, 0.0, 0.0
+    wy = p[I_WBC_HEIGHT_FREQ] * w0
+    ydd_d = ydd_ref + wy * wy * (y_ref - q[BY]) + 2.0 * wy * (yd_ref - v[BY])
+    wp = p[I_WBC_TRUNK_FREQ] * w0
+    pdd_d = wp * wp * (p[I_TRUNK_TARGET] - q[PEL]) - 2.0 * wp * v[PEL]
+    ws = p[I_WBC_SWING_FREQ] * w0
+
+    # ---- unknowns: z = [q̈ (n), τ (na), per supporting foot: f_x (at its first active vertex) and
+    # f_y of each active vertex, stop reactions (nl)].  The active set: a vertex whose normal force
+    # would pull leaves the set with its constraint (it may lift), a stop that would pull is released.
+    active_f = vin.copy()
+    active_l = np.ones(nl, dtype=np.bool_)
+    lim_a = np.zeros(6)
+    fixed_a = np.zeros(6)  # 0: free; ±1: held at its limit (a torque bound in the active set)
+    for a in range(na):
+        j = act[a]
+        lim_a[a] = p[I_HIP_TORQUE_LIMIT] if (j == HIP_R or j == HIP_L) else (
+            p[I_KNEE_TORQUE_LIMIT] if (j == KNEE_R or j == KNEE_L) else p[I_ANKLE_TORQUE_LIMIT])
+    z = np.zeros(MAXZ)
+    iz_fx = np.full(2, -1, dtype=np.int64)
+    iz_fy = np.full(4, -1, dtype=np.int64)
+    iz_l = np.full(nl, -1, dtype=np.int64)
+    for _it in range(10):
+        nz = n + na
+        for side in range(2):
+            iz_fx[side] = -1
+            for c in (2 * side, 2 * side + 1):
+                iz_fy[c] = -1
+                if active_f[c]:
+                    if iz_fx[side] < 0:
+                        iz_fx[side] = nz
+                        nz += 1
+                    iz_fy[c] = nz
+                    nz += 1
+        for li in range(nl):
+            iz_l[li] = -1
+            if active_l[li]:
+                iz_l[li] = nz
+                nz += 1
+        C = np.zeros((MAXE, nz))
+        d = np.zeros(MAXE)
+        # equations of motion: A q̈ − Sᵀτ − Jᵀf − stops = τ_known − H
+        for i in range(n):
+            for k in range(n):
+                C[i, k] = A[i, k]
+            d[i] = tk[i] - H[i]
+            # the stepper's implicit impedances (the pylon, a device's joints) act at the step's end:
+            # (A + h²K + hB) q̈ = ... + K (q_ref − q − h q̇) − B q̇, as the stepper solves it
+            C[i, i] += h * h * K[i] + h * B[i] if (passive[i] or i == PYL) else 0.0
+        for a in range(na):
+            C[act[a], n + a] = -1.0
+        ne = n
+        for side in range(2):
+            first = True
+            for c in (2 * side, 2 * side + 1):
+                if not active_f[c]:
+                    continue
+                fb = _foot_body(c)
+                px, py = point_world(pos, ang, fb, vpos[c])
+                point_jacobian(parent, jtype, axis, pos, ang, fb, px, py, Jx, Jy)
+                rx, ry = px - pos[fb, 0], py - pos[fb, 1]
+                for k in range(n):
+                    C[k, iz_fy[c]] = -Jy[k]
+                    C[ne, k] = Jy[k]
+                d[ne] = -(ao[fb, 1] - om[fb] * om[fb] * ry)
+                ne += 1
+                if first:
+                    # the foot's tangential force and no slip, at its first active vertex
+                    for k in range(n):
+                        C[k, iz_fx[side]] = -Jx[k]
+                        C[ne, k] = Jx[k]
+                    d[ne] = -(ao[fb, 0] - om[fb] * om[fb] * rx)
+                    ne += 1
+                    first = False
+        for li in range(nl):
+            if active_l[li]:
+                C[lim_j[li], iz_l[li]] = -lim_s[li]
+                C[ne, lim_j[li]] = 1.0
+                ne += 1
+        for a in range(na):
+            if fixed_a[a] != 0.0:
+                C[ne, n + a] = 1.0
+                d[ne] = fixed_a[a] * lim_a[a]
+                ne += 1
+
+        # ---- tasks (rows normalised: accelerations by g, forces by m g)
+        Tm = np.zeros((MAXT, nz))
+        tv = np.zeros(MAXT)
+        wt = np.zeros(MAXT)
+        nt = 0
+        Tm[nt, PEL] = L / g
+        tv[nt] = pdd_d * L / g
+        wt[nt] = 30.0
+        nt += 1
+        Tm[nt, BY] = 1.0 / g
+        tv[nt] = ydd_d / g
+        wt[nt] = 10.0
+        nt += 1
+        if phase != PH_SINGLE:
+            wv = p[I_WBC_SPEED_FREQ] * w0
+            Tm[nt, BX] = 1.0 / g
+            tv[nt] = -wv * v_err / g
+            wt[nt] = 1.0
+            nt += 1
+        # centre of pressure of each supporting foot with both vertices in contact
+        for side in range(2):
+            if nfoot_v[side] != 2:
+                continue
+            ch, ct = 2 * side, 2 * side + 1
+            xh = point_world(pos, ang, _foot_body(ch), vpos[ch])[0]
+            xt = point_world(pos, ang, _foot_body(ct), vpos[ct])[0]
+            if phase != PH_SINGLE and side == trail:
+                c_ref = xt
+            else:
+                lead_l = p[I_WBC_COP_LEAD] + p[I_WBC_COP_SPEED] * v_err / np.sqrt(g * L)
+                c_ref = min(max(com_x + lead_l * L, xh), xt)
+            if active_f[ch] and active_f[ct]:
+                sc = 1.0 / (m_tot * g * (xt - xh))
+                Tm[nt, iz_fy[ct]] = (xt - c_ref) * sc
+                Tm[nt, iz_fy[ch]] = (xh - c_ref) * sc
+                tv[nt] = 0.0
+                wt[nt] = 1.0
+                nt += 1
+        if phase != PH_SINGLE:
+            # the load's share on the leading foot rises over wbc_ds of the step
+            # (never below the share it carries already: a heel strike loads the leading foot at once)
+            wsh = _smooth(cs[S_T] / (p[I_WBC_DS] * T))
+            lt = cs[S_LOAD_R] + cs[S_LOAD_L]
+            if lt > 0.0:
+                wsh = max(wsh, min(cs[S_LOAD_R + lead] / lt, 1.0))
+            for c in range(4):
+                if active_f[c]:
+                    side = 0 if c < 2 else 1
+                    Tm[nt, iz_fy[c]] = ((1.0 - wsh) if side == lead else -wsh) / (m_tot * g)
+            tv[nt] = 0.0
+            wt[nt] = p[I_WBC_SHARE_WEIGHT]
+            nt += 1
+            # a leading foot that has struck and bounced off goes on reaching for the ground (its swing's
+            # last part), instead of floating in the double support's tasks
+            if nfoot_v[lead] == 0 and p[I_WBC_SWING] > 0.0:
+                _lh, _lk, la, _lt, _ls, lf = leg_joints(lead)
+                nt = _cartesian_swing(p, cs, model, q, v, pos, ang, om, ao, com_x, com_vx, lf, la, passive,
+                                      Tm, tv, wt, nt, Jx, Jy, g, L, ws, vpos[2 * lead])
+            # the trailing knee flexes toward preswing_knee as it unloads
+            _h, tkn, _a, _bt, _bs, _bf = leg_joints(trail)
+            if not passive[tkn]:
+                Tm[nt, tkn] = L / g
+                tv[nt] = (ws * ws * (p[I_PRESWING_KNEE] - q[tkn]) - 2.0 * ws * v[tkn]) * L / g
+                wt[nt] = p[I_WBC_TRAIL_KNEE] * wsh * wsh
+                nt += 1
+        else:
+            sh, sk, sa, _t, _s, st_foot = leg_joints(st)
+            wh, wk, wa, o_thigh, o_shank, o_foot = leg_joints(o)
+            if p[I_WBC_SWING] > 0.0:
+                nt = _cartesian_swing(p, cs, model, q, v, pos, ang, om, ao, com_x, com_vx, o_foot, wa, passive,
+                                      Tm, tv, wt, nt, Jx, Jy, g, L, ws, vpos[2 * o])
+            else:
+                # the swing leg: the planned swing's world thigh, knee and ankle angles
+                th_o = q[PEL] + q[wh]
+                th_d, knee_d, a_d, _l1, _l2 = swing_targets(p, cs, q, pos, com_x, v_err, st_foot, wh, o_thigh,
+                                                              o_shank, o_foot, th_o)
+                # terminal swing: the knee extends toward wbc_land_knee before contact (Winter 2009: ~5°),
+                # whatever the planned path's inverse kinematics asks
+                s_sw = cs[S_TSW] / p[I_SWING_TIME]
+                kl = -p[I_WBC_LAND_KNEE]
+                if knee_d < kl:
+                    knee_d += (kl - knee_d) * _smooth((s_sw - 0.45) / 0.35)
+                Tm[nt, PEL] = L / g
+                Tm[nt, wh] = L / g
+                tv[nt] = (ws * ws * (th_d - th_o) - 2.0 * ws * (v[PEL] + v[wh])) * L / g
+                wt[nt] = 3.0
+                nt += 1
+                if not passive[wk]:
+                    Tm[nt, wk] = L / g
+                    tv[nt] = (ws * ws * (knee_d - q[wk]) - 2.0 * ws * v[wk]) * L / g
+                    wt[nt] = 3.0
+                    nt += 1
+                if not passive[wa]:
+                    Tm[nt, wa] = L / g
+                    tv[nt] = (ws * ws * (a_d - q[wa]) - 2.0 * ws * v[wa]) * L / g
+                    wt[nt] = 1.0
+                    nt += 1
+
+        # each supporting leg's knee toward wbc_stance_knee of flexion, in what the pelvis tasks leave
+        # free (the prosthetic leg's pylon and knee share its length)
+        for side in range(2):
+            if support[side] and nfoot_v[side] > 0:
+                _h, skn, _a, _bt, _bs, _bf = leg_joints(side)
+                if not passive[skn]:
+                    wk2 = p[I_WBC_KNEE_FREQ] * w0
+                    Tm[nt, skn] = L / g
+                    tv[nt] = (wk2 * wk2 * (-p[I_WBC_STANCE_KNEE] - q[skn]) - 2.0 * wk2 * v[skn]) * L / g
+                    wt[nt] = p[I_WBC_KNEE_WEIGHT]
+                    nt += 1
+        # each supporting ankle dorsiflexes at most wbc_ankle_max: beyond it the heel rises (the
+        # forefoot rocker; Perry & Burnfield 2010: ~10° of dorsiflexion in terminal stance)
+        for side in range(2):
+            if support[side] and nfoot_v[side] > 0:
+                _h, _k, san, _bt, _bs, _bf = leg_joints(side)
+                over = q[san] - p[I_WBC_ANKLE_MAX]
+                if not passive[san] and phase != PH_SINGLE and side == trail and p[I_WBC_PUSHOFF] > 0.0:
+                    # push-off: the trailing ankle plantarflexes toward wbc_pushoff_ankle as it unloads
+                    # (Winter 2009, Perry & Burnfield 2010: the A2 burst, ~-15° at toe-off)
+                    wa2 = p[I_WBC_KNEE_FREQ] * w0
+                    wpo = _smooth(cs[S_T] / (p[I_WBC_DS] * T))
+                    Tm[nt, san] = L / g
+                    tv[nt] = (wa2 * wa2 * (p[I_WBC_PUSHOFF_ANKLE] - q[san]) - 2.0 * wa2 * v[san]) * L / g
+                    wt[nt] = p[I_WBC_KNEE_WEIGHT] * (1.0 - wpo) + p[I_WBC_PUSHOFF] * wpo
+                    nt += 1
+                elif not passive[san] and (over > 0.0 or (phase != PH_SINGLE and side == trail)):
+                    wa2 = p[I_WBC_KNEE_FREQ] * w0
+                    Tm[nt, san] = L / g
+                    tv[nt] = (-wa2 * wa2 * max(over, 0.0) - 2.0 * wa2 * max(v[san], 0.0)) * L / g
+                    wt[nt] = p[I_WBC_KNEE_WEIGHT]
+                    nt += 1
+        # every joint's motion damped in what the tasks leave free (the closed chains' internal modes)
+        for j in range(3, n):
+            if nt < MAXT:
+                Tm[nt, j] = L / g
+                tv[nt] = -2.0 * w0 * v[j] * L / g
+                wt[nt] = 0.01
+                nt += 1
+
+        # ---- the KKT system of min Σ w (T z − t)² + regularisation, C z = d
+        N = nz + ne
+        M = np.zeros((N, N))
+        rhs = np.zeros(N)
+        for r in range(nt):
+            for a in range(nz):
+                if Tm[r, a] != 0.0:
+                    for b2 in range(nz):
+                        M[a, b2] += wt[r] * Tm[r, a] * Tm[r, b2]
+                    rhs[a] += wt[r] * Tm[r, a] * tv[r]
+        for k in range(n):
+            M[k, k] += 1e-6 * (L / g) ** 2
+        mgL = m_tot * g * L
+        for a in range(na):
+            # and the effort relative to each joint's capacity, Σ wbc_effort_reg (τ/τ_max)²
+            # (Crowninshield & Brand 1981: the load shared by what each actuator can give), so that
+            # no task buys its last residual with a joint at its limit
+            # (the swing leg's joints at wbc_effort_swing of it: its torque moves only the leg, and
+            # its path is the balance's foot placement)
+            ja = act[a]
+            fe = 1.0
+            if phase == PH_SINGLE and ((o == 0 and (ja == HIP_R or ja == KNEE_R or ja == ANK_R)) or (
+                    o == 1 and (ja == HIP_L or ja == KNEE_L or ja == ANK_L))):
+                fe = p[I_WBC_EFFORT_SWING]
+            M[n + a, n + a] += p[I_WBC_TORQUE_REG] / (mgL * mgL) + fe * p[I_WBC_EFFORT_REG] / (lim_a[a] * lim_a[a])
+        for side in range(2):
+            if iz_fx[side] >= 0:
+                M[iz_fx[side], iz_fx[side]] += 1e-3 / (m_tot * g) ** 2
+        for c in range(4):
+            if active_f[c]:
+                M[iz_fy[c], iz_fy[c]] += 1e-5 / (m_tot * g) ** 2
+        for li in range(nl):
+            if active_l[li]:
+                M[iz_l[li], iz_l[li]] += 1e-8 / (mgL * mgL)
+        for r in range(ne):
+            for a in range(nz):
+                M[nz + r, a] = C[r, a]
+                M[a, nz + r] = C[r, a]
+            M[nz + r, nz + r] = -1e-12
+            rhs[nz + r] = d[r]
+        sol = np.linalg.solve(M, rhs)
+        for a in range(nz):
+            z[a] = sol[a]
+        # ---- active set: no vertex pulls on the ground, no stop pulls on its joint
+        worst, wi, wkind = 0.0, -1, 0
+        for c in range(4):
+            if active_f[c] and z[iz_fy[c]] / (m_tot * g) < worst:
+                worst, wi, wkind = z[iz_fy[c]] / (m_tot * g), c, 0
+        for li in range(nl):
+            if active_l[li] and z[iz_l[li]] / mgL < worst:
+                worst, wi, wkind = z[iz_l[li]] / mgL, li, 1
+        if wi < 0:
+            # no contact or stop pulls: hold the torque furthest beyond its limit there, the rest re-planned
+            worst, wi = 1.0, -1
+            for a in range(na):
+                r = abs(z[n + a]) / lim_a[a]
+                if fixed_a[a] == 0.0 and r > worst:
+                    worst, wi = r, a
+            if wi < 0:
+                break
+            fixed_a[wi] = 1.0 if z[n + wi] > 0.0 else -1.0
+        elif wkind == 0:
+            active_f[wi] = False
+        else:
+            active_l[wi] = False
+
+    for a in range(na):
+        j = act[a]
+        lim = p[I_HIP_TORQUE_LIMIT] if (j == HIP_R or j == HIP_L) else (
+            p[I_KNEE_TORQUE_LIMIT] if (j == KNEE_R or j == KNEE_L) else p[I_ANKLE_TORQUE_LIMIT])
+        t = z[n + a]
+        if t > lim:
+            t = lim
+        elif t < -lim:
+            t = -lim
+        tau[j] = t
+        K[j] = 0.0
+        B[j] = 0.0
+        qref[j] = 0.0
+    return z, Tm, tv, wt, nt, nz

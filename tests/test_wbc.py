@@ -1,0 +1,110 @@
+"""The whole-body controller's inverse dynamics (gait/wbc.py, a prototype behind ``gait.wbc``): the
+accelerations it plans are the ones the stepper then produces under its torques."""
+
+import numpy as np
+import pytest
+
+from prosthesis_env.gait import controller as gc
+from prosthesis_env.gait.walker import WalkConfig, Walker
+from prosthesis_env.gait.wbc import wbc_control
+from prosthesis_env.physics.dynamics import forward_kinematics
+from prosthesis_env.physics.stepper import model_views
+
+
+def _walker():
+    return Walker(WalkConfig.load(None, {"gait.similarity": 1, "gait.wbc": 1}), max_seconds=1.0)
+
+
+def _plan_and_step(w, phase, stance, t, contacts):
+    """One sub-step under the controller's torques: (planned q̈, realised q̈)."""
+    sim = w.sim
+    n = len(sim.q)
+    model = model_views(*sim.kernel_arrays()[:2])
+    pos, ang = np.zeros((n, 2)), np.zeros(n)
+    forward_kinematics(model[0], model[1], model[2], model[3], sim.q, pos, ang)
+    cs = w.cs.copy()
+    cs[gc.S_PHASE], cs[gc.S_STANCE], cs[gc.S_T] = phase, stance, t
+    cs[gc.S_VC:gc.S_VC + 4] = contacts
+    zeros = np.zeros(n)
+    K, B, qref = (a.copy() for a in sim.combine_passive(zeros, zeros, zeros))  # the pylon's spring–damper
+    tau = np.zeros(n)
+    z = wbc_control(w.gp, cs, model, sim.q, sim.v, pos, ang, sim.center_of_mass()[0], 0.0, sim.h, tau, K, B, qref,
+                    np.zeros(n, dtype=np.bool_))[0]  # (z, the task rows, ...): z
+    v0 = sim.v.copy()
+    sim.step(tau, K, B, qref, include_passive=False)
+    return z[:n], (sim.v - v0) / sim.h
+
+
+def test_in_the_air_the_planned_accelerations_are_the_stepper_s():
+    """No contact: A q̈ + H = τ exactly, so the plan and the step agree to the implicit pylon's share."""
+    w = _walker()
+    w.reset()  # the walk's start: mid-swing, every joint inside its range
+    q = w.sim.q.copy()
+    q[gc.BY] += 0.3  # every vertex well above the ground
+    w.sim.reset(q, np.zeros_like(q))
+    planned, real = _plan_and_step(w, gc.PH_SINGLE, 1, 0.2, np.zeros(4))
+    assert np.all(np.isfinite(planned))
+    np.testing.assert_allclose(real, planned, rtol=0.02, atol=0.05)
+    assert planned[gc.BY] < -5.0  # unsupported, it falls
+
+
+def test_on_the_ground_the_planned_pelvis_motion_is_the_stepper_s():
+    """Standing on both feet: after the heel pads settle, the pelvis accelerates as planned (the
+    contact model is compliant, the plan's rigid: a few per cent)."""
+    w = _walker()
+    sim = w.sim
+    q = np.zeros_like(sim.q)
+    q[gc.PYL] = w.gp[gc.I_SPRING_NOMINAL]
+    q[gc.HIP_R], q[gc.ANK_R], q[gc.HIP_L], q[gc.ANK_L] = 0.1, -0.1, -0.1, 0.1
+    sim.reset(q, np.zeros_like(q))
+    q[gc.BY] -= sim.vertex_positions(q)[:, 1].min() + 5e-4
+    sim.reset(q, np.zeros_like(q))
+    contacts = np.ones(4)
+    for _ in range(150):
+        planned, real = _plan_and_step(w, gc.PH_PRESWING, 0, 0.05, contacts)
+        contacts = (np.asarray(sim.last_impulses[0]) > 0).astype(float)
+    assert contacts.sum() >= 1 and sim.q[gc.BY] > 0.8  # still standing (the load handed to the leading foot)
+    for j in (gc.BX, gc.BY, gc.PEL):
+        assert real[j] == pytest.approx(planned[j], abs=0.1 + 0.1 * abs(planned[j])), j
+
+
+def test_the_package_gait_wbc_walks_the_default_patient_as_measured():
+    """The whole-body controller's package gait (configs/gait/wbc.yaml) on the default patient, 10 s on
+    the ideal kind: no fall, and the sound knee and the step timing in the issue's bands
+    (docs/walking.md, "A whole-body controller": the figures it meets and the ones it does not)."""
+    from prosthesis_env.commands.walk import run_walk
+    from prosthesis_env.resources import gait_config_path
+
+    m, *_ = run_walk(10.0, prosthesis="ideal", config=gait_config_path("wbc"))
+    assert not m["fell"]
+    assert m["knee_at_contact_deg_l"] <= 10.0
+    assert 8.0 <= m["knee_loading_flexion_deg_l"] <= 20.0
+    assert 14.0 <= m["double_support_pct"] <= 26.0
+    assert abs(m["step_time_si"]) <= 0.05
+    assert m["min_total_vgrf_bw"] > 0.1  # no flight (the 0.6-BW target is not met: 0.27 measured)
+
+
+def test_the_device_kinds_keep_their_joints_under_the_whole_body_controller():
+    """On a device kind the controller plans with the device's knee and ankle as the device set them
+    (passive): their inputs are left as they were, the patient's joints get explicit torques."""
+    w = _walker()
+    w.reset()
+    sim = w.sim
+    n = len(sim.q)
+    model = model_views(*sim.kernel_arrays()[:2])
+    pos, ang = np.zeros((n, 2)), np.zeros(n)
+    forward_kinematics(model[0], model[1], model[2], model[3], sim.q, pos, ang)
+    zeros = np.zeros(n)
+    K, B, qref = (a.copy() for a in sim.combine_passive(zeros, zeros, zeros))
+    tau = np.zeros(n)
+    K[gc.KNEE_R], B[gc.KNEE_R], qref[gc.KNEE_R], tau[gc.KNEE_R] = 3.0, 7.0, -0.1, 0.5  # a device's law
+    K[gc.ANK_R], B[gc.ANK_R], qref[gc.ANK_R], tau[gc.ANK_R] = 40.0, 2.0, 0.0, 0.0
+    before = [a[[gc.KNEE_R, gc.ANK_R]].copy() for a in (tau, K, B, qref)]
+    passive = np.zeros(n, dtype=np.bool_)
+    passive[gc.KNEE_R] = passive[gc.ANK_R] = True
+    wbc_control(w.gp, w.cs.copy(), model, sim.q, sim.v, pos, ang, sim.center_of_mass()[0], 1.0, sim.h, tau, K, B,
+                qref, passive)
+    for a, b in zip((tau, K, B, qref), before):
+        np.testing.assert_array_equal(a[[gc.KNEE_R, gc.ANK_R]], b)
+    for j in (gc.HIP_R, gc.HIP_L, gc.KNEE_L, gc.ANK_L):
+        assert K[j] == 0.0 and B[j] == 0.0 and np.isfinite(tau[j])
