@@ -1,24 +1,28 @@
-"""Whole-body control of the patient (a prototype, ``gait.wbc`` > 0): inverse dynamics with contact.
+"""Whole-body control of the patient (a prototype, ``gait.wbc`` > 0; docs/walking.md, "A whole-body
+controller"): inverse dynamics with the contacts.
 
 Instead of one PD loop per joint, each sub-step solves for the joint torques, the contact forces of
 the supporting feet and the accelerations together, from the patient's equations of motion
-A q̈ + H = Sᵀτ + τ_passive + Jcᵀf (docs/model.md), such that
+A q̈ + H = Sᵀτ + τ_known + Jᵀf (docs/model.md; the stepper's implicit pylon and device terms
+included), such that
 
-* the supporting feet do not accelerate (a foot flat on heel and toe, or rolling on one of them),
-  and no vertex pulls on the ground (an active set on the normal forces: the centre of pressure
-  stays within the foot by construction);
-* a joint at its stop is held there by the stop's own reaction (an active set too);
-* the pelvis height follows a reference that rises and falls once a step, lowest in double
-  support (the centre of mass's vertical excursion, so the total vGRF is m(g + ÿ_ref): the double
-  hump by construction, no flight), and the trunk's pitch a target;
-* the swing leg follows the gait controller's planned swing (:func:`~.controller.swing_targets`:
-  the same foot placement and balance feedback), with the swing leg's own dynamics compensated;
-* in double support the load passes from the trailing to the leading foot over a set share of the
-  step, the trailing foot's centre of pressure at its toe (push-off) and its knee flexing.
+* the supporting vertices do not accelerate (a foot flat on heel and toe, or rolling on one), and
+  none pulls on the ground: an active set on the normal forces, so the centre of pressure stays
+  within the foot (the heel pads are compliant, the plan rigid: its one known error);
+* a joint at its stop is held there by the stop's own reaction (an active set too), and a torque
+  that would pass its limit is held at it, the rest re-planned;
+* the pelvis height follows a reference that rises and falls once a step, lowest at the heel
+  strike (the total vGRF is then m(g + ÿ_ref)), and the trunk's pitch a target;
+* in single support the swing ankle follows a minimum-jerk path to a Raibert placement
+  (:func:`_cartesian_swing`; ``wbc_swing`` 0: the v1 controller's planned swing,
+  :func:`~.controller.swing_targets`), its catch-up bounded (``wbc_swing_acc``);
+* in double support the load passes from the trailing to the leading foot over ``wbc_ds`` of the
+  step, the trailing foot's centre of pressure at its toe and its knee flexing;
+* each joint's effort relative to its torque limit is a cost (``wbc_effort_reg``).
 
 These are least-squares tasks with weights, under the equations of motion and the contacts as
 equality constraints (one KKT solve, a few active-set passes).  Gains are natural frequencies in
-units of √(g/L), so that one parameter set fits every patient (dynamic similarity).
+units of √(g/L), lengths in units of L: one parameter set for every patient (dynamic similarity).
 """
 
 from __future__ import annotations
