@@ -55,7 +55,7 @@ from dataclasses import fields
 import numpy as np
 from numba import njit
 
-from ..devices.powered_knee_ankle import FSM_NAMES
+from ..devices.powered_knee_ankle import FSM_NAMES, I_FSM_ANKLE_LIMIT, I_FSM_KNEE_LIMIT
 from ..model.biped import COORDINATES, IDX
 from .params import GaitParams
 
@@ -121,6 +121,24 @@ PH_SINGLE, PH_LOADING, PH_PRESWING = 0, 1, 2
 
 # coordinate (= body) indices of the biped, short names for model.biped.IDX in the kernels
 BX, BY, PEL, HIP_R, PYL, KNEE_R, ANK_R, HIP_L, KNEE_L, ANK_L = (IDX[name] for name in COORDINATES)
+
+
+ACT = (HIP_R, KNEE_R, ANK_R, HIP_L, KNEE_L, ANK_L)  # the actuated sound and prosthetic joints (not the pylon)
+
+
+@njit(cache=True)
+def torque_limits(gp, limits):
+    """The actuated joints' torque limits (N·m): the patient's, and a powered device's own."""
+    powered = gp[I_POWERED] > 0.0
+    for jj in range(6):
+        j = ACT[jj]
+        if powered and j == 5:
+            limits[jj] = gp[I_FSM + I_FSM_KNEE_LIMIT]
+        elif powered and j == 6:
+            limits[jj] = gp[I_FSM + I_FSM_ANKLE_LIMIT]
+        else:
+            limits[jj] = gp[I_HIP_TORQUE_LIMIT] if (j == 3 or j == 7) else (
+                gp[I_KNEE_TORQUE_LIMIT] if (j == 5 or j == 8) else gp[I_ANKLE_TORQUE_LIMIT])
 
 
 @njit(cache=True)

@@ -18,7 +18,7 @@ import numpy as np
 from numba import njit
 
 from ..devices.device_state import DEV_BETA, DEV_FSM_PHASE, DEV_K, DEV_KNEE_B, DEV_REST, device_substep
-from ..devices.powered_knee_ankle import I_FSM_ANKLE_LIMIT, I_FSM_KNEE_LIMIT, fsm_phase_step, powered_joints
+from ..devices.powered_knee_ankle import fsm_phase_step, powered_joints
 from ..physics.dynamics import com_position, forward_kinematics, point_jacobian, point_world
 from ..physics.stepper import (
     C_PIVOTS,
@@ -34,13 +34,11 @@ from ..physics.stepper import (
 )
 from ..signals import biquad_step
 from .controller import (
+    ACT,
     ANK_R,
     BY,
-    I_ANKLE_TORQUE_LIMIT,
     I_FSM,
     I_HANDOVER_FRACTION,
-    I_HIP_TORQUE_LIMIT,
-    I_KNEE_TORQUE_LIMIT,
     I_MAX_LOADING_TIME,
     I_MIN_SWING_FRACTION,
     I_MOTOR_NOISE,
@@ -90,6 +88,7 @@ from .controller import (
     leg_joints,
     preswing_time,
     semi_active_joints,
+    torque_limits,
 )
 from .motor_noise import noise_torques
 from .wbc import wbc_control
@@ -115,24 +114,6 @@ SIG_PHASE = SIG.index("phase")
 NSIG = len(SIG)
 # event types
 HEEL_STRIKE, TOE_OFF = 0, 1
-ACT = (3, 5, 6, 7, 8, 9)  # the actuated sound and prosthetic joints (not the pylon)
-
-
-@njit(cache=True)
-def torque_limits(gp, limits):
-    """The actuated joints' torque limits (N·m): the patient's, and a powered device's own."""
-    powered = gp[I_POWERED] > 0.0
-    for jj in range(6):
-        j = ACT[jj]
-        if powered and j == 5:
-            limits[jj] = gp[I_FSM + I_FSM_KNEE_LIMIT]
-        elif powered and j == 6:
-            limits[jj] = gp[I_FSM + I_FSM_ANKLE_LIMIT]
-        else:
-            limits[jj] = gp[I_HIP_TORQUE_LIMIT] if (j == 3 or j == 7) else (
-                gp[I_KNEE_TORQUE_LIMIT] if (j == 5 or j == 8) else gp[I_ANKLE_TORQUE_LIMIT])
-
-
 @njit(cache=True)
 def _device_joints(gp, q, v, dev, h, semi_active, tau, K, B, qref):
     """The device's sub-step and its joints' inputs: the pylon's impedance, and the MR knee's or the

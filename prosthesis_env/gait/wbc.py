@@ -32,16 +32,14 @@ from numba import njit
 
 from ..physics.dynamics import mass_matrix_and_bias, point_jacobian, point_world
 from .controller import (
+    ACT,
     ANK_L,
     ANK_R,
     BX,
     BY,
     HIP_L,
     HIP_R,
-    I_ANKLE_TORQUE_LIMIT,
     I_GRAVITY,
-    I_HIP_TORQUE_LIMIT,
-    I_KNEE_TORQUE_LIMIT,
     I_LEG_LENGTH,
     I_PRESWING_KNEE,
     I_STEP_TIME,
@@ -94,12 +92,13 @@ from .controller import (
     S_T,
     S_TSW,
     S_VC,
+    _clip,
     _smooth,
     leg_joints,
     swing_targets,
+    torque_limits,
 )
 
-ACTUATED = (HIP_R, KNEE_R, ANK_R, HIP_L, KNEE_L, ANK_L)
 MAXZ = 40  # unknowns: 10 accelerations, 6 torques, 8 vertex forces, joint-limit reactions
 MAXE = 36  # equality rows
 MAXT = 32  # task rows
@@ -274,11 +273,13 @@ def wbc_control(p, cs, model, q, v, pos, ang, com_x, com_vx, h, tau, K, B, qref,
         if passive[j] or j == PYL:
             tk[j] = tau[j] + K[j] * (qref[j] - q[j] - h * v[j]) - B[j] * v[j]
     act = np.zeros(6, dtype=np.int64)
+    act_jj = np.zeros(6, dtype=np.int64)  # its place in ACT
     na = 0
     for jj in range(6):
-        j = ACTUATED[jj]
+        j = ACT[jj]
         if not passive[j]:
             act[na] = j
+            act_jj[na] = jj
             na += 1
     # joint stops in contact
     lim_j = np.zeros(n, dtype=np.int64)
@@ -331,10 +332,10 @@ def wbc_control(p, cs, model, q, v, pos, ang, com_x, com_vx, h, tau, K, B, qref,
     active_l = np.ones(nl, dtype=np.bool_)
     lim_a = np.zeros(6)
     fixed_a = np.zeros(6)  # 0: free; ±1: held at its limit (a torque bound in the active set)
+    lim6 = np.empty(6)
+    torque_limits(p, lim6)
     for a in range(na):
-        j = act[a]
-        lim_a[a] = p[I_HIP_TORQUE_LIMIT] if (j == HIP_R or j == HIP_L) else (
-            p[I_KNEE_TORQUE_LIMIT] if (j == KNEE_R or j == KNEE_L) else p[I_ANKLE_TORQUE_LIMIT])
+        lim_a[a] = lim6[act_jj[a]]
     z = np.zeros(MAXZ)
     iz_fx = np.full(2, -1, dtype=np.int64)
     iz_fy = np.full(4, -1, dtype=np.int64)
@@ -608,14 +609,7 @@ def wbc_control(p, cs, model, q, v, pos, ang, com_x, com_vx, h, tau, K, B, qref,
 
     for a in range(na):
         j = act[a]
-        lim = p[I_HIP_TORQUE_LIMIT] if (j == HIP_R or j == HIP_L) else (
-            p[I_KNEE_TORQUE_LIMIT] if (j == KNEE_R or j == KNEE_L) else p[I_ANKLE_TORQUE_LIMIT])
-        t = z[n + a]
-        if t > lim:
-            t = lim
-        elif t < -lim:
-            t = -lim
-        tau[j] = t
+        tau[j] = _clip(z[n + a], lim_a[a])
         K[j] = 0.0
         B[j] = 0.0
         qref[j] = 0.0
