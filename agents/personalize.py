@@ -391,7 +391,8 @@ def _run(args) -> int:
         except ValueError as exc:
             raise UsageError(f"--params: {exc}") from None
     if args.benchmark:
-        from .personalize_bench import benchmark, print_summary, write_json
+        from .personalize_bench import benchmark, print_summary
+        from .run_files import atomic_write_json
 
         if args.out is None:
             raise UsageError("--benchmark: give --out DIR")
@@ -401,7 +402,7 @@ def _run(args) -> int:
                         reference_cache=args.reference)
         print_summary(res)
         if args.json:
-            write_json(args.json, res)
+            atomic_write_json(args.json, res)
         return 0
     if args.patient_seed is None:
         raise UsageError("--patient-seed: give the patient (an int >= 0), or --benchmark")
@@ -417,9 +418,9 @@ def _run(args) -> int:
     visit["regret_reference"] = source
     _print_visit(visit)
     if args.json:
-        from .personalize_bench import write_json
+        from .run_files import atomic_write_json
 
-        write_json(args.json, visit)
+        atomic_write_json(args.json, visit)
     if args.plot:
         from .personalize_bench import plot_curves
 

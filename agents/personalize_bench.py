@@ -27,6 +27,7 @@ import numpy as np
 from prosthesis_env.errors import UsageError
 
 from .personalize import METHODS, check_trials, make_tuner, run_visit
+from .run_files import atomic_write_json
 from .stats import iqm, stratified_bootstrap_ci
 
 __all__ = ["benchmark", "reference", "load_reference", "print_summary", "plot_curves", "BEAT_MARGIN"]
@@ -37,14 +38,6 @@ BEAT_MARGIN = 0.15
 REPORT_AT = (5, 10, 20)
 #: the reference search's seed (one search per patient)
 REFERENCE_SEED = 0
-
-
-def write_json(path, data) -> None:
-    from prosthesis_env import strict_json
-    from prosthesis_env.atomic import atomic_write
-
-    with atomic_write(path, "w") as fh:
-        fh.write(strict_json.dumps(data, indent=2) + "\n")
 
 
 def _task_key(env_kwargs: Mapping[str, Any]) -> str:
@@ -99,7 +92,7 @@ def reference(patient_seed: int, trials: int, env_kwargs: Mapping[str, Any], cac
     entry = {"objective": f, "setting": x.tolist(), "params": env.space.named(x), "trials": trials}
     data = _read_cache(cache)  # re-read: another patient's entry may have landed meanwhile
     data.setdefault(_task_key(task), {})[str(patient_seed)] = entry
-    write_json(cache, data)
+    atomic_write_json(cache, data)
     return entry
 
 
@@ -137,7 +130,7 @@ def benchmark(out, patients: int = 20, seeds: int = 5, trials: int = 20,
     res["setup"] = {"patients": patients, "seeds": seeds, "trials": trials, "methods": list(methods),
                     "reference_trials": reference_trials, "env_kwargs": visits[methods[0]][0][0]["env_kwargs"],
                     "reference_cache": str(cache)}
-    write_json(out / "results.json", res)
+    atomic_write_json(out / "results.json", res)
     (out / "summary.md").write_text(summary_markdown(res), encoding="utf-8")
     plot_curves(res["curves"], out / "regret.png", ylabel="regret / default fit's regret (IQM, 95 % CI)",
                 title=f"{patients} held-out patients x {seeds} seeds, {trials} trials")
