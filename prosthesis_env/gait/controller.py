@@ -91,7 +91,7 @@ NPARAM = len(PARAM_NAMES)
  I_WBC_STANCE_KNEE, I_WBC_KNEE_FREQ, I_WBC_KNEE_WEIGHT, I_WBC_SWING, I_WBC_PLACE_LEAD, I_WBC_PLACE_GAIN,
  I_WBC_CLEARANCE, I_WBC_LAND, I_WBC_SWING_FOOT, I_WBC_SHARE_WEIGHT, I_WBC_ANKLE_MAX,
  I_WBC_SWING_ACC, I_WBC_EFFORT_REG, I_WBC_LAND_REACH, I_WBC_PUSHOFF, I_WBC_PUSHOFF_ANKLE,
- I_WBC_EFFORT_SWING,
+ I_WBC_EFFORT_SWING, I_WBC_CLEAR_AT, I_WBC_PLACE_STRIDE,
  I_GRAVITY, I_ANKLE_HEIGHT, I_LEG_LENGTH, I_SPRING_NOMINAL,
  I_SEMI_ACTIVE, I_KNEE_ASSIST, I_FOOT_STIFFNESS, I_FOOT_DAMPING, I_POWERED, I_MOTOR_NOISE) = range(
      NPARAM - len(FSM_NAMES))
@@ -112,9 +112,10 @@ S_NOISE_SEED, S_NOISE_STEP = 26, 27  # the motor noise's seed and sub-step count
 S_NOISE = 28  # its four joints' filtered states, S_NOISE .. S_NOISE + 3
 S_ACT_R, S_ACT_L = 32, 33  # the hips' activated torques (activation_time > 0)
 S_LIFT_AX = 34  # the swing leg's ankle x at its toe-off
-S_W0 = 35  # the leading foot's share of the load at its heel strike (gait/wbc.py)
+S_LIFT_PITCH = 35  # the swing foot's world pitch at its toe-off (gait/wbc.py)
 S_VC = 36  # each foot vertex in contact on the last sub-step (heel_r, toe_r, heel_l, toe_l): 1 or 0
-NSTATE = 40
+S_VBAR = 40  # the centre of mass's speed, low-passed over a stride (gait/wbc.py's placement)
+NSTATE = 41
 # phases of a step (docs/walking.md): single support (the other leg swings), double support
 # before the trunk is handed to the leading leg (loading response), and after it (pre-swing)
 PH_SINGLE, PH_LOADING, PH_PRESWING = 0, 1, 2

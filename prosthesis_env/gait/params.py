@@ -108,7 +108,11 @@ class GaitParams:
     # knee flexion (the leg lands off its extension stop); wbc_pushoff > 0: the weight with which
     # the trailing ankle plantarflexes toward wbc_pushoff_ankle (rad, plantarflexion −) over the
     # double support (push-off), in place of its dorsiflexion cap; wbc_effort_swing: the factor on
-    # wbc_effort_reg for the swing leg's joints in single support
+    # wbc_effort_reg for the swing leg's joints in single support; wbc_clear_at > 0: the swing ankle
+    # rises to wbc_clearance·L over its landing height by that fraction of its path, then comes down
+    # (0: a sin² bump over the whole path), and the foot's world pitch turns from its toe-off pitch
+    # to wbc_swing_foot over the path; wbc_place_stride 1: the placement's half step at the stride's
+    # mean speed (a low-pass over two steps) instead of the speed of the moment
     wbc: float = 0.0
     wbc_height: float = 1.034
     wbc_amplitude: float = 0.026
@@ -140,6 +144,8 @@ class GaitParams:
     wbc_pushoff: float = 0.0
     wbc_pushoff_ankle: float = -0.26
     wbc_effort_swing: float = 1.0
+    wbc_clear_at: float = 0.0
+    wbc_place_stride: float = 0.0
     # how the parameters above, the reference patient's (75 kg, 1.75 m, v_ref), carry over to another
     # patient and speed (docs/walking.md, "One gait for every patient"): 0, the gains × mass × height²
     # and nothing else (the v0 and v1 gaits); 1, dynamic similarity (Hof 1996): with s the height

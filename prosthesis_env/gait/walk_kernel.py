@@ -46,6 +46,7 @@ from .controller import (
     I_SEMI_ACTIVE,
     I_SPEED_INTEGRAL_GAIN,
     I_SPEED_INTEGRAL_LIMIT,
+    I_STEP_TIME,
     I_SWING_TIME,
     I_V_TARGET,
     I_WBC,
@@ -61,6 +62,7 @@ from .controller import (
     S_HOLD,
     S_LIFT_A,
     S_LIFT_AX,
+    S_LIFT_PITCH,
     S_LIFT_X,
     S_LIFT_Y,
     S_LOAD_L,
@@ -81,6 +83,7 @@ from .controller import (
     S_TPH,
     S_TRAIL_T,
     S_TSW,
+    S_VBAR,
     S_VC,
     S_VCOM,
     S_VINT,
@@ -150,6 +153,8 @@ def pre_step(model, pos, ang, q, v, gp, cs, dev, h, first, tau, K, B, qref):
     cs[S_COMX] = cx
     cs[S_VCOM] = vcom
     wbc = gp[I_WBC] > 0.0
+    if wbc:
+        cs[S_VBAR] += h / (2.0 * gp[I_STEP_TIME]) * (vcom - cs[S_VBAR])
     if not wbc:
         gait_control(gp, cs, q, v, pos, ang, mass, com, cx, vcom, h, tau, K, B, qref)
         _motor_noise(gp, cs, h, tau)
@@ -277,6 +282,7 @@ def post_step(model, pos, ang, Jx, Jy, q, v, gp, cs, dev, h, pn_out, pt_out, fil
             cs[S_LIFT_Y] = pos[foot, 1]
             cs[S_LIFT_AX] = pos[foot, 0]
             cs[S_LIFT_A] = q[foot]  # its ankle angle (coordinate = foot body)
+            cs[S_LIFT_PITCH] = ang[foot]
             cs[S_PHASE] = PH_SINGLE
             cs[S_TPH] = 0.0
             cs[S_TSW] = 0.0

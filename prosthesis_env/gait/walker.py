@@ -180,6 +180,7 @@ class Walker:
             cs[gc.S_NOISE_SEED] = float(rng.integers(1, 2 ** 52)) if rng is not None else 1.0
         cs[S_COMX] = np.nan
         cs[S_VCOM] = float(v[IDX["base_x"]])
+        cs[gc.S_VBAR] = cs[S_VCOM]
         cs[S_STEP_X] = self.sim.center_of_mass(q)[0]
         g = self.config.gait
         cs[S_PHASE] = PH_SINGLE
@@ -189,7 +190,9 @@ class Walker:
         cs[S_LIFT_X] = -0.1  # the swing leg's world angle then
         cs[S_LIFT_Y] = self.gp[gc.I_ANKLE_HEIGHT] + 0.03
         cs[S_LIFT_A] = q[IDX["ankle_r"]]
-        cs[gc.S_LIFT_AX] = self.sim.body_poses(q)[IDX["ankle_r"], 0] - 0.05  # its ankle then
+        poses = self.sim.body_poses(q)
+        cs[gc.S_LIFT_AX] = poses[IDX["ankle_r"], 0] - 0.05  # its ankle then
+        cs[gc.S_LIFT_PITCH] = poses[IDX["ankle_r"], 2]  # its foot's pitch
         self._fstate[:] = 0.0
         self._sock[:] = 0.0
         self._nrec = 0

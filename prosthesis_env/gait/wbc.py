@@ -49,6 +49,7 @@ from .controller import (
     I_V_TARGET,
     I_WBC_AMPLITUDE,
     I_WBC_ANKLE_MAX,
+    I_WBC_CLEAR_AT,
     I_WBC_CLEARANCE,
     I_WBC_COP_LEAD,
     I_WBC_COP_SPEED,
@@ -65,6 +66,7 @@ from .controller import (
     I_WBC_PHASE,
     I_WBC_PLACE_GAIN,
     I_WBC_PLACE_LEAD,
+    I_WBC_PLACE_STRIDE,
     I_WBC_PUSHOFF,
     I_WBC_PUSHOFF_ANKLE,
     I_WBC_SHARE_WEIGHT,
@@ -84,6 +86,7 @@ from .controller import (
     PH_SINGLE,
     PYL,
     S_LIFT_AX,
+    S_LIFT_PITCH,
     S_LIFT_Y,
     S_LOAD_L,
     S_LOAD_R,
@@ -91,6 +94,7 @@ from .controller import (
     S_STANCE,
     S_T,
     S_TSW,
+    S_VBAR,
     S_VC,
     _clip,
     _smooth,
@@ -136,7 +140,10 @@ def _cartesian_swing(p, cs, model, q, v, pos, ang, om, ao, com_x, com_vx, foot, 
     land = p[I_WBC_LAND]
     sl = t / (land * Tsw)
     x0, y0 = cs[S_LIFT_AX], cs[S_LIFT_Y]
-    xf = com_x + p[I_WBC_PLACE_LEAD] * com_vx * p[I_STEP_TIME] + p[I_WBC_PLACE_GAIN] * (
+    # half a step at the stride's mean speed (wbc_place_stride 1), not the speed of the moment: with
+    # legs unlike each other the speed swings within a stride, and a step set by it repeats the swing
+    v_lead = cs[S_VBAR] if p[I_WBC_PLACE_STRIDE] > 0.0 else com_vx
+    xf = com_x + p[I_WBC_PLACE_LEAD] * v_lead * p[I_STEP_TIME] + p[I_WBC_PLACE_GAIN] * (
         com_vx - p[I_V_TARGET]) * np.sqrt(L / g)
     b, db, ddb = _min_jerk(sl)
     T1 = land * Tsw
@@ -148,7 +155,23 @@ def _cartesian_swing(p, cs, model, q, v, pos, ang, om, ao, com_x, com_vx, foot, 
     phi = p[I_WBC_SWING_FOOT]
     yg = -(np.sin(phi) * hx + np.cos(phi) * hy)
     clear = p[I_WBC_CLEARANCE] * L
-    if sl < 1.0:
+    sp = p[I_WBC_CLEAR_AT]
+    if sl < 1.0 and sp > 0.0:
+        # up from the toe-off height to wbc_clearance·L over the landing height by wbc_clear_at of the
+        # way, then down to it, each a minimum-jerk blend (the foot lifts at once, as a person's heel
+        # rises highest in initial swing: Winter 1992), at rest at both ends
+        yp = yg + clear
+        if sl < sp:
+            by, dby, ddby = _min_jerk(sl / sp)
+            y_d = y0 + (yp - y0) * by
+            yd_d = (yp - y0) * dby / (sp * T1)
+            ydd_d = (yp - y0) * ddby / (sp * T1) ** 2
+        else:
+            by, dby, ddby = _min_jerk((sl - sp) / (1.0 - sp))
+            y_d = yp + (yg - yp) * by
+            yd_d = (yg - yp) * dby / ((1.0 - sp) * T1)
+            ydd_d = (yg - yp) * ddby / ((1.0 - sp) * T1) ** 2
+    elif sl < 1.0:
         # a bump sin² (π s): it leaves and reaches the ground height at rest (a soft touchdown)
         by, dby, ddby = _min_jerk(min(sl / 0.5, 1.0))
         sn, cn = np.sin(np.pi * sl), np.cos(np.pi * sl)
@@ -204,6 +227,17 @@ def _cartesian_swing(p, cs, model, q, v, pos, ang, om, ao, com_x, com_vx, foot, 
         # the ankle back to neutral (``swing_ankle``) after toe-off, then the foot's world angle to
         # wbc_swing_foot (toe up) over the last 40 % of the way, for the heel strike
         wf = _smooth((sl - 0.6) / 0.4)
+        if sp > 0.0:
+            # the foot's world pitch, from its toe-off pitch to wbc_swing_foot (toe up) over the way
+            # by a minimum-jerk blend: the toe, the swing foot's lowest point while the shank is
+            # inclined back, rises with the ankle instead of hanging below it
+            wf = 1.0
+            bp, dbp, ddbp = _min_jerk(sl)
+            th_d = cs[S_LIFT_PITCH] + (p[I_WBC_SWING_FOOT] - cs[S_LIFT_PITCH]) * bp
+            thd_d = (p[I_WBC_SWING_FOOT] - cs[S_LIFT_PITCH]) * dbp / T1
+            thdd_d = (p[I_WBC_SWING_FOOT] - cs[S_LIFT_PITCH]) * ddbp / (T1 * T1)
+        else:
+            th_d, thd_d, thdd_d = p[I_WBC_SWING_FOOT], 0.0, 0.0
         th = 0.0
         w = 0.0
         j = foot
@@ -214,9 +248,9 @@ def _cartesian_swing(p, cs, model, q, v, pos, ang, om, ao, com_x, com_vx, foot, 
                 w += v[j]
             j = parent[j]
         Tm[nt, ankle] += (1.0 - wf) * L / g
-        err = wf * (p[I_WBC_SWING_FOOT] - th) + (1.0 - wf) * (p[I_SWING_ANKLE] - q[ankle])
-        werr = wf * w + (1.0 - wf) * v[ankle]
-        tv[nt] = (ws * ws * err - 2.0 * ws * werr) * L / g
+        err = wf * (th_d - th) + (1.0 - wf) * (p[I_SWING_ANKLE] - q[ankle])
+        werr = wf * (w - thd_d) + (1.0 - wf) * v[ankle]
+        tv[nt] = (wf * thdd_d + ws * ws * err - 2.0 * ws * werr) * L / g
         wt[nt] = 1.0
         nt += 1
     return nt
