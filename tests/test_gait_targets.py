@@ -16,7 +16,8 @@ PERSON = {  # a walk as a person's: inside every band
     "knee_at_contact_deg_l": 4.0, "knee_loading_flexion_deg_l": 14.0, "knee_peak_flexion_deg_l": 62.0,
     "rom_hip_deg_l": 42.0, "ankle_toe_off_deg_l": -15.0, "corr_hip_l": 0.97, "corr_knee_l": 0.95,
     "corr_ankle_l": 0.8, "knee_peak_flexion_deg_r": 60.0, "swing_ground_contact_pct_r": 0.0,
-    "min_toe_clearance_m_r": 0.02, "stump_peak_in_window_fraction": 0.95, "mech_cot_patient": 0.06,
+    "swing_ground_contact_pct_l": 0.0, "min_toe_clearance_m_r": 0.02, "min_toe_clearance_m_l": 0.015,
+    "stump_peak_in_window_fraction": 0.95, "mech_cot_patient": 0.06,
     **{f"at_torque_limit_{j}_pct_{s}": 0.0 for j in ("hip", "knee", "ankle") for s in "rl"},
     **{f"max_torque_change_5ms_{j}_nm_per_kg_{s}": 0.2 for j in ("hip", "knee", "ankle") for s in "rl"},
     "step_length_si": 0.02, "step_time_si": -0.03,
@@ -27,7 +28,14 @@ def test_a_persons_walk_meets_every_target_of_each_kind():
     for kind in ("ideal", "powered", "semi_active"):
         assert misses(PERSON, kind) == [], kind
     assert len(check(PERSON, "semi_active")) == len(TARGETS) - 2  # the SIs are reported, not bounded
-    assert len(check(PERSON, "ideal")) == len(TARGETS) - 4  # the prosthetic swing is the gait's own
+    assert len(check(PERSON, "ideal")) == len(TARGETS) - 2  # the prosthetic knee's swing is the gait's own
+
+
+def test_a_foot_that_drags_in_swing_misses_on_either_side():
+    drag = {**PERSON, "swing_ground_contact_pct_l": 100.0, "min_toe_clearance_m_l": -0.0002}
+    got = misses(drag, "ideal")
+    assert "no foot touches the ground in swing (either side): 100.0" in got
+    assert "toe clearance >= 1 cm in mid-swing (either side): -0.0" in got
 
 
 def test_each_miss_is_named_with_its_value():

@@ -43,6 +43,11 @@ def _max_of(m, keys):
     return max(vals) if vals else None
 
 
+def _min_of(m, keys):
+    vals = [m.get(k) for k in keys if m.get(k) is not None]
+    return min(vals) if vals else None
+
+
 # the patient's own joints (the residual hip and the sound leg's; r prosthetic side, l sound)
 _PATIENT = (("hip", "r"), ("hip", "l"), ("knee", "l"), ("ankle", "l"))
 _DERIVED = {
@@ -52,6 +57,8 @@ _DERIVED = {
                                        else m["stance_pct_r"] - m["stance_pct_l"]),
     "loading_rate_max_bw_s": lambda m: _max_of(m, ("loading_rate_bw_s_r", "loading_rate_bw_s_l")),
     "early_unloading_max_pct": lambda m: _max_of(m, ("early_unloading_pct_r", "early_unloading_pct_l")),
+    "swing_ground_contact_max_pct": lambda m: _max_of(m, ("swing_ground_contact_pct_r", "swing_ground_contact_pct_l")),
+    "min_toe_clearance_min_m": lambda m: _min_of(m, ("min_toe_clearance_m_r", "min_toe_clearance_m_l")),
     "abs_step_length_si_pct": lambda m: None if m.get("step_length_si") is None else 100 * abs(m["step_length_si"]),
     "abs_step_time_si_pct": lambda m: None if m.get("step_time_si") is None else 100 * abs(m["step_time_si"]),
     "at_torque_limit_max_pct": lambda m: _max_of(m, [f"at_torque_limit_{j}_pct_{s}" for j, s in _PATIENT]),
@@ -84,8 +91,8 @@ TARGETS = (
     Target("sound knee r >= 0.9", "corr_knee_l", 0.9),
     Target("sound ankle r >= 0.7", "corr_ankle_l", 0.7),
     Target("prosthetic knee swing peak 50-70 deg", "knee_peak_flexion_deg_r", 50.0, 70.0, ("semi_active",)),
-    Target("no prosthetic toe contact in mid-swing", "swing_ground_contact_pct_r", hi=0.0, kinds=("semi_active",)),
-    Target("prosthetic toe clearance >= 1 cm", "min_toe_clearance_m_r", 0.01, kinds=("semi_active",)),
+    Target("no foot touches the ground in swing (either side)", "swing_ground_contact_max_pct", hi=0.0),
+    Target("toe clearance >= 1 cm in mid-swing (either side)", "min_toe_clearance_min_m", 0.01),
     Target("stump peak in the 0-200 ms window in >= 90 % of strides", "stump_peak_in_window_pct", 90.0,
            kinds=("semi_active",)),
     Target("mechanical cost of transport <= 0.10", "mech_cot_patient", hi=0.10),
