@@ -81,7 +81,12 @@ def test_the_package_gait_wbc_walks_the_default_patient_as_measured():
     assert 8.0 <= m["knee_loading_flexion_deg_l"] <= 20.0
     assert 14.0 <= m["double_support_pct"] <= 26.0
     assert abs(m["step_time_si"]) <= 0.05
-    assert m["min_total_vgrf_bw"] > 0.1  # no flight (the 0.6-BW target is not met: 0.27 measured)
+    assert abs(m["step_length_si"]) <= 0.05  # 0.3 % measured (33 % before the stride-mean placement)
+    assert m["stance_pct_r"] <= m["stance_pct_l"]  # the prosthetic stance no longer than the sound one
+    # the swing clears the ground on both sides (the feet dragged through every swing before round 4)
+    assert m["swing_ground_contact_pct_l"] == 0.0 and m["swing_ground_contact_pct_r"] == 0.0
+    assert m["min_toe_clearance_m_l"] > 0.01 and m["min_toe_clearance_m_r"] > 0.005  # 2.4 / 0.9 cm measured
+    assert m["min_total_vgrf_bw"] > 0.1  # no flight (the 0.6-BW target is not met: 0.16 measured)
 
 
 def test_the_device_kinds_keep_their_joints_under_the_whole_body_controller():
@@ -108,3 +113,21 @@ def test_the_device_kinds_keep_their_joints_under_the_whole_body_controller():
         np.testing.assert_array_equal(a[[gc.KNEE_R, gc.ANK_R]], b)
     for j in (gc.HIP_R, gc.HIP_L, gc.KNEE_L, gc.ANK_L):
         assert K[j] == 0.0 and B[j] == 0.0 and np.isfinite(tau[j])
+
+
+def test_the_convergence_script_compares_h_and_h_over_2():
+    """scripts/convergence.py (docs/walking.md, its h/2 table): both walks, each figure, a verdict."""
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    out = subprocess.run([sys.executable, str(root / "scripts" / "convergence.py"), "--patients", "75:1.75",
+                          "--seconds", "2"], capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr
+    assert "h = 1 / 0.5 ms" in out.stdout
+    assert out.stdout.count("| 75 kg / 1.75 m |") == 9  # fell and the eight figures
+    assert "at h/2" in out.stdout.splitlines()[-1]
+    bad = subprocess.run([sys.executable, str(root / "scripts" / "convergence.py"), "--patients", "75"],
+                         capture_output=True, text=True, timeout=60)
+    assert bad.returncode != 0 and "MASS_KG:HEIGHT_M" in bad.stderr

@@ -108,11 +108,13 @@ class GaitParams:
     # knee flexion (the leg lands off its extension stop); wbc_pushoff > 0: the weight with which
     # the trailing ankle plantarflexes toward wbc_pushoff_ankle (rad, plantarflexion −) over the
     # double support (push-off), in place of its dorsiflexion cap; wbc_effort_swing: the factor on
-    # wbc_effort_reg for the swing leg's joints in single support; wbc_clear_at > 0: the swing ankle
-    # rises to wbc_clearance·L over its landing height by that fraction of its path, then comes down
-    # (0: a sin² bump over the whole path), and the foot's world pitch turns from its toe-off pitch
-    # to wbc_swing_foot over the path; wbc_place_stride 1: the placement's half step at the stride's
-    # mean speed (a low-pass over two steps) instead of the speed of the moment
+    # wbc_effort_reg for the swing leg's joints in single support; the swing ankle rises to
+    # wbc_clearance·L over its landing height by wbc_clear_at of its path, then comes down, the foot's
+    # world pitch turning from its toe-off pitch to wbc_swing_foot; the placement's half step is at
+    # the stride's mean speed (a low-pass over two steps); the trailing foot leaves the ground
+    # wbc_ds_end of the step after the leading heel strike, on either side (not when it unloads: the
+    # prosthetic leg's soft pylon takes the load slower than the sound leg, and a load-timed toe-off
+    # makes the two double supports unequal)
     wbc: float = 0.0
     wbc_height: float = 1.034
     wbc_amplitude: float = 0.026
@@ -133,7 +135,7 @@ class GaitParams:
     wbc_swing: float = 1.0
     wbc_place_lead: float = 0.5
     wbc_place_gain: float = 0.3
-    wbc_clearance: float = 0.06
+    wbc_clearance: float = 0.1
     wbc_land: float = 0.85
     wbc_swing_foot: float = 0.15
     wbc_share_weight: float = 3.0
@@ -144,8 +146,8 @@ class GaitParams:
     wbc_pushoff: float = 0.0
     wbc_pushoff_ankle: float = -0.26
     wbc_effort_swing: float = 1.0
-    wbc_clear_at: float = 0.0
-    wbc_place_stride: float = 0.0
+    wbc_clear_at: float = 0.3
+    wbc_ds_end: float = 0.3
     # how the parameters above, the reference patient's (75 kg, 1.75 m, v_ref), carry over to another
     # patient and speed (docs/walking.md, "One gait for every patient"): 0, the gains × mass × height²
     # and nothing else (the v0 and v1 gaits); 1, dynamic similarity (Hof 1996): with s the height
@@ -166,6 +168,10 @@ class GaitParams:
                 raise ConfigError(f"{f.name}: gains must be >= 0, got {getattr(self, f.name)!r}")
         if not 0.05 <= self.swing_peak <= 0.95:
             raise ConfigError(f"swing_peak: must be in [0.05, 0.95], got {self.swing_peak!r}")
+        if not 0.0 < self.wbc_clear_at < 1.0:
+            raise ConfigError(f"wbc_clear_at: must be in (0, 1), got {self.wbc_clear_at!r}")
+        if self.wbc_ds_end <= 0.0:
+            raise ConfigError(f"wbc_ds_end: must be > 0 (a fraction of the step), got {self.wbc_ds_end!r}")
         if not 0.0 < self.land_phase < 1.0:
             raise ConfigError(f"land_phase: must be in (0, 1), got {self.land_phase!r}")
         if not 0.0 < self.handover_fraction <= 1.0:

@@ -50,6 +50,7 @@ from .controller import (
     I_SWING_TIME,
     I_V_TARGET,
     I_WBC,
+    I_WBC_DS_END,
     KNEE_R,
     PEL,
     PH_LOADING,
@@ -275,7 +276,10 @@ def post_step(model, pos, ang, Jx, Jy, q, v, gp, cs, dev, h, pn_out, pt_out, fil
             cs[S_PRE_THIGH] = q[PEL] + q[hip]
             cs[S_TPH] = 0.0
     else:
-        if not o_on or cs[S_TPH] > preswing_time(gp, o):
+        # (the whole-body controller's: at wbc_ds_end of the step after the leading heel strike, on
+        # either side alike; the v0/v1 gaits': once unloaded, or at the longest pre-swing)
+        if (cs[S_T] >= gp[I_WBC_DS_END] * gp[I_STEP_TIME]) if gp[I_WBC] > 0.0 else (
+                not o_on or cs[S_TPH] > preswing_time(gp, o)):
             # toe-off of the trailing leg: its swing starts from here
             hip, _k, _a, _t, _s, foot = leg_joints(o)
             cs[S_LIFT_X] = np.arctan2(pos[foot, 0] - pos[hip, 0], pos[hip, 1] - pos[foot, 1])

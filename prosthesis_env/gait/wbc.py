@@ -43,7 +43,6 @@ from .controller import (
     I_LEG_LENGTH,
     I_PRESWING_KNEE,
     I_STEP_TIME,
-    I_SWING_ANKLE,
     I_SWING_TIME,
     I_TRUNK_TARGET,
     I_V_TARGET,
@@ -66,7 +65,6 @@ from .controller import (
     I_WBC_PHASE,
     I_WBC_PLACE_GAIN,
     I_WBC_PLACE_LEAD,
-    I_WBC_PLACE_STRIDE,
     I_WBC_PUSHOFF,
     I_WBC_PUSHOFF_ANKLE,
     I_WBC_SHARE_WEIGHT,
@@ -125,14 +123,24 @@ def _min_jerk(s):
 
 
 @njit(cache=True)
+def _placement(p, cs, com_x, com_vx, g, L):
+    """Where the swing foot lands (x, m): x_com + ``wbc_place_lead``·v̄·T_step +
+    ``wbc_place_gain``·(v − v_target)·√(L/g) (Raibert's rule: half a step ahead, more when too fast)."""
+    # half a step at the stride's mean speed, not the speed of the moment: with legs unlike each other
+    # the speed swings within a stride, and a step set by it repeats the swing (step lengths 30-55 %
+    # apart on the ideal kind, docs/walking.md)
+    return com_x + p[I_WBC_PLACE_LEAD] * cs[S_VBAR] * p[I_STEP_TIME] + p[I_WBC_PLACE_GAIN] * (
+        com_vx - p[I_V_TARGET]) * np.sqrt(L / g)
+
+
+@njit(cache=True)
 def _cartesian_swing(p, cs, model, q, v, pos, ang, om, ao, com_x, com_vx, foot, ankle, passive, Tm, tv, wt, nt,
                      Jx, Jy, g, L, ws, vpos_heel):
     """The swing ankle's path as tasks (``wbc_swing`` > 0): from its toe-off point to the placement
-    x_f = x_com + ``wbc_place_lead``·v·T_step + ``wbc_place_gain``·(v − v_target)·√(L/g) (Raibert's
-    rule: half a step ahead, more when too fast), reached at ``wbc_land`` of the swing time by a
-    minimum-jerk blend, rising by ``wbc_clearance``·L over the ground height on the way; then reaching
-    down.  The knee follows from the path (it flexes as the ankle passes under the hip); the foot's
-    world angle turns to ``wbc_swing_foot`` (toe up) for the heel strike.  Returns the task count."""
+    (:func:`_placement`), reached at ``wbc_land`` of the swing time by a minimum-jerk blend; in height
+    up to ``wbc_clearance``·L over the landing height by ``wbc_clear_at`` of the way, then down to it;
+    then reaching down.  The knee follows from the path; the foot's world pitch turns from its toe-off
+    pitch to ``wbc_swing_foot`` (toe up) for the heel strike.  Returns the task count."""
     parent, jtype, axis = model[0], model[1], model[3]
     n = q.shape[0]
     Tsw = p[I_SWING_TIME]
@@ -140,11 +148,7 @@ def _cartesian_swing(p, cs, model, q, v, pos, ang, om, ao, com_x, com_vx, foot, 
     land = p[I_WBC_LAND]
     sl = t / (land * Tsw)
     x0, y0 = cs[S_LIFT_AX], cs[S_LIFT_Y]
-    # half a step at the stride's mean speed (wbc_place_stride 1), not the speed of the moment: with
-    # legs unlike each other the speed swings within a stride, and a step set by it repeats the swing
-    v_lead = cs[S_VBAR] if p[I_WBC_PLACE_STRIDE] > 0.0 else com_vx
-    xf = com_x + p[I_WBC_PLACE_LEAD] * v_lead * p[I_STEP_TIME] + p[I_WBC_PLACE_GAIN] * (
-        com_vx - p[I_V_TARGET]) * np.sqrt(L / g)
+    xf = _placement(p, cs, com_x, com_vx, g, L)
     b, db, ddb = _min_jerk(sl)
     T1 = land * Tsw
     x_d = x0 + (xf - x0) * b
@@ -156,7 +160,7 @@ def _cartesian_swing(p, cs, model, q, v, pos, ang, om, ao, com_x, com_vx, foot, 
     yg = -(np.sin(phi) * hx + np.cos(phi) * hy)
     clear = p[I_WBC_CLEARANCE] * L
     sp = p[I_WBC_CLEAR_AT]
-    if sl < 1.0 and sp > 0.0:
+    if sl < 1.0:
         # up from the toe-off height to wbc_clearance·L over the landing height by wbc_clear_at of the
         # way, then down to it, each a minimum-jerk blend (the foot lifts at once, as a person's heel
         # rises highest in initial swing: Winter 1992), at rest at both ends
@@ -171,13 +175,6 @@ def _cartesian_swing(p, cs, model, q, v, pos, ang, om, ao, com_x, com_vx, foot, 
             y_d = yp + (yg - yp) * by
             yd_d = (yg - yp) * dby / ((1.0 - sp) * T1)
             ydd_d = (yg - yp) * ddby / ((1.0 - sp) * T1) ** 2
-    elif sl < 1.0:
-        # a bump sin² (π s): it leaves and reaches the ground height at rest (a soft touchdown)
-        by, dby, ddby = _min_jerk(min(sl / 0.5, 1.0))
-        sn, cn = np.sin(np.pi * sl), np.cos(np.pi * sl)
-        y_d = y0 + (yg - y0) * by + clear * sn * sn
-        yd_d = ((yg - y0) * dby / 0.5 + clear * np.pi * 2.0 * sn * cn) / T1
-        ydd_d = ((yg - y0) * ddby / 0.25 + clear * 2.0 * np.pi * np.pi * (cn * cn - sn * sn)) / (T1 * T1)
     else:
         vdown = 0.1 * np.sqrt(g * L)  # then on down slowly, reaching for the ground
         y_d = yg - vdown * (t - T1)
@@ -224,33 +221,22 @@ def _cartesian_swing(p, cs, model, q, v, pos, ang, om, ao, com_x, com_vx, foot, 
     wt[nt + 1] = 3.0
     nt += 2
     if not passive[ankle]:
-        # the ankle back to neutral (``swing_ankle``) after toe-off, then the foot's world angle to
-        # wbc_swing_foot (toe up) over the last 40 % of the way, for the heel strike
-        wf = _smooth((sl - 0.6) / 0.4)
-        if sp > 0.0:
-            # the foot's world pitch, from its toe-off pitch to wbc_swing_foot (toe up) over the way
-            # by a minimum-jerk blend: the toe, the swing foot's lowest point while the shank is
-            # inclined back, rises with the ankle instead of hanging below it
-            wf = 1.0
-            bp, dbp, ddbp = _min_jerk(sl)
-            th_d = cs[S_LIFT_PITCH] + (p[I_WBC_SWING_FOOT] - cs[S_LIFT_PITCH]) * bp
-            thd_d = (p[I_WBC_SWING_FOOT] - cs[S_LIFT_PITCH]) * dbp / T1
-            thdd_d = (p[I_WBC_SWING_FOOT] - cs[S_LIFT_PITCH]) * ddbp / (T1 * T1)
-        else:
-            th_d, thd_d, thdd_d = p[I_WBC_SWING_FOOT], 0.0, 0.0
+        # the foot's world pitch, from its toe-off pitch to wbc_swing_foot (toe up) over the way by a
+        # minimum-jerk blend: the toe, the swing foot's lowest point while the shank is inclined
+        # back, rises with the ankle instead of hanging below it
+        bp, dbp, ddbp = _min_jerk(sl)
+        dth = p[I_WBC_SWING_FOOT] - cs[S_LIFT_PITCH]
+        th_d, thd_d, thdd_d = cs[S_LIFT_PITCH] + dth * bp, dth * dbp / T1, dth * ddbp / (T1 * T1)
         th = 0.0
         w = 0.0
         j = foot
         while j >= 0:
             if jtype[j] == 0:
-                Tm[nt, j] = wf * L / g
+                Tm[nt, j] = L / g
                 th += q[j]
                 w += v[j]
             j = parent[j]
-        Tm[nt, ankle] += (1.0 - wf) * L / g
-        err = wf * (th_d - th) + (1.0 - wf) * (p[I_SWING_ANKLE] - q[ankle])
-        werr = wf * (w - thd_d) + (1.0 - wf) * v[ankle]
-        tv[nt] = (wf * thdd_d + ws * ws * err - 2.0 * ws * werr) * L / g
+        tv[nt] = (thdd_d + ws * ws * (th_d - th) - 2.0 * ws * (w - thd_d)) * L / g
         wt[nt] = 1.0
         nt += 1
     return nt

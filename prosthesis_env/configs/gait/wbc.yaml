@@ -3,7 +3,10 @@
 # whole-body controller and the gait's phase logic read; the planned-swing, PD and push-off fields of the v1 gait
 # (default.yaml) play no part.  The timing, trunk target and phase thresholds are the v1 gait's (default.yaml), the
 # swing time 0.5 s; the wbc_* settings are the ones measured there (helper-designed: an effort cost and a bound on
-# the swing's catch-up, a halved vertical excursion).
+# the swing's catch-up, a halved vertical excursion).  Round 4 (docs/walking.md): a swing that lifts the foot at
+# once, the stride's mean speed in the placement, a toe-off timed alike on both sides (wbc_ds_end) and a heel
+# strike accepted from half the swing on (min_swing_fraction 0.5: the swing clears the ground, so a touch after
+# that is the landing).
 #   prosthesis walk --config prosthesis_env/configs/gait/wbc.yaml --prosthesis ideal
 #   python scripts/population.py --gait wbc --patients 30 --seconds 20
 gait:
@@ -11,7 +14,7 @@ gait:
   v_target: 1.2
   step_time: 0.6047588546098369
   swing_time: 0.5
-  min_swing_fraction: 0.8965946177374133
+  min_swing_fraction: 0.5
   trunk_target: -0.07443384362899402
   swing_ankle: 0.12445241748708753
   handover_fraction: 0.2529041652606364
@@ -25,7 +28,6 @@ gait:
   ankle_torque_limit: 2.5
   wbc: 1
   wbc_trail_knee: 10
-  wbc_ds: 0.15
   wbc_effort_reg: 0.03
   wbc_swing_acc: 4
   wbc_share_weight: 1
