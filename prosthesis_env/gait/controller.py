@@ -113,8 +113,8 @@ S_NOISE = 28  # its four joints' filtered states, S_NOISE .. S_NOISE + 3
 S_ACT_R, S_ACT_L = 32, 33  # the hips' activated torques (activation_time > 0)
 S_LIFT_AX = 34  # the swing leg's ankle x at its toe-off
 S_LIFT_PITCH = 35  # the swing foot's world pitch at its toe-off (gait/wbc.py)
-S_VC = 36  # each foot vertex in contact on the last sub-step (heel_r, toe_r, heel_l, toe_l): 1 or 0
-S_VBAR = 40  # the centre of mass's speed, low-passed over a stride (gait/wbc.py's placement)
+S_VBAR = 36  # the centre of mass's speed, low-passed over a stride (gait/wbc.py's placement)
+S_VC = 37  # each foot vertex in contact on the last sub-step (heel_r, toe_r, heel_l, toe_l): 1 or 0
 NSTATE = 41
 # phases of a step (docs/walking.md): single support (the other leg swings), double support
 # before the trunk is handed to the leading leg (loading response), and after it (pre-swing)
