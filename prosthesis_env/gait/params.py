@@ -105,9 +105,7 @@ class GaitParams:
     # leg's reaction stays within what the stance hip can hold against the trunk); wbc_effort_reg:
     # the weight of Σ (τ/τ_max)² among the tasks (each joint's effort relative to its torque limit);
     # wbc_land_reach > 0: the swing ankle's target kept within the leg's reach at wbc_land_knee of
-    # knee flexion (the leg lands off its extension stop); wbc_pushoff > 0: the weight with which
-    # the trailing ankle plantarflexes toward wbc_pushoff_ankle (rad, plantarflexion −) over the
-    # double support (push-off), in place of its dorsiflexion cap; wbc_effort_swing: the factor on
+    # knee flexion (the leg lands off its extension stop); wbc_effort_swing: the factor on
     # wbc_effort_reg for the swing leg's joints in single support; the swing ankle rises to
     # wbc_clearance·L over its landing height by wbc_clear_at of its path, then comes down, the foot's
     # world pitch turning from its toe-off pitch to wbc_swing_foot; the placement's half step is at
@@ -132,7 +130,6 @@ class GaitParams:
     wbc_stance_knee: float = 0.15
     wbc_knee_freq: float = 3.0
     wbc_knee_weight: float = 1.0
-    wbc_swing: float = 1.0
     wbc_place_lead: float = 0.5
     wbc_place_gain: float = 0.3
     wbc_clearance: float = 0.1
@@ -143,8 +140,6 @@ class GaitParams:
     wbc_swing_acc: float = 0.0
     wbc_effort_reg: float = 0.0
     wbc_land_reach: float = 0.0
-    wbc_pushoff: float = 0.0
-    wbc_pushoff_ankle: float = -0.26
     wbc_effort_swing: float = 1.0
     wbc_clear_at: float = 0.3
     wbc_ds_end: float = 0.3

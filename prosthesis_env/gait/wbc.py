@@ -14,8 +14,7 @@ included), such that
 * the pelvis height follows a reference that rises and falls once a step, lowest at the heel
   strike (the total vGRF is then m(g + ÿ_ref)), and the trunk's pitch a target;
 * in single support the swing ankle follows a minimum-jerk path to a Raibert placement
-  (:func:`_cartesian_swing`; ``wbc_swing`` 0: the v1 controller's planned swing,
-  :func:`~.controller.swing_targets`), its catch-up bounded (``wbc_swing_acc``);
+  (:func:`_cartesian_swing`), its catch-up bounded (``wbc_swing_acc``);
 * in double support the load passes from the trailing to the leading foot over ``wbc_ds`` of the
   step, the trailing foot's centre of pressure at its toe and its knee flexing;
 * each joint's effort relative to its torque limit is a cost (``wbc_effort_reg``).
@@ -65,12 +64,9 @@ from .controller import (
     I_WBC_PHASE,
     I_WBC_PLACE_GAIN,
     I_WBC_PLACE_LEAD,
-    I_WBC_PUSHOFF,
-    I_WBC_PUSHOFF_ANKLE,
     I_WBC_SHARE_WEIGHT,
     I_WBC_SPEED_FREQ,
     I_WBC_STANCE_KNEE,
-    I_WBC_SWING,
     I_WBC_SWING_ACC,
     I_WBC_SWING_FOOT,
     I_WBC_SWING_FREQ,
@@ -97,7 +93,6 @@ from .controller import (
     _clip,
     _smooth,
     leg_joints,
-    swing_targets,
     torque_limits,
 )
 
@@ -136,7 +131,7 @@ def _placement(p, cs, com_x, com_vx, g, L):
 @njit(cache=True)
 def _cartesian_swing(p, cs, model, q, v, pos, ang, om, ao, com_x, com_vx, foot, ankle, passive, Tm, tv, wt, nt,
                      Jx, Jy, g, L, ws, vpos_heel):
-    """The swing ankle's path as tasks (``wbc_swing`` > 0): from its toe-off point to the placement
+    """The swing ankle's path as tasks: from its toe-off point to the placement
     (:func:`_placement`), reached at ``wbc_land`` of the swing time by a minimum-jerk blend; in height
     up to ``wbc_clearance``·L over the landing height by ``wbc_clear_at`` of the way, then down to it;
     then reaching down.  The knee follows from the path; the foot's world pitch turns from its toe-off
@@ -477,7 +472,7 @@ def wbc_control(p, cs, model, q, v, pos, ang, com_x, com_vx, h, tau, K, B, qref,
             nt += 1
             # a leading foot that has struck and bounced off goes on reaching for the ground (its swing's
             # last part), instead of floating in the double support's tasks
-            if nfoot_v[lead] == 0 and p[I_WBC_SWING] > 0.0:
+            if nfoot_v[lead] == 0:
                 _lh, _lk, la, _lt, _ls, lf = leg_joints(lead)
                 nt = _cartesian_swing(p, cs, model, q, v, pos, ang, om, ao, com_x, com_vx, lf, la, passive,
                                       Tm, tv, wt, nt, Jx, Jy, g, L, ws, vpos[2 * lead])
@@ -489,37 +484,9 @@ def wbc_control(p, cs, model, q, v, pos, ang, com_x, com_vx, h, tau, K, B, qref,
                 wt[nt] = p[I_WBC_TRAIL_KNEE] * wsh * wsh
                 nt += 1
         else:
-            sh, sk, sa, _t, _s, st_foot = leg_joints(st)
-            wh, wk, wa, o_thigh, o_shank, o_foot = leg_joints(o)
-            if p[I_WBC_SWING] > 0.0:
-                nt = _cartesian_swing(p, cs, model, q, v, pos, ang, om, ao, com_x, com_vx, o_foot, wa, passive,
-                                      Tm, tv, wt, nt, Jx, Jy, g, L, ws, vpos[2 * o])
-            else:
-                # the swing leg: the planned swing's world thigh, knee and ankle angles
-                th_o = q[PEL] + q[wh]
-                th_d, knee_d, a_d, _l1, _l2 = swing_targets(p, cs, q, pos, com_x, v_err, st_foot, wh, o_thigh,
-                                                              o_shank, o_foot, th_o)
-                # terminal swing: the knee extends toward wbc_land_knee before contact (Winter 2009: ~5°),
-                # whatever the planned path's inverse kinematics asks
-                s_sw = cs[S_TSW] / p[I_SWING_TIME]
-                kl = -p[I_WBC_LAND_KNEE]
-                if knee_d < kl:
-                    knee_d += (kl - knee_d) * _smooth((s_sw - 0.45) / 0.35)
-                Tm[nt, PEL] = L / g
-                Tm[nt, wh] = L / g
-                tv[nt] = (ws * ws * (th_d - th_o) - 2.0 * ws * (v[PEL] + v[wh])) * L / g
-                wt[nt] = 3.0
-                nt += 1
-                if not passive[wk]:
-                    Tm[nt, wk] = L / g
-                    tv[nt] = (ws * ws * (knee_d - q[wk]) - 2.0 * ws * v[wk]) * L / g
-                    wt[nt] = 3.0
-                    nt += 1
-                if not passive[wa]:
-                    Tm[nt, wa] = L / g
-                    tv[nt] = (ws * ws * (a_d - q[wa]) - 2.0 * ws * v[wa]) * L / g
-                    wt[nt] = 1.0
-                    nt += 1
+            _wh, _wk, wa, _ot, _os, o_foot = leg_joints(o)
+            nt = _cartesian_swing(p, cs, model, q, v, pos, ang, om, ao, com_x, com_vx, o_foot, wa, passive,
+                                  Tm, tv, wt, nt, Jx, Jy, g, L, ws, vpos[2 * o])
 
         # each supporting leg's knee toward wbc_stance_knee of flexion, in what the pelvis tasks leave
         # free (the prosthetic leg's pylon and knee share its length)
@@ -538,16 +505,7 @@ def wbc_control(p, cs, model, q, v, pos, ang, com_x, com_vx, h, tau, K, B, qref,
             if support[side] and nfoot_v[side] > 0:
                 _h, _k, san, _bt, _bs, _bf = leg_joints(side)
                 over = q[san] - p[I_WBC_ANKLE_MAX]
-                if not passive[san] and phase != PH_SINGLE and side == trail and p[I_WBC_PUSHOFF] > 0.0:
-                    # push-off: the trailing ankle plantarflexes toward wbc_pushoff_ankle as it unloads
-                    # (Winter 2009, Perry & Burnfield 2010: the A2 burst, ~-15° at toe-off)
-                    wa2 = p[I_WBC_KNEE_FREQ] * w0
-                    wpo = _smooth(cs[S_T] / (p[I_WBC_DS] * T))
-                    Tm[nt, san] = L / g
-                    tv[nt] = (wa2 * wa2 * (p[I_WBC_PUSHOFF_ANKLE] - q[san]) - 2.0 * wa2 * v[san]) * L / g
-                    wt[nt] = p[I_WBC_KNEE_WEIGHT] * (1.0 - wpo) + p[I_WBC_PUSHOFF] * wpo
-                    nt += 1
-                elif not passive[san] and (over > 0.0 or (phase != PH_SINGLE and side == trail)):
+                if not passive[san] and (over > 0.0 or (phase != PH_SINGLE and side == trail)):
                     wa2 = p[I_WBC_KNEE_FREQ] * w0
                     Tm[nt, san] = L / g
                     tv[nt] = (-wa2 * wa2 * max(over, 0.0) - 2.0 * wa2 * max(v[san], 0.0)) * L / g
