@@ -114,8 +114,9 @@ S_ACT_R, S_ACT_L = 32, 33  # the hips' activated torques (activation_time > 0)
 S_LIFT_AX = 34  # the swing leg's ankle x at its toe-off
 S_LIFT_PITCH = 35  # the swing foot's world pitch at its toe-off (gait/wbc.py)
 S_VBAR = 36  # the centre of mass's speed, low-passed over a stride (gait/wbc.py's placement)
-S_VC = 37  # each foot vertex in contact on the last sub-step (heel_r, toe_r, heel_l, toe_l): 1 or 0
-NSTATE = 41
+S_LIFT_COM = 37  # the centre of mass's x at the swing leg's toe-off (gait/wbc.py)
+S_VC = 38  # each foot vertex in contact on the last sub-step (heel_r, toe_r, heel_l, toe_l): 1 or 0
+NSTATE = 42
 # phases of a step (docs/walking.md): single support (the other leg swings), double support
 # before the trunk is handed to the leading leg (loading response), and after it (pre-swing)
 PH_SINGLE, PH_LOADING, PH_PRESWING = 0, 1, 2

@@ -186,6 +186,8 @@ class Walker:
         cs[S_PHASE] = PH_SINGLE
         cs[S_T] = 0.5 * g.step_time  # mid-stance
         cs[S_TSW] = 0.15 * g.swing_time  # early swing
+        # the centre of mass where that swing's toe-off would have left it, at the start's speed
+        cs[gc.S_LIFT_COM] = cs[S_STEP_X] - float(v[IDX["base_x"]]) * cs[S_TSW]
         # the swing path starts where a toe-off half a swing ago would have put the ankle
         cs[S_LIFT_X] = -0.1  # the swing leg's world angle then
         cs[S_LIFT_Y] = self.gp[gc.I_ANKLE_HEIGHT] + 0.03

@@ -80,6 +80,7 @@ from .controller import (
     PH_SINGLE,
     PYL,
     S_LIFT_AX,
+    S_LIFT_COM,
     S_LIFT_PITCH,
     S_LIFT_Y,
     S_LOAD_L,
@@ -131,8 +132,8 @@ def _placement(p, cs, com_x, com_vx, g, L):
 @njit(cache=True)
 def _cartesian_swing(p, cs, model, q, v, pos, ang, om, ao, com_x, com_vx, foot, ankle, passive, Tm, tv, wt, nt,
                      Jx, Jy, g, L, ws, vpos_heel):
-    """The swing ankle's path as tasks: from its toe-off point to the placement
-    (:func:`_placement`), reached at ``wbc_land`` of the swing time by a minimum-jerk blend; in height
+    """The swing ankle's path as tasks, in the centre of mass's frame: from its offset at toe-off to
+    the placement (:func:`_placement`), reached at ``wbc_land`` of the swing time by a minimum-jerk blend; in height
     up to ``wbc_clearance``·L over the landing height by ``wbc_clear_at`` of the way, then down to it;
     then reaching down.  The knee follows from the path; the foot's world pitch turns from its toe-off
     pitch to ``wbc_swing_foot`` (toe up) for the heel strike.  Returns the task count."""
@@ -146,8 +147,13 @@ def _cartesian_swing(p, cs, model, q, v, pos, ang, om, ao, com_x, com_vx, foot, 
     xf = _placement(p, cs, com_x, com_vx, g, L)
     b, db, ddb = _min_jerk(sl)
     T1 = land * Tsw
+    # the path in the centre of mass's frame: from the ankle's offset at toe-off to the placement's,
+    # so that the foot moves forward with the body from the start (a path at rest in the world left
+    # the hip running ahead of it: the thigh still extended at 60-65 % of the cycle, the knees
+    # peaking late; docs/walking.md, round 5)
+    x0 += com_x - cs[S_LIFT_COM]
     x_d = x0 + (xf - x0) * b
-    xd_d = (xf - x0) * db / T1 + b * com_vx  # the target rides with the centre of mass
+    xd_d = (xf - x0) * db / T1 + com_vx
     xdd_d = (xf - x0) * ddb / (T1 * T1)
     # the ankle's height when the heel, the foot turned toe up by wbc_swing_foot, touches the ground
     hx, hy = vpos_heel[0], vpos_heel[1]

@@ -6,7 +6,8 @@
 # the swing's catch-up, a halved vertical excursion).  Round 4 (docs/walking.md): a swing that lifts the foot at
 # once, the stride's mean speed in the placement, a toe-off timed alike on both sides (wbc_ds_end) and a heel
 # strike accepted from half the swing on (min_swing_fraction 0.5: the swing clears the ground, so a touch after
-# that is the landing).
+# that is the landing).  Round 5: the swing path in the centre of mass's frame and the leg landing within its reach
+# at wbc_land_knee (wbc_land_reach 1).
 #   prosthesis walk --config prosthesis_env/configs/gait/wbc.yaml --prosthesis ideal
 #   python scripts/population.py --gait wbc --patients 30 --seconds 20
 gait:
@@ -32,3 +33,4 @@ gait:
   wbc_swing_acc: 4
   wbc_share_weight: 1
   wbc_amplitude: 0.013
+  wbc_land_reach: 1
