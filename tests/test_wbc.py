@@ -80,14 +80,16 @@ def test_the_package_gait_wbc_walks_the_default_patient_as_measured():
     # the sound hip and knee against the adult curves (0.75 / 0.61 before round 5; 0.97 / 0.96 now)
     assert m["corr_hip_l"] >= 0.9 and m["corr_knee_l"] >= 0.9
     assert 55.0 <= m["knee_peak_flexion_deg_l"] <= 68.0
-    # the sound knee lands near extension and yields (10.7° and 7.7° measured: the bands' edges)
+    # the sound knee lands near extension and yields (11.0° and 7.8° measured: the bands' edges)
     assert m["knee_at_contact_deg_l"] <= 12.0 and m["knee_loading_flexion_deg_l"] >= 5.0
     assert 14.0 <= m["double_support_pct"] <= 26.0
     assert abs(m["step_time_si"]) <= 0.05
-    assert abs(m["step_length_si"]) <= 0.05  # 2 % measured (33 % before the stride-mean placement)
+    assert abs(m["step_length_si"]) <= 0.05  # 2.9 % measured (33 % before the stride-mean placement)
     # the lowest foot point clears 1 cm in mid-swing on both sides (the feet dragged before round 4)
-    assert m["min_toe_clearance_m_l"] > 0.01 and m["min_toe_clearance_m_r"] > 0.01  # 1.1 / 1.6 cm measured
-    assert m["min_total_vgrf_bw"] > 0.1  # no flight (the 0.6-BW target is not met: 0.17 measured)
+    assert m["min_toe_clearance_m_l"] > 0.01 and m["min_toe_clearance_m_r"] > 0.01  # 1.1 / 1.5 cm measured
+    # no flight; since round 6 the landing's dip is shallower (the 0.6-BW target is not met)
+    assert m["min_total_vgrf_bw"] > 0.3
+    assert m["loading_rate_bw_s_l"] < 45.0  # ~50 BW/s before round 6 (the target is 20)
 
 
 def test_the_device_kinds_keep_their_joints_under_the_whole_body_controller():

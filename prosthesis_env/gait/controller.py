@@ -115,7 +115,7 @@ S_LIFT_AX = 34  # the swing leg's ankle x at its toe-off
 S_LIFT_PITCH = 35  # the swing foot's world pitch at its toe-off (gait/wbc.py)
 S_VBAR = 36  # the centre of mass's speed, low-passed over a stride (gait/wbc.py's placement)
 S_LIFT_COM = 37  # the centre of mass's x at the swing leg's toe-off (gait/wbc.py)
-S_VC = 38  # each foot vertex in contact on the last sub-step (heel_r, toe_r, heel_l, toe_l): 1 or 0
+S_VC = 38  # each foot vertex's normal force on the last sub-step (heel_r, toe_r, heel_l, toe_l; N, 0: off)
 NSTATE = 42
 # phases of a step (docs/walking.md): single support (the other leg swings), double support
 # before the trunk is handed to the leading leg (loading response), and after it (pre-swing)

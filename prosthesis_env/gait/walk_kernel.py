@@ -239,7 +239,7 @@ def post_step(model, pos, ang, Jx, Jy, q, v, gp, cs, dev, h, pn_out, pt_out, fil
         c0 = 2 * side
         cs[S_LOAD_R + side] = (pn_out[c0] + pn_out[c0 + 1]) / h
     for c in range(4):
-        cs[S_VC + c] = 1.0 if pn_out[c] > 0.0 else 0.0
+        cs[S_VC + c] = pn_out[c] / h if pn_out[c] > 0.0 else 0.0  # its normal force (N)
     cs[S_TPH] += h
     cs[S_TSW] += h
     st = int(cs[S_STANCE])

@@ -8,7 +8,8 @@ included), such that
 
 * the supporting vertices do not accelerate (a foot flat on heel and toe, or rolling on one), and
   none pulls on the ground: an active set on the normal forces, so the centre of pressure stays
-  within the foot (the heel pads are compliant, the plan rigid: its one known error);
+  within the foot (the heel pads are compliant, the plan rigid: its one known error; in the loading
+  response a leading vertex carries at least what its pad still pushes after the sub-step);
 * a joint at its stop is held there by the stop's own reaction (an active set too), and a torque
   that would pass its limit is held at it, the rest re-planned;
 * the pelvis height follows a reference that rises and falls once a step, lowest at the heel
@@ -357,11 +358,21 @@ def wbc_control(p, cs, model, q, v, pos, ang, com_x, com_vx, h, tau, K, B, qref,
     torque_limits(p, lim6)
     for a in range(na):
         lim_a[a] = lim6[act_jj[a]]
+    # in the loading response a leading vertex in contact carries at least what its heel pad still
+    # pushes after the sub-step, its last force × exp(-h k/c) (the pad's relaxation, time constant
+    # c/k): the plan's contacts are rigid and its forces free, the pads' are not, and a plan that
+    # unloads a heel its pad still presses turns the foot about the ankle, lifting the heel
+    # (the landing's bounce; docs/walking.md, round 6)
+    floor_f = np.zeros(4)
+    fixed_f = np.zeros(4, dtype=np.bool_)
+    for c in range(4):
+        if vin[c] and phase == PH_LOADING and (0 if c < 2 else 1) == lead:
+            floor_f[c] = np.exp(-h * vstiff[c] / vdamp[c]) * cs[S_VC + c]
     z = np.zeros(MAXZ)
     iz_fx = np.full(2, -1, dtype=np.int64)
     iz_fy = np.full(4, -1, dtype=np.int64)
     iz_l = np.full(nl, -1, dtype=np.int64)
-    for _it in range(10):
+    for _it in range(16):
         nz = n + na
         for side in range(2):
             iz_fx[side] = -1
@@ -422,6 +433,11 @@ def wbc_control(p, cs, model, q, v, pos, ang, com_x, com_vx, h, tau, K, B, qref,
             if fixed_a[a] != 0.0:
                 C[ne, n + a] = 1.0
                 d[ne] = fixed_a[a] * lim_a[a]
+                ne += 1
+        for c in range(4):
+            if fixed_f[c] and active_f[c]:
+                C[ne, iz_fy[c]] = 1.0
+                d[ne] = floor_f[c]
                 ne += 1
 
         # ---- tasks (rows normalised: accelerations by g, forces by m g)
@@ -571,7 +587,10 @@ def wbc_control(p, cs, model, q, v, pos, ang, com_x, com_vx, h, tau, K, B, qref,
         # ---- active set: no vertex pulls on the ground, no stop pulls on its joint
         worst, wi, wkind = 0.0, -1, 0
         for c in range(4):
-            if active_f[c] and z[iz_fy[c]] / (m_tot * g) < worst:
+            if active_f[c] and not fixed_f[c] and floor_f[c] > 0.0 and (z[iz_fy[c]] - floor_f[c]) / (
+                    m_tot * g) < worst:
+                worst, wi, wkind = (z[iz_fy[c]] - floor_f[c]) / (m_tot * g), c, 2
+            elif active_f[c] and floor_f[c] <= 0.0 and z[iz_fy[c]] / (m_tot * g) < worst:
                 worst, wi, wkind = z[iz_fy[c]] / (m_tot * g), c, 0
         for li in range(nl):
             if active_l[li] and z[iz_l[li]] / mgL < worst:
@@ -586,6 +605,8 @@ def wbc_control(p, cs, model, q, v, pos, ang, com_x, com_vx, h, tau, K, B, qref,
             if wi < 0:
                 break
             fixed_a[wi] = 1.0 if z[n + wi] > 0.0 else -1.0
+        elif wkind == 2:
+            fixed_f[wi] = True
         elif wkind == 0:
             active_f[wi] = False
         else:
