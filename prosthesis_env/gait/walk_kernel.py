@@ -119,6 +119,8 @@ SIG_PHASE = SIG.index("phase")
 NSIG = len(SIG)
 # event types
 HEEL_STRIKE, TOE_OFF = 0, 1
+
+
 @njit(cache=True)
 def _device_joints(gp, q, v, dev, h, semi_active, tau, K, B, qref):
     """The device's sub-step and its joints' inputs: the pylon's impedance, and the MR knee's or the
@@ -157,7 +159,7 @@ def pre_step(model, pos, ang, q, v, gp, cs, dev, h, first, tau, K, B, qref):
     wbc = gp[I_WBC] > 0.0
     if wbc:
         cs[S_VBAR] += h / (2.0 * gp[I_STEP_TIME]) * (vcom - cs[S_VBAR])
-    if not wbc:
+    else:
         gait_control(gp, cs, q, v, pos, ang, mass, com, cx, vcom, h, tau, K, B, qref)
         _motor_noise(gp, cs, h, tau)
     for j in range(3):  # the floating base is not actuated

@@ -120,6 +120,14 @@ def _min_jerk(s):
 
 
 @njit(cache=True)
+def _path(a, b, s, T):
+    """A minimum-jerk move from a to b over a duration T, at s in [0, 1] of it: (value, rate, acceleration)."""
+    m, dm, ddm = _min_jerk(s)
+    d = b - a
+    return a + d * m, d * dm / T, d * ddm / (T * T)
+
+
+@njit(cache=True)
 def _placement(p, cs, com_x, com_vx, g, L):
     """Where the swing foot lands (x, m): x_com + ``wbc_place_lead``·v̄·T_step +
     ``wbc_place_gain``·(v − v_target)·√(L/g) (Raibert's rule: half a step ahead, more when too fast)."""
@@ -131,7 +139,7 @@ def _placement(p, cs, com_x, com_vx, g, L):
 
 
 @njit(cache=True)
-def _cartesian_swing(p, cs, model, q, v, pos, ang, om, ao, com_x, com_vx, foot, ankle, passive, Tm, tv, wt, nt,
+def _cartesian_swing(p, cs, model, q, v, pos, ang, ao, com_x, com_vx, foot, ankle, passive, Tm, tv, wt, nt,
                      Jx, Jy, g, L, ws, vpos_heel):
     """The swing ankle's path as tasks, in the centre of mass's frame: from its offset at toe-off to
     the placement (:func:`_placement`), reached at ``wbc_land`` of the swing time by a minimum-jerk blend; in height
@@ -146,16 +154,14 @@ def _cartesian_swing(p, cs, model, q, v, pos, ang, om, ao, com_x, com_vx, foot, 
     sl = t / (land * Tsw)
     x0, y0 = cs[S_LIFT_AX], cs[S_LIFT_Y]
     xf = _placement(p, cs, com_x, com_vx, g, L)
-    b, db, ddb = _min_jerk(sl)
     T1 = land * Tsw
     # the path in the centre of mass's frame: from the ankle's offset at toe-off to the placement's,
     # so that the foot moves forward with the body from the start (a path at rest in the world left
     # the hip running ahead of it: the thigh still extended at 60-65 % of the cycle, the knees
     # peaking late; docs/walking.md, round 5)
     x0 += com_x - cs[S_LIFT_COM]
-    x_d = x0 + (xf - x0) * b
-    xd_d = (xf - x0) * db / T1 + com_vx
-    xdd_d = (xf - x0) * ddb / (T1 * T1)
+    x_d, xd_d, xdd_d = _path(x0, xf, sl, T1)
+    xd_d += com_vx
     # the ankle's height when the heel, the foot turned toe up by wbc_swing_foot, touches the ground
     hx, hy = vpos_heel[0], vpos_heel[1]
     phi = p[I_WBC_SWING_FOOT]
@@ -168,15 +174,9 @@ def _cartesian_swing(p, cs, model, q, v, pos, ang, om, ao, com_x, com_vx, foot, 
         # rises highest in initial swing: Winter 1992), at rest at both ends
         yp = yg + clear
         if sl < sp:
-            by, dby, ddby = _min_jerk(sl / sp)
-            y_d = y0 + (yp - y0) * by
-            yd_d = (yp - y0) * dby / (sp * T1)
-            ydd_d = (yp - y0) * ddby / (sp * T1) ** 2
+            y_d, yd_d, ydd_d = _path(y0, yp, sl / sp, sp * T1)
         else:
-            by, dby, ddby = _min_jerk((sl - sp) / (1.0 - sp))
-            y_d = yp + (yg - yp) * by
-            yd_d = (yg - yp) * dby / ((1.0 - sp) * T1)
-            ydd_d = (yg - yp) * ddby / ((1.0 - sp) * T1) ** 2
+            y_d, yd_d, ydd_d = _path(yp, yg, (sl - sp) / (1.0 - sp), (1.0 - sp) * T1)
     else:
         vdown = 0.1 * np.sqrt(g * L)  # then on down slowly, reaching for the ground
         y_d = yg - vdown * (t - T1)
@@ -226,9 +226,7 @@ def _cartesian_swing(p, cs, model, q, v, pos, ang, om, ao, com_x, com_vx, foot, 
         # the foot's world pitch, from its toe-off pitch to wbc_swing_foot (toe up) over the way by a
         # minimum-jerk blend: the toe, the swing foot's lowest point while the shank is inclined
         # back, rises with the ankle instead of hanging below it
-        bp, dbp, ddbp = _min_jerk(sl)
-        dth = p[I_WBC_SWING_FOOT] - cs[S_LIFT_PITCH]
-        th_d, thd_d, thdd_d = cs[S_LIFT_PITCH] + dth * bp, dth * dbp / T1, dth * ddbp / (T1 * T1)
+        th_d, thd_d, thdd_d = _path(cs[S_LIFT_PITCH], p[I_WBC_SWING_FOOT], sl, T1)
         th = 0.0
         w = 0.0
         j = foot
@@ -496,7 +494,7 @@ def wbc_control(p, cs, model, q, v, pos, ang, com_x, com_vx, h, tau, K, B, qref,
             # last part), instead of floating in the double support's tasks
             if nfoot_v[lead] == 0:
                 _lh, _lk, la, _lt, _ls, lf = leg_joints(lead)
-                nt = _cartesian_swing(p, cs, model, q, v, pos, ang, om, ao, com_x, com_vx, lf, la, passive,
+                nt = _cartesian_swing(p, cs, model, q, v, pos, ang, ao, com_x, com_vx, lf, la, passive,
                                       Tm, tv, wt, nt, Jx, Jy, g, L, ws, vpos[2 * lead])
             # the trailing knee flexes toward preswing_knee as it unloads
             _h, tkn, _a, _bt, _bs, _bf = leg_joints(trail)
@@ -507,7 +505,7 @@ def wbc_control(p, cs, model, q, v, pos, ang, com_x, com_vx, h, tau, K, B, qref,
                 nt += 1
         else:
             _wh, _wk, wa, _ot, _os, o_foot = leg_joints(o)
-            nt = _cartesian_swing(p, cs, model, q, v, pos, ang, om, ao, com_x, com_vx, o_foot, wa, passive,
+            nt = _cartesian_swing(p, cs, model, q, v, pos, ang, ao, com_x, com_vx, o_foot, wa, passive,
                                   Tm, tv, wt, nt, Jx, Jy, g, L, ws, vpos[2 * o])
 
         # each supporting leg's knee toward wbc_stance_knee of flexion, in what the pelvis tasks leave
