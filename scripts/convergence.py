@@ -18,7 +18,8 @@ import sys
 # near 0 changes by 100 % from 0.2 to 0.4 %)
 FIGURES = {"min_total_vgrf_bw": 0.02, "min_loaded_vgrf_bw_l": 0.02, "grf_first_peak_bw_l": 0.02,
            "knee_loading_flexion_deg_l": 1.0, "knee_peak_flexion_deg_l": 1.0, "double_support_pct": 1.0,
-           "step_length_si": 0.01, "step_time_si": 0.01}
+           "step_length_si": 0.01, "step_time_si": 0.01,
+           "at_torque_limit_max_pct": 0.5}  # the patient joint longest at its torque limit (gait/targets.py)
 
 
 def _patients(spec: str) -> list[tuple[float, float]]:
@@ -36,6 +37,7 @@ def _patients(spec: str) -> list[tuple[float, float]]:
 
 def main(argv=None) -> int:
     from prosthesis_env.envs.walk_run import run_walk
+    from prosthesis_env.gait.targets import Target
     from prosthesis_env.model import biped
     from prosthesis_env.resources import GAITS, gait_config_path
 
@@ -65,7 +67,7 @@ def main(argv=None) -> int:
                 runs.append(m)
             print(f"| {mass:g} kg / {height:.2f} m | fell | {runs[0]['fell']} | {runs[1]['fell']} | |")
             for name, atol in FIGURES.items():
-                x, y = runs[0].get(name), runs[1].get(name)
+                x, y = (Target(name, name).value(r) for r in runs)  # a walk's figure, or one the targets derive
                 if x is None or y is None:
                     print(f"| {mass:g} kg / {height:.2f} m | {name} | {x} | {y} | |")
                     continue

@@ -129,7 +129,8 @@ def test_the_convergence_script_compares_h_and_h_over_2():
                           "--seconds", "2"], capture_output=True, text=True, timeout=300)
     assert out.returncode == 0, out.stderr
     assert "h = 1 / 0.5 ms" in out.stdout
-    assert out.stdout.count("| 75 kg / 1.75 m |") == 9  # fell and the eight figures
+    assert out.stdout.count("| 75 kg / 1.75 m |") == 10  # fell and the nine figures
+    assert "| 75 kg / 1.75 m | at_torque_limit_max_pct |" in out.stdout
     assert "at h/2" in out.stdout.splitlines()[-1]
     bad = subprocess.run([sys.executable, str(root / "scripts" / "convergence.py"), "--patients", "75"],
                          capture_output=True, text=True, timeout=60)
