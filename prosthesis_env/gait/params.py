@@ -143,6 +143,7 @@ class GaitParams:
     wbc_effort_swing: float = 1.0
     wbc_clear_at: float = 0.3
     wbc_ds_end: float = 0.3
+    wbc_thigh_at: float = 1.0
     # how the parameters above, the reference patient's (75 kg, 1.75 m, v_ref), carry over to another
     # patient and speed (docs/walking.md, "One gait for every patient"): 0, the gains × mass × height²
     # and nothing else (the v0 and v1 gaits); 1, dynamic similarity (Hof 1996): with s the height

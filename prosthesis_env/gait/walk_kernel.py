@@ -65,6 +65,7 @@ from .controller import (
     S_LIFT_AX,
     S_LIFT_COM,
     S_LIFT_PITCH,
+    S_LIFT_THIGH,
     S_LIFT_X,
     S_LIFT_Y,
     S_LOAD_L,
@@ -291,6 +292,7 @@ def post_step(model, pos, ang, Jx, Jy, q, v, gp, cs, dev, h, pn_out, pt_out, fil
             cs[S_LIFT_A] = q[foot]  # its ankle angle (coordinate = foot body)
             cs[S_LIFT_PITCH] = ang[foot]
             cs[S_LIFT_COM] = cx
+            cs[S_LIFT_THIGH] = q[PEL] + q[hip]  # its thigh's world angle
             cs[S_PHASE] = PH_SINGLE
             cs[S_TPH] = 0.0
             cs[S_TSW] = 0.0

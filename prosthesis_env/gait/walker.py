@@ -14,7 +14,7 @@ import numpy as np
 
 from ..devices.device_state import DEV_BETA, DEV_FSM_PHASE, DEV_K, DEV_KNEE_B, NDEV, load_period
 from ..devices.device_state import start_device as _start_device
-from ..devices.powered_knee_ankle import EARLY_SWING, NFSM
+from ..devices.powered_knee_ankle import EARLY_SWING, LATE_SWING, NFSM
 from ..model.biped import IDX, knee_fit_factors
 from ..physics.backend import PhysicsError
 from ..physics.lcp_backend import LcpBackend
@@ -82,6 +82,8 @@ class Walker:
                                   self.model.meta["leg_length_m"], self.model.meta["q2_nominal_m"])
         R = cfg.biped.prosthesis
         self.semi_active = R.kind == "semi_active"
+        # the whole-body gait swings a knee the device drives from the thigh (gait/wbc.py)
+        self._device_swing = self.config.gait.wbc > 0.0 and R.kind != "ideal"
         if self.semi_active:
             self.gp[gc.I_SEMI_ACTIVE] = 1.0
             spring_fit = knee_fit_factors(P.mass_kg, P.height_m)[1] if R.knee_fit_to_patient else 1.0
@@ -145,6 +147,13 @@ class Walker:
         # toes up (clear of the ground), inside the ankle's range
         q[IDX["ankle_r"]] = min(0.1 - (q[IDX["pelvis"]] + q[IDX["hip_r"]] + q[IDX["knee_r"]]),
                                 cfg.biped.limits.ankle_max - 0.05)
+        if self._device_swing:
+            # a knee the device drives swings as a pendulum from the thigh (gait/wbc.py's thigh
+            # swing): the walk starts later in that swing, the thigh forward, the knee extending, the
+            # passive foot at its rest (a toes-up foot its spring turns down onto the ground at once)
+            q[IDX["hip_r"]] = 0.45 - g.trunk_target
+            q[IDX["knee_r"]] = -0.1
+            q[IDX["ankle_r"]] = 0.1
         q[IDX["pylon"]] = self.rest
         speed = cfg.start_speed
         if rng is not None:
@@ -156,6 +165,10 @@ class Walker:
         q[IDX["base_y"]] = 1.0
         vxy = sim.vertex_positions(q)
         q[IDX["base_y"]] += -vxy[2:, 1].min() + 1e-4  # the stance (left) foot on the ground
+        if self._device_swing:
+            # the prosthetic foot 1 cm clear of the ground: its knee flexed as far as that needs
+            while sim.vertex_positions(q)[:2, 1].min() < 0.01 and q[IDX["knee_r"]] > -1.0:
+                q[IDX["knee_r"]] -= 0.01
         # velocities: pelvis forward at `speed`, the stance heel and toe at rest
         v = np.zeros_like(q)
         v[IDX["base_x"]] = speed
@@ -185,7 +198,7 @@ class Walker:
         g = self.config.gait
         cs[S_PHASE] = PH_SINGLE
         cs[S_T] = 0.5 * g.step_time  # mid-stance
-        cs[S_TSW] = 0.15 * g.swing_time  # early swing
+        cs[S_TSW] = (0.6 if self._device_swing else 0.15) * g.swing_time  # early swing (initial_state)
         # the centre of mass where that swing's toe-off would have left it, at the start's speed
         cs[gc.S_LIFT_COM] = cs[S_STEP_X] - float(v[IDX["base_x"]]) * cs[S_TSW]
         # the swing path starts where a toe-off half a swing ago would have put the ankle
@@ -195,14 +208,15 @@ class Walker:
         poses = self.sim.body_poses(q)
         cs[gc.S_LIFT_AX] = poses[IDX["ankle_r"], 0] - 0.05  # its ankle then
         cs[gc.S_LIFT_PITCH] = poses[IDX["ankle_r"], 2]  # its foot's pitch
+        cs[gc.S_LIFT_THIGH] = q[IDX["pelvis"]] + q[IDX["hip_r"]]  # its thigh's world angle (near its path's end)
         self._fstate[:] = 0.0
         self._sock[:] = 0.0
         self._nrec = 0
         self.counts[:] = 0
         self.status = "solved"
         self._dev[:] = 0.0
-        if self.gp[gc.I_POWERED] > 0.0:  # the device's phase where the walk starts: its leg in early swing
-            self._dev[DEV_FSM_PHASE] = EARLY_SWING
+        if self.gp[gc.I_POWERED] > 0.0:  # the device's phase where the walk starts: its leg's swing
+            self._dev[DEV_FSM_PHASE] = LATE_SWING if self._device_swing else EARLY_SWING
         self._dev_started = False
         self._last_sig = None
         # feet that start on the ground are in contact: no heel strike is logged for them at t = 0

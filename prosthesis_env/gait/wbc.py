@@ -71,6 +71,7 @@ from .controller import (
     I_WBC_SWING_ACC,
     I_WBC_SWING_FOOT,
     I_WBC_SWING_FREQ,
+    I_WBC_THIGH_AT,
     I_WBC_TORQUE_REG,
     I_WBC_TRAIL_KNEE,
     I_WBC_TRUNK_FREQ,
@@ -83,6 +84,7 @@ from .controller import (
     S_LIFT_AX,
     S_LIFT_COM,
     S_LIFT_PITCH,
+    S_LIFT_THIGH,
     S_LIFT_Y,
     S_LOAD_L,
     S_LOAD_R,
@@ -240,6 +242,50 @@ def _cartesian_swing(p, cs, model, q, v, pos, ang, ao, com_x, com_vx, foot, ankl
         wt[nt] = 1.0
         nt += 1
     return nt
+
+
+@njit(cache=True)
+def _thigh_swing(p, cs, q, v, pos, com_x, com_vx, side, Tm, tv, wt, nt, g, L, ws, vpos_heel):
+    """The swing of a leg whose knee the device drives (``semi_active``, ``powered``): the hip alone
+    cannot put an ankle on a path (two coordinates, one joint), so the task is the thigh's world
+    angle, from its toe-off angle to the angle of the line from the hip to the placement
+    (:func:`_placement`) by ``wbc_land`` of the swing time, a minimum-jerk move at rest at its end:
+    the thigh accelerates forward and the shank lags (the knee flexes), then the thigh stops and the
+    shank swings through (the knee extends), as a transfemoral user's swing goes (the hip flexors'
+    pull-off, then the extensors' late-swing deceleration).  After it the hip extends slowly, putting
+    the heel down.  Returns the task count."""
+    wh, _k, _a, bt, bs, bf = leg_joints(side)
+    T1 = p[I_WBC_LAND] * p[I_SWING_TIME]
+    t = cs[S_TSW]
+    xf = _placement(p, cs, com_x, com_vx, g, L)
+    phi = p[I_WBC_SWING_FOOT]
+    yg = -(np.sin(phi) * vpos_heel[0] + np.cos(phi) * vpos_heel[1])  # the ankle's height at a heel strike
+    th_f = np.arctan2(xf - pos[bt, 0], pos[bt, 1] - yg)
+    Tf = p[I_WBC_THIGH_AT] * T1
+    if t < T1:
+        th_d, thd_d, thdd_d = _path(cs[S_LIFT_THIGH], th_f, t / Tf, Tf)
+    else:
+        lleg = np.hypot(pos[bs, 0] - pos[bt, 0], pos[bs, 1] - pos[bt, 1]) + np.hypot(
+            pos[bf, 0] - pos[bs, 0], pos[bf, 1] - pos[bs, 1])
+        wdown = 0.1 * np.sqrt(g * L) / lleg  # the Cartesian swing's reach-down pace
+        th_d, thd_d, thdd_d = th_f - wdown * (t - T1), -wdown, 0.0
+    Tm[nt, PEL] = L / g
+    Tm[nt, wh] = L / g
+    tv[nt] = (thdd_d + ws * ws * (th_d - q[PEL] - q[wh]) + 2.0 * ws * (thd_d - v[PEL] - v[wh])) * L / g
+    wt[nt] = 3.0
+    return nt + 1
+
+
+@njit(cache=True)
+def _swing(p, cs, model, q, v, pos, ang, ao, com_x, com_vx, side, passive, Tm, tv, wt, nt, Jx, Jy, g, L, ws,
+           vpos_heel):
+    """The swing leg's tasks: the thigh's (:func:`_thigh_swing`) for a knee the device drives, else
+    the ankle's path (:func:`_cartesian_swing`)."""
+    _h, knee, ankle, _t, _s, foot = leg_joints(side)
+    if passive[knee]:
+        return _thigh_swing(p, cs, q, v, pos, com_x, com_vx, side, Tm, tv, wt, nt, g, L, ws, vpos_heel)
+    return _cartesian_swing(p, cs, model, q, v, pos, ang, ao, com_x, com_vx, foot, ankle, passive, Tm, tv, wt,
+                            nt, Jx, Jy, g, L, ws, vpos_heel)
 
 
 @njit(cache=True)
@@ -493,9 +539,8 @@ def wbc_control(p, cs, model, q, v, pos, ang, com_x, com_vx, h, tau, K, B, qref,
             # a leading foot that has struck and bounced off goes on reaching for the ground (its swing's
             # last part), instead of floating in the double support's tasks
             if nfoot_v[lead] == 0:
-                _lh, _lk, la, _lt, _ls, lf = leg_joints(lead)
-                nt = _cartesian_swing(p, cs, model, q, v, pos, ang, ao, com_x, com_vx, lf, la, passive,
-                                      Tm, tv, wt, nt, Jx, Jy, g, L, ws, vpos[2 * lead])
+                nt = _swing(p, cs, model, q, v, pos, ang, ao, com_x, com_vx, lead, passive, Tm, tv, wt, nt, Jx,
+                            Jy, g, L, ws, vpos[2 * lead])
             # the trailing knee flexes toward preswing_knee as it unloads
             _h, tkn, _a, _bt, _bs, _bf = leg_joints(trail)
             if not passive[tkn]:
@@ -504,21 +549,25 @@ def wbc_control(p, cs, model, q, v, pos, ang, com_x, com_vx, h, tau, K, B, qref,
                 wt[nt] = p[I_WBC_TRAIL_KNEE] * wsh * wsh
                 nt += 1
         else:
-            _wh, _wk, wa, _ot, _os, o_foot = leg_joints(o)
-            nt = _cartesian_swing(p, cs, model, q, v, pos, ang, ao, com_x, com_vx, o_foot, wa, passive,
-                                  Tm, tv, wt, nt, Jx, Jy, g, L, ws, vpos[2 * o])
+            nt = _swing(p, cs, model, q, v, pos, ang, ao, com_x, com_vx, o, passive, Tm, tv, wt, nt, Jx, Jy, g, L,
+                        ws, vpos[2 * o])
 
         # each supporting leg's knee toward wbc_stance_knee of flexion, in what the pelvis tasks leave
-        # free (the prosthetic leg's pylon and knee share its length)
+        # free (the prosthetic leg's pylon and knee share its length); a knee the device drives is held
+        # toward its extension stop through the hip and the centre of pressure (a transfemoral user's
+        # voluntary knee stability: the residual hip's extension moment keeps the ground reaction in
+        # front of the knee), except while it trails in double support, where it is let flex for its swing
         for side in range(2):
             if support[side] and nfoot_v[side] > 0:
                 _h, skn, _a, _bt, _bs, _bf = leg_joints(side)
-                if not passive[skn]:
-                    wk2 = p[I_WBC_KNEE_FREQ] * w0
-                    Tm[nt, skn] = L / g
-                    tv[nt] = (wk2 * wk2 * (-p[I_WBC_STANCE_KNEE] - q[skn]) - 2.0 * wk2 * v[skn]) * L / g
-                    wt[nt] = p[I_WBC_KNEE_WEIGHT]
-                    nt += 1
+                if passive[skn] and phase != PH_SINGLE and side == trail:
+                    continue
+                wk2 = p[I_WBC_KNEE_FREQ] * w0
+                kref = 0.0 if passive[skn] else -p[I_WBC_STANCE_KNEE]
+                Tm[nt, skn] = L / g
+                tv[nt] = (wk2 * wk2 * (kref - q[skn]) - 2.0 * wk2 * v[skn]) * L / g
+                wt[nt] = p[I_WBC_KNEE_WEIGHT]
+                nt += 1
         # each supporting ankle dorsiflexes at most wbc_ankle_max: beyond it the heel rises (the
         # forefoot rocker; Perry & Burnfield 2010: ~10° of dorsiflexion in terminal stance)
         for side in range(2):
