@@ -135,3 +135,56 @@ def test_the_convergence_script_compares_h_and_h_over_2():
     bad = subprocess.run([sys.executable, str(root / "scripts" / "convergence.py"), "--patients", "75"],
                          capture_output=True, text=True, timeout=60)
     assert bad.returncode != 0 and "MASS_KG:HEIGHT_M" in bad.stderr
+
+
+@pytest.mark.parametrize("kind", ["semi_active", "powered"])
+def test_a_device_s_leg_starts_in_terminal_swing_its_foot_clear(kind):
+    """On a device kind the walk starts later in the prosthetic swing (walker.initial_state): the knee
+    near extension, the foot at least 1 cm clear (a toes-up or flexed start landed on a flexed knee
+    the device cannot hold), the powered device's phase its late swing."""
+    from prosthesis_env.devices.device_state import DEV_FSM_PHASE
+    from prosthesis_env.devices.powered_knee_ankle import LATE_SWING
+    from prosthesis_env.resources import gait_config_path
+
+    w = Walker(WalkConfig.load(gait_config_path("wbc"), {"prosthesis.kind": kind}), max_seconds=1.0)
+    w.reset()
+    q = w.sim.q
+    assert w.sim.vertex_positions(q)[:2, 1].min() >= 0.01
+    assert -0.3 < q[gc.KNEE_R] < 0.0
+    assert w.sim.vertex_positions(q)[2:, 1].min() == pytest.approx(1e-4)  # the sound foot on the ground
+    if kind == "powered":
+        assert w._dev[DEV_FSM_PHASE] == LATE_SWING
+
+
+@pytest.mark.parametrize("ahead", [0.5, -0.5])
+def test_a_knee_the_device_drives_swings_from_the_thigh(ahead):
+    """A swing leg whose knee is the device's gets one task, its thigh's world angle on its path from
+    the toe-off angle (gait/wbc.py, _thigh_swing): a path that started ``ahead`` of the thigh pulls
+    it that way (the planned thigh acceleration has the path's sign), and no row asks for the
+    ankle's path the hip alone cannot follow."""
+    from prosthesis_env.resources import gait_config_path
+
+    w = Walker(WalkConfig.load(gait_config_path("wbc"), {"prosthesis.kind": "semi_active"}), max_seconds=1.0)
+    w.reset()
+    sim = w.sim
+    n = len(sim.q)
+    model = model_views(*sim.kernel_arrays()[:2])
+    pos, ang = np.zeros((n, 2)), np.zeros(n)
+    forward_kinematics(model[0], model[1], model[2], model[3], sim.q, pos, ang)
+    cs = w.cs.copy()
+    cs[gc.S_PHASE], cs[gc.S_STANCE], cs[gc.S_TSW] = gc.PH_SINGLE, 1, 0.05
+    cs[gc.S_LIFT_THIGH] = sim.q[gc.PEL] + sim.q[gc.HIP_R] + ahead
+    zeros = np.zeros(n)
+    K, B, qref = (a.copy() for a in sim.combine_passive(zeros, zeros, zeros))
+    tau = np.zeros(n)
+    passive = np.zeros(n, dtype=np.bool_)
+    passive[gc.KNEE_R] = passive[gc.ANK_R] = True
+    z, Tm, tv, wt, nt, nz = wbc_control(w.gp, cs, model, sim.q, sim.v, pos, ang, sim.center_of_mass()[0], 1.2,
+                                        sim.h, tau, K, B, qref, passive)
+    rows = Tm[:nt, :n]
+    thigh = [r for r in range(nt) if rows[r, gc.PEL] != 0.0 and rows[r, gc.HIP_R] != 0.0
+             and np.count_nonzero(rows[r]) == 2]
+    assert len(thigh) == 1
+    assert np.sign(z[gc.PEL] + z[gc.HIP_R]) == np.sign(ahead)
+    # no Cartesian row on the prosthetic ankle (it would load the prosthetic knee's coordinate)
+    assert not any(rows[r, gc.KNEE_R] != 0.0 and rows[r, gc.HIP_R] != 0.0 for r in range(nt))
