@@ -172,7 +172,7 @@ def test_a_knee_the_device_drives_swings_from_the_thigh(ahead):
     pos, ang = np.zeros((n, 2)), np.zeros(n)
     forward_kinematics(model[0], model[1], model[2], model[3], sim.q, pos, ang)
     cs = w.cs.copy()
-    cs[gc.S_PHASE], cs[gc.S_STANCE], cs[gc.S_TSW] = gc.PH_SINGLE, 1, 0.05
+    cs[gc.S_PHASE], cs[gc.S_STANCE], cs[gc.S_TSW] = gc.PH_SINGLE, 1, 0.005  # the path's start: its offset rules
     cs[gc.S_LIFT_THIGH] = sim.q[gc.PEL] + sim.q[gc.HIP_R] + ahead
     zeros = np.zeros(n)
     K, B, qref = (a.copy() for a in sim.combine_passive(zeros, zeros, zeros))
@@ -188,3 +188,24 @@ def test_a_knee_the_device_drives_swings_from_the_thigh(ahead):
     assert np.sign(z[gc.PEL] + z[gc.HIP_R]) == np.sign(ahead)
     # no Cartesian row on the prosthetic ankle (it would load the prosthetic knee's coordinate)
     assert not any(rows[r, gc.KNEE_R] != 0.0 and rows[r, gc.HIP_R] != 0.0 for r in range(nt))
+
+
+def test_the_mr_knee_s_first_swing_is_clear_and_lands_extended():
+    """The semi-active patient's first prosthetic swing under the whole-body gait (docs/walking.md,
+    "Round 7"): the foot off the ground for the whole swing, the MR knee flexing past 60° (the thigh
+    pulled past the placement's line and braked, wbc_thigh_over) and back to extension before the
+    touch that is its heel strike (wbc_land_ext: a flexed MR knee cannot take the load).  Measured:
+    0.32 s in the air, a 73.7° peak (the 50-70° band is not met), 0.4° at the touch.  The walk falls
+    later, at the second pre-swing (the sound landing's bounce keeps the prosthesis loaded)."""
+    from prosthesis_env.commands.walk import run_walk
+    from prosthesis_env.resources import gait_config_path
+
+    m, w, *_ = run_walk(2.5, controller="fsm", prosthesis="semi_active", config=gait_config_path("wbc"))
+    s = w.signals()
+    on = s["grf_y_r"] > 0.0
+    edges = np.flatnonzero(np.diff(on.astype(int)))
+    lift, land = [e + 1 for e in edges if not on[e + 1]][0], [e + 1 for e in edges if on[e + 1]][-1]
+    assert 0.25 < s["time"][land] - s["time"][lift] < 0.45
+    knee = -np.degrees(s["knee_r"])
+    assert 60.0 < knee[lift:land].max() < 80.0
+    assert knee[land] < np.degrees(0.2)

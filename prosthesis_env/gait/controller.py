@@ -92,6 +92,7 @@ NPARAM = len(PARAM_NAMES)
  I_WBC_CLEARANCE, I_WBC_LAND, I_WBC_SWING_FOOT, I_WBC_SHARE_WEIGHT, I_WBC_ANKLE_MAX,
  I_WBC_SWING_ACC, I_WBC_EFFORT_REG, I_WBC_LAND_REACH,
  I_WBC_EFFORT_SWING, I_WBC_CLEAR_AT, I_WBC_DS_END, I_WBC_THIGH_AT,
+ I_WBC_THIGH_OVER, I_WBC_LAND_EXT, I_WBC_DEVICE_KNEE, I_WBC_DEVICE_TRUNK,
  I_GRAVITY, I_ANKLE_HEIGHT, I_LEG_LENGTH, I_SPRING_NOMINAL,
  I_SEMI_ACTIVE, I_KNEE_ASSIST, I_FOOT_STIFFNESS, I_FOOT_DAMPING, I_POWERED, I_MOTOR_NOISE) = range(
      NPARAM - len(FSM_NAMES))
@@ -116,8 +117,10 @@ S_LIFT_PITCH = 35  # the swing foot's world pitch at its toe-off (gait/wbc.py)
 S_VBAR = 36  # the centre of mass's speed, low-passed over a stride (gait/wbc.py's placement)
 S_LIFT_COM = 37  # the centre of mass's x at the swing leg's toe-off (gait/wbc.py)
 S_LIFT_THIGH = 38  # the swing thigh's world angle at its toe-off (gait/wbc.py, a knee the device drives)
-S_VC = 39  # each foot vertex's normal force on the last sub-step (heel_r, toe_r, heel_l, toe_l; N, 0: off)
-NSTATE = 43
+S_LIFT_THIGH_V = 39  # the swing thigh's world angular rate at its toe-off (gait/wbc.py, a knee the device drives)
+S_LIFT_WAIT = 40  # 1: the device leg's swing began (by its time) with its foot still down; restarted when it lifts
+S_VC = 41  # each foot vertex's normal force on the last sub-step (heel_r, toe_r, heel_l, toe_l; N, 0: off)
+NSTATE = 45
 # phases of a step (docs/walking.md): single support (the other leg swings), double support
 # before the trunk is handed to the leading leg (loading response), and after it (pre-swing)
 PH_SINGLE, PH_LOADING, PH_PRESWING = 0, 1, 2

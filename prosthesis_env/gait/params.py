@@ -9,7 +9,7 @@ from dataclasses import dataclass, field, fields
 
 import numpy as np
 
-from ..config import ConfigError, check_positive, load_config
+from ..config import ConfigError, check_nonnegative, check_positive, load_config
 from ..model.biped import BipedConfig
 
 
@@ -143,7 +143,20 @@ class GaitParams:
     wbc_effort_swing: float = 1.0
     wbc_clear_at: float = 0.3
     wbc_ds_end: float = 0.3
+    # a knee the device drives (semi_active, powered; gait/wbc.py's thigh swing, docs/walking.md, round 7):
+    # on the MR knee the thigh passes the placement's line by wbc_thigh_over (rad) at wbc_thigh_at of the way
+    # and comes back to it by the landing (the hip extensors' late-swing deceleration throws the shank
+    # through; a powered knee extends itself, its thigh goes straight to the line); with wbc_land_ext > 0 a
+    # device leg's touch is a heel strike only within wbc_land_ext (rad) of extension, and a swing begun by
+    # the clock with the foot still down starts again when the foot lifts (0: neither)
     wbc_thigh_at: float = 1.0
+    wbc_thigh_over: float = 0.0
+    wbc_land_ext: float = 0.0
+    # a stance knee the powered device drives: its extension task's weight (vs wbc_knee_weight for a knee
+    # the patient drives) and the trunk pitch task's weight in single support on it (30 otherwise): the
+    # residual hip holds the knee on its extension stop before it holds the trunk upright
+    wbc_device_knee: float = 100.0
+    wbc_device_trunk: float = 3.0
     # how the parameters above, the reference patient's (75 kg, 1.75 m, v_ref), carry over to another
     # patient and speed (docs/walking.md, "One gait for every patient"): 0, the gains × mass × height²
     # and nothing else (the v0 and v1 gaits); 1, dynamic similarity (Hof 1996): with s the height
@@ -166,6 +179,10 @@ class GaitParams:
             raise ConfigError(f"swing_peak: must be in [0.05, 0.95], got {self.swing_peak!r}")
         if not 0.0 < self.wbc_clear_at < 1.0:
             raise ConfigError(f"wbc_clear_at: must be in (0, 1), got {self.wbc_clear_at!r}")
+        if not 0.0 < self.wbc_thigh_at <= 1.0:
+            raise ConfigError(f"wbc_thigh_at: must be in (0, 1] (a fraction of the path), got {self.wbc_thigh_at!r}")
+        for name in ("wbc_thigh_over", "wbc_land_ext", "wbc_device_knee", "wbc_device_trunk"):
+            check_nonnegative(name, getattr(self, name))
         if self.wbc_ds_end <= 0.0:
             raise ConfigError(f"wbc_ds_end: must be > 0 (a fraction of the step), got {self.wbc_ds_end!r}")
         if not 0.0 < self.land_phase < 1.0:

@@ -51,6 +51,7 @@ from .controller import (
     I_V_TARGET,
     I_WBC,
     I_WBC_DS_END,
+    I_WBC_LAND_EXT,
     KNEE_R,
     PEL,
     PH_LOADING,
@@ -66,6 +67,8 @@ from .controller import (
     S_LIFT_COM,
     S_LIFT_PITCH,
     S_LIFT_THIGH,
+    S_LIFT_THIGH_V,
+    S_LIFT_WAIT,
     S_LIFT_X,
     S_LIFT_Y,
     S_LOAD_L,
@@ -236,6 +239,15 @@ def post_step(model, pos, ang, Jx, Jy, q, v, gp, cs, dev, h, pn_out, pt_out, fil
                 events[ne, 3] = ex  # heel x at a touch, toe x at a lift
                 cs[S_NEVENTS] = ne + 1
             cs[slot] = incontact
+            if side == 0 and incontact == 0.0 and cs[S_LIFT_WAIT] > 0.0:
+                # the device leg's foot leaves the ground after its swing began by the clock: the swing
+                # (its thigh's path, the heel strike's earliest time) starts again from here, so that it
+                # is not spent on the ground (the MR knee held the leg until the load fell)
+                cs[S_LIFT_WAIT] = 0.0
+                if int(cs[S_PHASE]) == PH_SINGLE and int(cs[S_STANCE]) == 1:
+                    cs[S_TSW] = 0.0
+                    cs[S_LIFT_THIGH] = q[PEL] + q[leg_joints(0)[0]]
+                    cs[S_LIFT_THIGH_V] = v[PEL] + v[leg_joints(0)[0]]
     # ---- the phases of the step (gait.controller): heel strike -> loading response -> hand-over
     # of the trunk -> pre-swing -> toe-off -> swing
     for side in range(2):
@@ -250,7 +262,11 @@ def post_step(model, pos, ang, Jx, Jy, q, v, gp, cs, dev, h, pn_out, pt_out, fil
     o_on = pn_out[2 * o] > 0.0 or pn_out[2 * o + 1] > 0.0
     phase = int(cs[S_PHASE])
     if phase == PH_SINGLE:
-        if o_on and cs[S_TSW] > gp[I_MIN_SWING_FRACTION] * gp[I_SWING_TIME]:
+        # (a knee the device drives, under the whole-body controller: its leg's touch is the heel
+        # strike only within wbc_land_ext of extension; a flexed MR knee cannot take the load)
+        device = gp[I_WBC] > 0.0 and (gp[I_SEMI_ACTIVE] > 0.0 or gp[I_POWERED] > 0.0)
+        if o_on and cs[S_TSW] > gp[I_MIN_SWING_FRACTION] * gp[I_SWING_TIME] and not (
+                device and o == 0 and gp[I_WBC_LAND_EXT] > 0.0 and q[KNEE_R] < -gp[I_WBC_LAND_EXT]):
             # heel strike of the other leg: it leads; the trunk stays on the trailing leg for now
             cs[S_HOLD] = q[PEL] + q[leg_joints(o)[0]]
             cs[S_PHASE] = PH_LOADING
@@ -293,6 +309,9 @@ def post_step(model, pos, ang, Jx, Jy, q, v, gp, cs, dev, h, pn_out, pt_out, fil
             cs[S_LIFT_PITCH] = ang[foot]
             cs[S_LIFT_COM] = cx
             cs[S_LIFT_THIGH] = q[PEL] + q[hip]  # its thigh's world angle
+            cs[S_LIFT_THIGH_V] = v[PEL] + v[hip]  # and rate
+            device = gp[I_WBC] > 0.0 and (gp[I_SEMI_ACTIVE] > 0.0 or gp[I_POWERED] > 0.0)
+            cs[S_LIFT_WAIT] = 1.0 if (device and o == 0 and o_on and gp[I_WBC_LAND_EXT] > 0.0) else 0.0
             cs[S_PHASE] = PH_SINGLE
             cs[S_TPH] = 0.0
             cs[S_TSW] = 0.0

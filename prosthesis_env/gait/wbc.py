@@ -41,7 +41,9 @@ from .controller import (
     HIP_R,
     I_GRAVITY,
     I_LEG_LENGTH,
+    I_POWERED,
     I_PRESWING_KNEE,
+    I_SEMI_ACTIVE,
     I_STEP_TIME,
     I_SWING_TIME,
     I_TRUNK_TARGET,
@@ -52,6 +54,8 @@ from .controller import (
     I_WBC_CLEARANCE,
     I_WBC_COP_LEAD,
     I_WBC_COP_SPEED,
+    I_WBC_DEVICE_KNEE,
+    I_WBC_DEVICE_TRUNK,
     I_WBC_DS,
     I_WBC_EFFORT_REG,
     I_WBC_EFFORT_SWING,
@@ -72,6 +76,7 @@ from .controller import (
     I_WBC_SWING_FOOT,
     I_WBC_SWING_FREQ,
     I_WBC_THIGH_AT,
+    I_WBC_THIGH_OVER,
     I_WBC_TORQUE_REG,
     I_WBC_TRAIL_KNEE,
     I_WBC_TRUNK_FREQ,
@@ -85,6 +90,7 @@ from .controller import (
     S_LIFT_COM,
     S_LIFT_PITCH,
     S_LIFT_THIGH,
+    S_LIFT_THIGH_V,
     S_LIFT_Y,
     S_LOAD_L,
     S_LOAD_R,
@@ -261,9 +267,24 @@ def _thigh_swing(p, cs, q, v, pos, com_x, com_vx, side, Tm, tv, wt, nt, g, L, ws
     phi = p[I_WBC_SWING_FOOT]
     yg = -(np.sin(phi) * vpos_heel[0] + np.cos(phi) * vpos_heel[1])  # the ankle's height at a heel strike
     th_f = np.arctan2(xf - pos[bt, 0], pos[bt, 1] - yg)
-    Tf = p[I_WBC_THIGH_AT] * T1
-    if t < T1:
-        th_d, thd_d, thdd_d = _path(cs[S_LIFT_THIGH], th_f, t / Tf, Tf)
+    # past the line and back (wbc_thigh_over by wbc_thigh_at of the way) for an MR knee, whose shank
+    # only the hip's deceleration throws through; a powered knee extends itself (its late-swing law)
+    semi = p[I_SEMI_ACTIVE] > 0.0
+    Tf = p[I_WBC_THIGH_AT] * T1 if semi else T1
+    th_pk = th_f + (p[I_WBC_THIGH_OVER] if semi else 0.0)
+    if t < Tf:
+        th_d, thd_d, thdd_d = _path(cs[S_LIFT_THIGH], th_pk, t / Tf, Tf)
+        # from the thigh's rate at the toe-off, not from rest (a quintic's velocity term: s - 6s³ +
+        # 8s⁴ - 3s⁵, its rate 1 at s = 0 and the value, rate and acceleration 0 at s = 1)
+        sv = t / Tf
+        w0 = cs[S_LIFT_THIGH_V]
+        th_d += w0 * Tf * (sv - 6.0 * sv ** 3 + 8.0 * sv ** 4 - 3.0 * sv ** 5)
+        thd_d += w0 * (1.0 - 18.0 * sv * sv + 32.0 * sv ** 3 - 15.0 * sv ** 4)
+        thdd_d += w0 / Tf * (-36.0 * sv + 96.0 * sv * sv - 60.0 * sv ** 3)
+    elif t < T1:
+        # back from the peak to the placement's line: the hip extensors decelerate the thigh, and the
+        # shank, its knee free, swings on through (the knee extends before the heel strike)
+        th_d, thd_d, thdd_d = _path(th_pk, th_f, (t - Tf) / (T1 - Tf), T1 - Tf)
     else:
         lleg = np.hypot(pos[bs, 0] - pos[bt, 0], pos[bs, 1] - pos[bt, 1]) + np.hypot(
             pos[bf, 0] - pos[bs, 0], pos[bf, 1] - pos[bs, 1])
@@ -492,6 +513,11 @@ def wbc_control(p, cs, model, q, v, pos, ang, com_x, com_vx, h, tau, K, B, qref,
         Tm[nt, PEL] = L / g
         tv[nt] = pdd_d * L / g
         wt[nt] = 30.0
+        if phase == PH_SINGLE and passive[leg_joints(st)[1]] and p[I_POWERED] > 0.0:
+            # single support on a knee the powered device drives: the trunk's pitch yields to that knee's
+            # stability (wbc_device_trunk, below the knee's wbc_device_knee): the residual hip's torque
+            # is the one lever on both, and a knee that buckles is a fall while a trunk that leans is not
+            wt[nt] = p[I_WBC_DEVICE_TRUNK]
         nt += 1
         Tm[nt, BY] = 1.0 / g
         tv[nt] = ydd_d / g
@@ -504,8 +530,10 @@ def wbc_control(p, cs, model, q, v, pos, ang, com_x, com_vx, h, tau, K, B, qref,
             wt[nt] = 1.0
             nt += 1
         # centre of pressure of each supporting foot with both vertices in contact
+        # (not under a passive foot: its centre of pressure is its spring's moment over its load, and a
+        # task on it is a task on the load, against the share's and the height's)
         for side in range(2):
-            if nfoot_v[side] != 2:
+            if nfoot_v[side] != 2 or passive[leg_joints(side)[2]]:
                 continue
             ch, ct = 2 * side, 2 * side + 1
             xh = point_world(pos, ang, _foot_body(ch), vpos[ch])[0]
@@ -566,7 +594,9 @@ def wbc_control(p, cs, model, q, v, pos, ang, com_x, com_vx, h, tau, K, B, qref,
                 kref = 0.0 if passive[skn] else -p[I_WBC_STANCE_KNEE]
                 Tm[nt, skn] = L / g
                 tv[nt] = (wk2 * wk2 * (kref - q[skn]) - 2.0 * wk2 * v[skn]) * L / g
-                wt[nt] = p[I_WBC_KNEE_WEIGHT]
+                # a knee the powered device drives: its extension first (wbc_device_knee; a transfemoral user
+                # keeps the knee on its stop with the hip, its stop's reaction making the leg a strut)
+                wt[nt] = p[I_WBC_DEVICE_KNEE] if (passive[skn] and p[I_POWERED] > 0.0) else p[I_WBC_KNEE_WEIGHT]
                 nt += 1
         # each supporting ankle dorsiflexes at most wbc_ankle_max: beyond it the heel rises (the
         # forefoot rocker; Perry & Burnfield 2010: ~10° of dorsiflexion in terminal stance)

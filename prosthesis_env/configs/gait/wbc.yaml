@@ -8,6 +8,9 @@
 # strike accepted from half the swing on (min_swing_fraction 0.5: the swing clears the ground, so a touch after
 # that is the landing).  Round 5: the swing path in the centre of mass's frame and the leg landing within its reach
 # at wbc_land_knee (wbc_land_reach 1).
+# Round 7 (the device kinds, still falling within ~2-4 s): on the MR knee the swing thigh passes the placement's line
+# by wbc_thigh_over at wbc_thigh_at of the way and is braked back to it, throwing the shank through; a device leg's
+# touch is its heel strike only within wbc_land_ext of extension.
 #   prosthesis walk --config prosthesis_env/configs/gait/wbc.yaml --prosthesis ideal
 #   python scripts/population.py --gait wbc --patients 30 --seconds 20
 gait:
@@ -34,3 +37,6 @@ gait:
   wbc_share_weight: 1
   wbc_amplitude: 0.013
   wbc_land_reach: 1
+  wbc_thigh_at: 0.5
+  wbc_thigh_over: 0.25
+  wbc_land_ext: 0.2
