@@ -15,19 +15,27 @@ def _walker():
     return Walker(WalkConfig.load(None, {"gait.similarity": 1, "gait.wbc": 1}), max_seconds=1.0)
 
 
-def _plan_and_step(w, phase, stance, t, contacts):
-    """One sub-step under the controller's torques: (planned q̈, realised q̈)."""
+def _plan_inputs(w):
+    """The controller's inputs in ``w``'s current state: (model views, pos, ang, tau, K, B, qref), the
+    joint inputs zero but for the pylon's spring–damper."""
     sim = w.sim
     n = len(sim.q)
     model = model_views(*sim.kernel_arrays()[:2])
     pos, ang = np.zeros((n, 2)), np.zeros(n)
     forward_kinematics(model[0], model[1], model[2], model[3], sim.q, pos, ang)
+    zeros = np.zeros(n)
+    K, B, qref = (a.copy() for a in sim.combine_passive(zeros, zeros, zeros))  # the pylon's spring–damper
+    return model, pos, ang, np.zeros(n), K, B, qref
+
+
+def _plan_and_step(w, phase, stance, t, contacts):
+    """One sub-step under the controller's torques: (planned q̈, realised q̈)."""
+    sim = w.sim
+    n = len(sim.q)
+    model, pos, ang, tau, K, B, qref = _plan_inputs(w)
     cs = w.cs.copy()
     cs[gc.S_PHASE], cs[gc.S_STANCE], cs[gc.S_T] = phase, stance, t
     cs[gc.S_VC:gc.S_VC + 4] = contacts
-    zeros = np.zeros(n)
-    K, B, qref = (a.copy() for a in sim.combine_passive(zeros, zeros, zeros))  # the pylon's spring–damper
-    tau = np.zeros(n)
     z = wbc_control(w.gp, cs, model, sim.q, sim.v, pos, ang, sim.center_of_mass()[0], 0.0, sim.h, tau, K, B, qref,
                     np.zeros(n, dtype=np.bool_))[0]  # (z, the task rows, ...): z
     v0 = sim.v.copy()
@@ -99,12 +107,7 @@ def test_the_device_kinds_keep_their_joints_under_the_whole_body_controller():
     w.reset()
     sim = w.sim
     n = len(sim.q)
-    model = model_views(*sim.kernel_arrays()[:2])
-    pos, ang = np.zeros((n, 2)), np.zeros(n)
-    forward_kinematics(model[0], model[1], model[2], model[3], sim.q, pos, ang)
-    zeros = np.zeros(n)
-    K, B, qref = (a.copy() for a in sim.combine_passive(zeros, zeros, zeros))
-    tau = np.zeros(n)
+    model, pos, ang, tau, K, B, qref = _plan_inputs(w)
     K[gc.KNEE_R], B[gc.KNEE_R], qref[gc.KNEE_R], tau[gc.KNEE_R] = 3.0, 7.0, -0.1, 0.5  # a device's law
     K[gc.ANK_R], B[gc.ANK_R], qref[gc.ANK_R], tau[gc.ANK_R] = 40.0, 2.0, 0.0, 0.0
     before = [a[[gc.KNEE_R, gc.ANK_R]].copy() for a in (tau, K, B, qref)]
@@ -168,15 +171,10 @@ def test_a_knee_the_device_drives_swings_from_the_thigh(ahead):
     w.reset()
     sim = w.sim
     n = len(sim.q)
-    model = model_views(*sim.kernel_arrays()[:2])
-    pos, ang = np.zeros((n, 2)), np.zeros(n)
-    forward_kinematics(model[0], model[1], model[2], model[3], sim.q, pos, ang)
+    model, pos, ang, tau, K, B, qref = _plan_inputs(w)
     cs = w.cs.copy()
     cs[gc.S_PHASE], cs[gc.S_STANCE], cs[gc.S_TSW] = gc.PH_SINGLE, 1, 0.005  # the path's start: its offset rules
     cs[gc.S_LIFT_THIGH] = sim.q[gc.PEL] + sim.q[gc.HIP_R] + ahead
-    zeros = np.zeros(n)
-    K, B, qref = (a.copy() for a in sim.combine_passive(zeros, zeros, zeros))
-    tau = np.zeros(n)
     passive = np.zeros(n, dtype=np.bool_)
     passive[gc.KNEE_R] = passive[gc.ANK_R] = True
     z, Tm, tv, wt, nt, nz = wbc_control(w.gp, cs, model, sim.q, sim.v, pos, ang, sim.center_of_mass()[0], 1.2,

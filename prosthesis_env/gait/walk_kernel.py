@@ -261,10 +261,11 @@ def post_step(model, pos, ang, Jx, Jy, q, v, gp, cs, dev, h, pn_out, pt_out, fil
     o = 1 - st
     o_on = pn_out[2 * o] > 0.0 or pn_out[2 * o + 1] > 0.0
     phase = int(cs[S_PHASE])
+    # a prosthetic knee the device drives, under the whole-body controller (its landing and lift rules)
+    device = gp[I_WBC] > 0.0 and (gp[I_SEMI_ACTIVE] > 0.0 or gp[I_POWERED] > 0.0)
     if phase == PH_SINGLE:
-        # (a knee the device drives, under the whole-body controller: its leg's touch is the heel
-        # strike only within wbc_land_ext of extension; a flexed MR knee cannot take the load)
-        device = gp[I_WBC] > 0.0 and (gp[I_SEMI_ACTIVE] > 0.0 or gp[I_POWERED] > 0.0)
+        # (a device leg's touch is the heel strike only within wbc_land_ext of extension; a flexed MR
+        # knee cannot take the load)
         if o_on and cs[S_TSW] > gp[I_MIN_SWING_FRACTION] * gp[I_SWING_TIME] and not (
                 device and o == 0 and gp[I_WBC_LAND_EXT] > 0.0 and q[KNEE_R] < -gp[I_WBC_LAND_EXT]):
             # heel strike of the other leg: it leads; the trunk stays on the trailing leg for now
@@ -310,7 +311,6 @@ def post_step(model, pos, ang, Jx, Jy, q, v, gp, cs, dev, h, pn_out, pt_out, fil
             cs[S_LIFT_COM] = cx
             cs[S_LIFT_THIGH] = q[PEL] + q[hip]  # its thigh's world angle
             cs[S_LIFT_THIGH_V] = v[PEL] + v[hip]  # and rate
-            device = gp[I_WBC] > 0.0 and (gp[I_SEMI_ACTIVE] > 0.0 or gp[I_POWERED] > 0.0)
             cs[S_LIFT_WAIT] = 1.0 if (device and o == 0 and o_on and gp[I_WBC_LAND_EXT] > 0.0) else 0.0
             cs[S_PHASE] = PH_SINGLE
             cs[S_TPH] = 0.0

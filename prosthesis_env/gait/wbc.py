@@ -117,6 +117,13 @@ def _foot_body(c):
 
 
 @njit(cache=True)
+def _leg_length(pos, bt, bs, bf):
+    """The leg's length through its knee: hip (thigh body) to knee plus knee to ankle (m)."""
+    return np.hypot(pos[bs, 0] - pos[bt, 0], pos[bs, 1] - pos[bt, 1]) + np.hypot(
+        pos[bf, 0] - pos[bs, 0], pos[bf, 1] - pos[bs, 1])
+
+
+@njit(cache=True)
 def _min_jerk(s):
     """Minimum-jerk blend of s in [0, 1]: (value, d/ds, d²/ds²)."""
     if s <= 0.0:
@@ -286,9 +293,7 @@ def _thigh_swing(p, cs, q, v, pos, com_x, com_vx, side, Tm, tv, wt, nt, g, L, ws
         # shank, its knee free, swings on through (the knee extends before the heel strike)
         th_d, thd_d, thdd_d = _path(th_pk, th_f, (t - Tf) / (T1 - Tf), T1 - Tf)
     else:
-        lleg = np.hypot(pos[bs, 0] - pos[bt, 0], pos[bs, 1] - pos[bt, 1]) + np.hypot(
-            pos[bf, 0] - pos[bs, 0], pos[bf, 1] - pos[bs, 1])
-        wdown = 0.1 * np.sqrt(g * L) / lleg  # the Cartesian swing's reach-down pace
+        wdown = 0.1 * np.sqrt(g * L) / _leg_length(pos, bt, bs, bf)  # the Cartesian swing's reach-down pace
         th_d, thd_d, thdd_d = th_f - wdown * (t - T1), -wdown, 0.0
     Tm[nt, PEL] = L / g
     Tm[nt, wh] = L / g
@@ -398,8 +403,7 @@ def wbc_control(p, cs, model, q, v, pos, ang, com_x, com_vx, h, tau, K, B, qref,
     for side in range(2):
         if support[side] and nfoot_v[side] > 0:
             _h, _k, _a, bt, bs, bf = leg_joints(side)
-            lmax = np.hypot(pos[bs, 0] - pos[bt, 0], pos[bs, 1] - pos[bt, 1]) + np.hypot(
-                pos[bf, 0] - pos[bs, 0], pos[bf, 1] - pos[bs, 1])
+            lmax = _leg_length(pos, bt, bs, bf)
             dx = pos[bt, 0] - pos[bf, 0]
             r2 = (0.985 * lmax) ** 2 - dx * dx
             if r2 > 0.0:
