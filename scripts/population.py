@@ -16,6 +16,7 @@ population is wider than what it accepts today: docs/walking.md, "Patient ranges
 from __future__ import annotations
 
 import argparse
+import statistics
 import sys
 
 import numpy as np
@@ -73,8 +74,11 @@ def _report(a, overrides) -> int:
     met_count: dict[str, int] = {}
     names: list[str] = []
     falls = 0
+    walked = []  # seconds each patient walked (its fall's time, or the whole walk)
     for mass, height, mu in draw(a.patients):
-        res = check(walk(mass, height, mu, a.seconds, a.prosthesis, a.speed, overrides, a.gait), a.prosthesis)
+        m = walk(mass, height, mu, a.seconds, a.prosthesis, a.speed, overrides, a.gait)
+        walked.append(m["seconds"] if m["fell"] else a.seconds)
+        res = check(m, a.prosthesis)
         for t, _, ok in res:
             if t.name not in met_count:
                 names.append(t.name)
@@ -85,6 +89,8 @@ def _report(a, overrides) -> int:
     print(f"{a.patients} patients, {a.seconds:g} s on {a.prosthesis}, gait {a.gait}"
           f"{' ' + str(overrides) if overrides else ''}: "
           f"{falls} fell")
+    print(f"seconds walked: median {statistics.median(walked):.2f}, mean {statistics.fmean(walked):.2f} ("
+          + " ".join(f"{x:.1f}" for x in walked) + ")")
     if a.markdown:
         print("| target | walks that meet it |\n|---|---|")
     for name in names:

@@ -57,4 +57,5 @@ def test_the_population_script_counts_the_targets():
     assert out.returncode == 0, out.stderr
     assert "2 patients, 4 s on ideal" in out.stdout
     assert "no fall  2/2" in out.stdout
+    assert "seconds walked: median 4.00, mean 4.00 (4.0 4.0)" in out.stdout
     assert out.stdout.count("kg / ") == 5  # the four corners and the default patient
