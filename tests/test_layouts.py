@@ -130,7 +130,7 @@ def test_the_step_tuples_and_counters_are_read_by_name():
     ws = sp.ws_views(wsf, wsi)
     n, nv = w.sim.n, w.sim.nv
     assert ws[sp.WS_POS].shape == (n, 2) and ws[sp.WS_ANG].shape == (n,)
-    assert ws[sp.WS_JX].shape == ws[sp.WS_JY].shape == (n,) and ws[sp.WS_VXY].shape == (nv, 2)
+    assert ws[sp.WS_JX].shape == ws[sp.WS_JY].shape == (n,) and ws[sp.WS_GAP].shape == (nv,)
     assert not w.fell and w.counts.shape == (sp.NCOUNTS,)
     assert w.counts[sp.C_STEPS] == round(0.2 / w.h)
     assert w.counts[sp.C_PIVOTS] > 0 and w.counts[sp.C_SATURATED] == 0

@@ -70,6 +70,10 @@ def add_cli(sub):
                    help="commanded walking speed, m/s (default: the gait's v_target)")
     p.add_argument("--speed-profile", type=_speed_profile, default=(), metavar="T:V,T:V,...",
                    help="change the commanded speed during the walk: V m/s from T s on, e.g. 5:1.4,10:0.9")
+    p.add_argument("--terrain", type=_terrain, default=None, metavar="SPEC",
+                   help="the ground: flat (default), ramp:+5 / ramp:-5 (3 m flat, then a 5 %% grade), rough:0.02 "
+                        "(height steps of up to ±2 cm), stairs:up / stairs:down (17 x 28 cm steps) or course:SEED "
+                        "(= --set biped.terrain=SPEC; the gait does not see the ground yet: docs/terrain.md)")
     p.add_argument("--seed", type=args.seed, default=None,
                    help="perturb the start (±0.05 rad, ±5 %% speed) with this seed (>= 0)")
     p.add_argument("--plot", type=args.figure_file, default=None, metavar="FILE.png",
@@ -108,13 +112,29 @@ def _speed_profile(text: str) -> tuple:
     return tuple(out)
 
 
+def _terrain(text: str) -> str:
+    import argparse
+
+    from ..config import ConfigError
+    from ..model.terrain import parse
+
+    try:
+        parse(text)
+    except ConfigError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+    return text
+
+
 def _run(args) -> int:
     from ..config import parse_assignments
     from ..errors import UsageError
 
     noise = (0.05, 0.05) if args.seed is not None else (0.0, 0.0)
     try:
-        out, w, ctrl, frames = run_walk(args.seconds, args.controller, parse_assignments(args.overrides),
+        overrides = parse_assignments(args.overrides)
+        if args.terrain is not None:
+            overrides["biped.terrain"] = args.terrain
+        out, w, ctrl, frames = run_walk(args.seconds, args.controller, overrides,
                                         args.config, args.controller_config, record_frames=bool(args.plot),
                                         seed=args.seed, angle_noise=noise[0], speed_noise=noise[1],
                                         backend=args.backend, prosthesis=args.prosthesis, speed=args.speed,

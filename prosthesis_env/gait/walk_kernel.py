@@ -19,7 +19,14 @@ from numba import njit
 
 from ..devices.device_state import DEV_BETA, DEV_FSM_PHASE, DEV_K, DEV_KNEE_B, DEV_REST, device_substep
 from ..devices.powered_knee_ankle import fsm_phase_step, powered_joints
-from ..physics.dynamics import com_position, forward_kinematics, point_jacobian, point_world
+from ..physics.dynamics import (
+    com_position,
+    forward_kinematics,
+    ground_contact,
+    ground_height,
+    point_jacobian,
+    point_world,
+)
 from ..physics.stepper import (
     C_PIVOTS,
     FAILED,
@@ -36,6 +43,7 @@ from ..signals import biquad_step
 from .controller import (
     ACT,
     ANK_R,
+    BX,
     BY,
     I_FSM,
     I_HANDOVER_FRACTION,
@@ -151,7 +159,8 @@ def pre_step(model, pos, ang, q, v, gp, cs, dev, h, first, tau, K, B, qref):
 
     pos/ang must hold the kinematics of q except on the ``first`` sub-step of a call: every later
     one follows a :func:`post_step`, which has just computed them for this q."""
-    parent, jtype, origin, axis, mass, com, inertia, lower, upper, vbody, vpos, gravity, mu, eps, vstiff, vdamp = model
+    (parent, jtype, origin, axis, mass, com, inertia, lower, upper, vbody, vpos, gravity, mu, eps, vstiff, vdamp,
+     _gx, _gy) = model
     if first:
         forward_kinematics(parent, jtype, origin, axis, q, pos, ang)
     cx, cy, mt = com_position(jtype, mass, com, pos, ang)
@@ -192,10 +201,17 @@ def _motor_noise(gp, cs, h, tau):
 
 
 @njit(cache=True)
+def _vertex_gap(pos, ang, body, local, gx, gy):
+    px, py = point_world(pos, ang, body, local)
+    return ground_contact(gx, gy, px, py)[0]
+
+
+@njit(cache=True)
 def post_step(model, pos, ang, Jx, Jy, q, v, gp, cs, dev, h, pn_out, pt_out, filt, fstate, sock, sig, s, events,
               tau, K, B, qref, socket_local, fall_height):
     """After a sub-step: accelerometer, gait events, stance swap, signals row ``s``; True if fallen."""
-    parent, jtype, origin, axis, mass, com, inertia, lower, upper, vbody, vpos, gravity, mu, eps, vstiff, vdamp = model
+    (parent, jtype, origin, axis, mass, com, inertia, lower, upper, vbody, vpos, gravity, mu, eps, vstiff, vdamp,
+     gx, gy) = model
     n = q.shape[0]
     cs[S_TIME] += h
     cs[S_T] += h
@@ -327,8 +343,9 @@ def post_step(model, pos, ang, Jx, Jy, q, v, gp, cs, dev, h, pn_out, pt_out, fil
     for jj in range(6):
         j = ACT[jj]
         sig[s, SIG_TAU + jj] = tau[j] + K[j] * (qref[j] - q[j]) - B[j] * v[j]
-    sig[s, SIG_CLEAR_R] = min(point_world(pos, ang, 6, vpos[0])[1], point_world(pos, ang, 6, vpos[1])[1])
-    sig[s, SIG_CLEAR_L] = min(point_world(pos, ang, 9, vpos[2])[1], point_world(pos, ang, 9, vpos[3])[1])
+    # the lowest foot vertex's distance to the ground (its height on flat ground)
+    sig[s, SIG_CLEAR_R] = min(_vertex_gap(pos, ang, 6, vpos[0], gx, gy), _vertex_gap(pos, ang, 6, vpos[1], gx, gy))
+    sig[s, SIG_CLEAR_L] = min(_vertex_gap(pos, ang, 9, vpos[2], gx, gy), _vertex_gap(pos, ang, 9, vpos[3], gx, gy))
     sig[s, SIG_STANCE] = cs[S_STANCE]
     for i in range(n):
         sig[s, SIG_Q + i] = q[i]
@@ -337,8 +354,8 @@ def post_step(model, pos, ang, Jx, Jy, q, v, gp, cs, dev, h, pn_out, pt_out, fil
         sig[s, SIG_GRF + 2 * side] = (pt_out[c0] + pt_out[c0 + 1]) / h
         sig[s, SIG_GRF + 2 * side + 1] = cs[S_LOAD_R + side]  # its vertical load, from above
     sig[s, SIG_PHASE] = cs[S_PHASE]
-    # ---- fall: pelvis too low or trunk too far from upright
-    if q[BY] < fall_height or abs(q[PEL]) > 1.0:
+    # ---- fall: pelvis too low over the ground under it, or trunk too far from upright
+    if q[BY] - ground_height(gx, gy, q[BX]) < fall_height or abs(q[PEL]) > 1.0:
         cs[S_FELL] = 1.0
         return True
     return False

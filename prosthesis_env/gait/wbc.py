@@ -321,7 +321,8 @@ def wbc_control(p, cs, model, q, v, pos, ang, com_x, com_vx, h, tau, K, B, qref,
     ``passive[j]``: joint j is driven by the device (its tau, K, B, qref already set and kept).
     Returns the plan, for tests and diagnosis: (z, the task rows Tm, their targets tv and weights wt,
     the task count, the unknowns' count); z[:n] is the planned q̈."""
-    parent, jtype, origin, axis, mass, com, inertia, lower, upper, vbody, vpos, gravity, mu, eps, vstiff, vdamp = model
+    (parent, jtype, origin, axis, mass, com, inertia, lower, upper, vbody, vpos, gravity, mu, eps, vstiff, vdamp,
+     _gx, _gy) = model
     n = q.shape[0]
     g, L = p[I_GRAVITY], p[I_LEG_LENGTH]
     w0 = np.sqrt(g / L)

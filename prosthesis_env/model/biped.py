@@ -41,6 +41,7 @@ from ..config import ConfigError, check_nonnegative, check_positive, check_range
 from ..devices import design
 from ..devices.powered_knee_ankle import ImpedanceFSM
 from .multibody import Body, ContactVertex, Joint, MultibodyModel
+from .terrain import parse as parse_terrain
 
 COORDINATES = (
     "base_x", "base_y", "pelvis", "hip_r", "pylon", "knee_r", "ankle_r", "hip_l", "knee_l", "ankle_l",
@@ -268,9 +269,12 @@ class BipedConfig:
     limits: JointLimits = field(default_factory=JointLimits)
     contact: ContactParams = field(default_factory=ContactParams)
     gravity: float = 9.81
+    #: the ground: a spec of model/terrain.py (``ramp:+5``, ``rough:0.02``, ``stairs:down``, ``course:3``)
+    terrain: str = "flat"
 
     def __post_init__(self):
         check_positive("gravity", self.gravity)
+        parse_terrain(self.terrain)  # a bad spec is named here, at load
 
     @classmethod
     def load(cls, path=None, overrides=None) -> BipedConfig:
@@ -378,6 +382,7 @@ def build_biped(cfg: BipedConfig) -> MultibodyModel:
         mu=cfg.contact.mu,
         restitution=cfg.contact.restitution,
         passive=((PYLON, k, beta, R.rest_length_m),),
+        terrain=None if cfg.terrain == "flat" else parse_terrain(cfg.terrain),
         meta={
             "leg_length_m": l_th + l_sh,
             "foot_height_m": h_ft,

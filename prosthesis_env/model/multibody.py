@@ -23,6 +23,7 @@ from typing import Optional
 import numpy as np
 
 from ..config import ConfigError
+from .terrain import Terrain
 
 REVOLUTE = 0
 PRISMATIC = 1
@@ -118,6 +119,8 @@ class MultibodyModel:
     restitution: float = 0.0
     passive: tuple[tuple[int, float, float, float], ...] = ()
     meta: dict = field(default_factory=dict, compare=False)
+    #: the ground (model/terrain.py); None is the plane y = 0
+    terrain: Optional[Terrain] = field(default=None, compare=False)
 
     def __post_init__(self):
         if len(self.bodies) != len(self.joints):
@@ -179,6 +182,8 @@ class ModelArrays:
     vpos        (nv, 2)      vertex position in its body frame, m
     vstiff      (nv,)        vertex normal stiffness, N/m (0: rigid)
     vdamp       (nv,)        vertex normal damping, N·s/m
+    ground      (m, 2)       the ground profile's points, extended flat far beyond its ends
+                             (model/terrain.py); no rows: the plane y = 0
     ==========  ===========  ====================================================
     """
 
@@ -198,6 +203,7 @@ class ModelArrays:
     gravity: float
     mu: float
     restitution: float
+    ground: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
 
     @classmethod
     def from_model(cls, model: MultibodyModel) -> ModelArrays:
@@ -225,8 +231,21 @@ class ModelArrays:
             gravity=float(model.gravity),
             mu=float(model.mu),
             restitution=float(model.restitution),
+            ground=_ground_points(model.terrain),
         )
 
     def kin_args(self):
         """The tuple the kinematics/dynamics kernels take (in this order)."""
         return (self.parent, self.jtype, self.origin, self.axis, self.mass, self.com, self.inertia)
+
+
+#: how far beyond a profile's ends (m) its flat continuation is drawn for the kernels
+_FAR_M = 1e4
+
+
+def _ground_points(terrain) -> np.ndarray:
+    """A terrain's points for the kernels: the profile with a flat run of ``_FAR_M`` at each end."""
+    if terrain is None or terrain.is_flat:
+        return np.zeros((0, 2))
+    p = terrain.points
+    return np.ascontiguousarray(np.vstack([[p[0, 0] - _FAR_M, p[0, 1]], p, [p[-1, 0] + _FAR_M, p[-1, 1]]]))

@@ -145,7 +145,8 @@ def mass_matrix_and_bias(parent, jtype, origin, axis, mass, com, inertia, gravit
 def vertex_state(parent, jtype, axis, pos, ang, vbody, vpos, vxy, Jn, Jt):
     """World positions ``vxy`` (nv, 2) of the contact vertices and their Jacobians.
 
-    Jn (nv, n): d(height)/dq, Jt (nv, n): d(x)/dq.  The gap to the ground y = 0 is ``vxy[:, 1]``.
+    Jn (nv, n): d(height)/dq, Jt (nv, n): d(x)/dq.  The gap to the ground y = 0 is ``vxy[:, 1]``
+    (to a ground profile, :func:`terrain_rows`).
     """
     for c in range(vbody.shape[0]):
         b = vbody[c]
@@ -153,6 +154,98 @@ def vertex_state(parent, jtype, axis, pos, ang, vbody, vpos, vxy, Jn, Jt):
         vxy[c, 0] = px
         vxy[c, 1] = py
         point_jacobian(parent, jtype, axis, pos, ang, b, px, py, Jt[c], Jn[c])
+
+
+#: how far either side of a vertex (m) the profile's segments are searched for its nearest point:
+#: beyond the distances at which a contact is decided (the stepper's gap tolerance and a step's travel)
+GROUND_SEARCH_M = 0.05
+
+
+@njit(cache=True)
+def _last_at_or_left(tx, x):
+    """The index of the last profile point with x-coordinate <= x (-1: none)."""
+    lo, hi = 0, tx.shape[0]
+    while lo < hi:
+        mid = (lo + hi) // 2
+        if tx[mid] <= x:
+            lo = mid + 1
+        else:
+            hi = mid
+    return lo - 1
+
+
+@njit(cache=True)
+def ground_contact(tx, ty, px, py):
+    """The signed distance (m, > 0 above the ground) from the point (px, py) to the ground profile
+    (tx, ty) (model/terrain.py's polyline, flat beyond its ends) and the unit normal (nx, ny) there,
+    out of the ground.  No points: the plane y = 0, (py, 0, 1) exactly.
+
+    The nearest point on the segments within ``GROUND_SEARCH_M`` of px; on a segment's interior the
+    normal is the segment's, at a corner (a stair's nose) the direction from the corner to the point."""
+    m = tx.shape[0]
+    if m == 0:
+        return py, 0.0, 1.0
+    k0 = max(_last_at_or_left(tx, px - GROUND_SEARCH_M), 0)
+    k1 = min(_last_at_or_left(tx, px + GROUND_SEARCH_M) + 1, m - 1)
+    best, qx, qy, snx, sny, corner = np.inf, 0.0, 0.0, 0.0, 1.0, False
+    for k in range(k0, k1):
+        dx, dy = tx[k + 1] - tx[k], ty[k + 1] - ty[k]
+        l2 = dx * dx + dy * dy
+        if l2 == 0.0:
+            continue
+        t = ((px - tx[k]) * dx + (py - ty[k]) * dy) / l2
+        t = min(max(t, 0.0), 1.0)
+        cx, cy = tx[k] + t * dx, ty[k] + t * dy
+        d2 = (px - cx) ** 2 + (py - cy) ** 2
+        if d2 < best:
+            ln = np.sqrt(l2)
+            best, qx, qy, snx, sny, corner = d2, cx, cy, -dy / ln, dx / ln, (t == 0.0 or t == 1.0)
+    if best == np.inf:
+        # beyond the profile's ends (flat at their heights)
+        return (py - ty[0], 0.0, 1.0) if px < tx[0] else (py - ty[m - 1], 0.0, 1.0)
+    gap = (px - qx) * snx + (py - qy) * sny
+    if not corner:
+        return gap, snx, sny
+    d = np.sqrt(best)
+    if d < 1e-12:
+        return 0.0, snx, sny
+    s = 1.0 if gap >= 0.0 else -1.0
+    return s * d, s * (px - qx) / d, s * (py - qy) / d
+
+
+@njit(cache=True)
+def ground_height(tx, ty, x):
+    """The ground profile's height at x (m): 0 without points; at a riser's own x, the height after it."""
+    m = tx.shape[0]
+    if m == 0:
+        return 0.0
+    i = _last_at_or_left(tx, x)
+    if i < 0:
+        return ty[0]
+    if i >= m - 1:
+        return ty[m - 1]
+    dx = tx[i + 1] - tx[i]
+    return ty[i] + (ty[i + 1] - ty[i]) * (x - tx[i]) / dx if dx > 0.0 else ty[i + 1]
+
+
+@njit(cache=True)
+def terrain_rows(tx, ty, vxy, Jn, Jt, gap):
+    """The contact vertices against the ground profile (tx, ty): each vertex's signed gap, and its
+    rows of :func:`vertex_state` turned from (height, x) to (normal, tangent) at its nearest ground
+    point, the tangent (ny, −nx) (along +x on flat ground).  No points: the gap is the height."""
+    nv = vxy.shape[0]
+    if tx.shape[0] == 0:
+        for c in range(nv):
+            gap[c] = vxy[c, 1]
+        return
+    n = Jn.shape[1]
+    for c in range(nv):
+        g, nx, ny = ground_contact(tx, ty, vxy[c, 0], vxy[c, 1])
+        gap[c] = g
+        for k in range(n):
+            jy, jx = Jn[c, k], Jt[c, k]
+            Jn[c, k] = nx * jx + ny * jy
+            Jt[c, k] = ny * jx - nx * jy
 
 
 @njit(cache=True)

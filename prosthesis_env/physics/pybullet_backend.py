@@ -261,9 +261,7 @@ class PyBulletBackend:
         self.body = _load_urdf_text(self.urdf, self._client, p.URDF_USE_INERTIA_FROM_FILE)
         if p.getNumJoints(self.body, **c) != self.n:
             raise RuntimeError("the Bullet multibody does not have one joint per model coordinate")
-        plane = p.createCollisionShape(p.GEOM_PLANE, planeNormal=[0, 0, 1], **c)
-        self.ground = p.createMultiBody(baseMass=0.0, baseCollisionShapeIndex=plane,
-                                        basePosition=[0.0, 0.0, -self.vertex_radius], **c)
+        self.ground = self._build_ground(model.arrays().ground)
         p.changeDynamics(self.ground, -1, lateralFriction=model.mu, restitution=model.restitution,
                          rollingFriction=0.0, spinningFriction=0.0, **c)
         self.joints = list(range(self.n))
@@ -325,6 +323,35 @@ class PyBulletBackend:
         self._zero_list = [0.0] * self.n
         self._pn = np.zeros(self.nv)
         self._pt = np.zeros(self.nv)
+        self._terrain = model.arrays().ground.shape[0] > 0
+        self._vn = np.tile([0.0, 1.0], (self.nv, 1))  # each vertex's last contact normal (model x, y)
+
+    def _build_ground(self, ground):
+        """The ground: a plane at z = −``vertex_radius``, or for a terrain profile (model/terrain.py)
+        one static box per segment whose face lies ``vertex_radius`` below it, a riser's too (so a
+        sphere's gap is the in-house stepper's signed distance wherever a face is nearest)."""
+        c, r = self._cid, self.vertex_radius
+        if ground.shape[0] == 0:
+            plane = p.createCollisionShape(p.GEOM_PLANE, planeNormal=[0, 0, 1], **c)
+            return p.createMultiBody(baseMass=0.0, baseCollisionShapeIndex=plane, basePosition=[0.0, 0.0, -r], **c)
+        g = ground.copy()
+        g[0, 0], g[-1, 0] = g[1, 0] - 100.0, g[-2, 0] + 100.0  # Bullet's boxes need no 10-km run
+        half_t = 0.1  # the boxes' half thickness (m)
+        ext, pos, orn = [], [], []
+        for (ax, ay), (bx, by) in zip(g[:-1], g[1:]):
+            length = math.hypot(bx - ax, by - ay)
+            if length == 0.0:
+                continue
+            th = math.atan2(by - ay, bx - ax)
+            nx, ny = -math.sin(th), math.cos(th)
+            d = half_t + r
+            ext.append([0.5 * length, 0.5, half_t])
+            pos.append([0.5 * (ax + bx) - d * nx, 0.0, 0.5 * (ay + by) - d * ny])
+            # a model angle θ (counter-clockwise in x–y) is a turn of −θ about Bullet's Y
+            orn.append([0.0, math.sin(-0.5 * th), 0.0, math.cos(-0.5 * th)])
+        shape = p.createCollisionShapeArray([p.GEOM_BOX] * len(ext), halfExtents=ext, collisionFramePositions=pos,
+                                            collisionFrameOrientations=orn, **c)
+        return p.createMultiBody(baseMass=0.0, baseCollisionShapeIndex=shape, basePosition=[0.0, 0.0, 0.0], **c)
 
     # ---- lifetime ------------------------------------------------------------------------
     def close(self):
@@ -460,6 +487,9 @@ class PyBulletBackend:
             # the vertex's offset from the link origin, in the world: d(x, y) = J_o + ω × offset
             J[r] = jy + (c * lx - s * ly) * jw
             J[m + r] = jx - (s * lx + c * ly) * jw
+            if self._terrain:  # to the contact's normal and tangent (ny, -nx)
+                nx, ny = self._vn[k]
+                J[r], J[m + r] = nx * J[m + r] + ny * J[r], ny * J[m + r] - nx * J[r]
         return J
 
     def _impedance_torque(self, c0, K, B, d):
@@ -521,7 +551,13 @@ class PyBulletBackend:
                     if d < best:
                         best, k = d, kk
             pn[k] += cp[9] * h
-            pt[k] += (cp[10] * cp[11][0] + cp[12] * cp[13][0]) * h
+            if self._terrain:
+                # along the ground's tangent (ny, -nx) at the contact (Bullet's normal on the ground, B)
+                nx, ny = cp[7][0], cp[7][2]
+                self._vn[k] = (nx, ny)
+                pt[k] += (cp[10] * (cp[11][0] * ny - cp[11][2] * nx) + cp[12] * (cp[13][0] * ny - cp[13][2] * nx)) * h
+            else:
+                pt[k] += (cp[10] * cp[11][0] + cp[12] * cp[13][0]) * h
 
     def step(self, tau=None, stiffness=None, damping=None, q_ref=None, v_ref=None, nsteps: int = 1,
              include_passive: bool = True) -> StepInfo:

@@ -37,7 +37,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from .dynamics import forward_kinematics, mass_matrix_and_bias, vertex_state
+from .dynamics import forward_kinematics, mass_matrix_and_bias, terrain_rows, vertex_state
 from .lcp_warm import solve_kernel_warm
 from .lemke import FAILED, FALLBACK, SOLVED, SOLVED_REGULARIZED
 from .pgs import pgs_box_friction
@@ -60,7 +60,7 @@ C_STEPS, C_FALLBACKS, C_REGULARIZED, C_PIVOTS, C_MAX_ROWS, C_SATURATED = range(6
 NCOUNTS = 6
 #: positions in the tuples of :func:`model_views` and :func:`ws_views` read outside their unpacking
 MODEL_MU = 12
-WS_POS, WS_ANG, WS_JX, WS_JY, WS_VXY = 0, 1, 4, 5, 9
+WS_POS, WS_ANG, WS_JX, WS_JY, WS_GAP = 0, 1, 4, 5, 32
 
 
 def _sizes(n, nv):
@@ -75,7 +75,7 @@ def make_workspace(n: int, nv: int):
     mrows, lmax = _sizes(n, nv)
     nf = (2 * n + n + n * n + n + 3 * n + 4 * n + 2 * nv + 2 * nv * n + n * n + 3 * n
           + 2 * mrows * n + mrows + mrows * mrows + lmax * lmax + 3 * lmax + lmax * (2 * lmax + 2)
-          + mrows + nv)
+          + mrows + nv + nv)
     ni = 2 + lmax + nv + 2 * n + (3 + nv + 2 * n) + lmax
     wsi = np.zeros(ni, np.int64)
     wsi[0], wsi[1] = n, nv
@@ -116,6 +116,7 @@ def ws_views(wsf, wsi):
     T = wsf[o:o + lmax * (2 * lmax + 2)].reshape((lmax, 2 * lmax + 2)); o += lmax * (2 * lmax + 2)
     p = wsf[o:o + mrows]; o += mrows
     murow = wsf[o:o + nv]; o += nv
+    gap = wsf[o:o + nv]; o += nv
     k = 2
     basis = wsi[k:k + lmax]; k += lmax
     cidx = wsi[k:k + nv]; k += nv
@@ -123,16 +124,16 @@ def ws_views(wsf, wsi):
     prev = wsi[k:k + 3 + nv + 2 * n]; k += 3 + nv + 2 * n  # [valid, nc, nl, cidx.., lidx..]
     pattern = wsi[k:k + lmax]; k += lmax
     return (pos, ang, A, H, Jx, Jy, om, vo, ao, vxy, Jn, Jt, L, rhs, vstar, tmp,
-            J, X, b, W, M, ql, z, w, T, basis, cidx, lidx, p, murow, prev, pattern)
+            J, X, b, W, M, ql, z, w, T, basis, cidx, lidx, p, murow, prev, pattern, gap)
 
 
 def pack_model(a):
     """A :class:`ModelArrays` as one float64 and one int64 array (see :func:`model_views`)."""
     n, nv = a.parent.shape[0], a.vbody.shape[0]
-    mi = np.concatenate([[n, nv], a.parent, a.jtype, a.vbody]).astype(np.int64)
+    mi = np.concatenate([[n, nv], a.parent, a.jtype, a.vbody, [a.ground.shape[0]]]).astype(np.int64)
     mf = np.concatenate([[a.gravity, a.mu, a.restitution], a.origin.ravel(), a.axis.ravel(), a.mass,
                          a.com.ravel(), a.inertia, a.lower, a.upper, a.vpos.ravel(), a.vstiff,
-                         a.vdamp]).astype(np.float64)
+                         a.vdamp, a.ground[:, 0], a.ground[:, 1]]).astype(np.float64)
     return mf, mi
 
 
@@ -153,8 +154,11 @@ def model_views(mf, mi):
     vpos = mf[o:o + 2 * nv].reshape((nv, 2)); o += 2 * nv
     vstiff = mf[o:o + nv]; o += nv
     vdamp = mf[o:o + nv]; o += nv
+    ng = mi[2 + 2 * n + nv]
+    gx = mf[o:o + ng]; o += ng
+    gy = mf[o:o + ng]; o += ng
     return (parent, jtype, origin, axis, mass, com, inertia, lower, upper, vbody, vpos,
-            mf[0], mf[1], mf[2], vstiff, vdamp)
+            mf[0], mf[1], mf[2], vstiff, vdamp, gx, gy)
 
 
 @njit(cache=True)
@@ -205,15 +209,17 @@ def step_kernel(model, ws, q, v, tau, K, B, qref, vref, h, gap_tol, erp, explici
     pn_out, pt_out (nv,): normal and tangential impulse of each vertex (N·s); plim_out (n,): the
     net joint-limit impulse on each coordinate (N·s or N·m·s).
     """
-    parent, jtype, origin, axis, mass, com, inertia, lower, upper, vbody, vpos, gravity, mu, eps, vstiff, vdamp = model
+    (parent, jtype, origin, axis, mass, com, inertia, lower, upper, vbody, vpos, gravity, mu, eps, vstiff, vdamp,
+     gx, gy) = model
     (pos, ang, A, H, Jx, Jy, om, vo, ao, vxy, Jn, Jt, L, rhs, vstar, tmp,
-     J, X, b, W, M, ql, z, w, T, basis, cidx, lidx, p, murow, prev, pattern) = ws
+     J, X, b, W, M, ql, z, w, T, basis, cidx, lidx, p, murow, prev, pattern, vgap) = ws
     n = q.shape[0]
     nv = vbody.shape[0]
     forward_kinematics(parent, jtype, origin, axis, q, pos, ang)
     mass_matrix_and_bias(parent, jtype, origin, axis, mass, com, inertia, gravity, q, v,
                          pos, ang, A, H, Jx, Jy, om, vo, ao)
     vertex_state(parent, jtype, axis, pos, ang, vbody, vpos, vxy, Jn, Jt)
+    terrain_rows(gx, gy, vxy, Jn, Jt, vgap)
     for i in range(n):
         s = 0.0
         for k in range(n):
@@ -237,7 +243,7 @@ def step_kernel(model, ws, q, v, tau, K, B, qref, vref, h, gap_tol, erp, explici
         vn = 0.0
         for k in range(n):
             vn += Jn[c, k] * vstar[k]
-        gap = vxy[c, 1]
+        gap = vgap[c]
         if gap + h * min(vn, 0.0) < gap_tol:
             cidx[nc] = c
             nc += 1
@@ -273,7 +279,7 @@ def step_kernel(model, ws, q, v, tau, K, B, qref, vref, h, gap_tol, erp, explici
             J[r, k] = Jn[c, k]
             J[nn + r, k] = Jt[c, k]
             vn_pre += Jn[c, k] * v[k]
-        gap = vxy[c, 1]
+        gap = vgap[c]
         kc = vstiff[c]
         if kc > 0.0:
             # Kelvin–Voigt soft row (pn = h (k (-gap - h vn+) - c vn+) while loaded): the
@@ -470,11 +476,11 @@ def step_n_views(model, ws, q, v, tau, K, B, qref, vref, h, gap_tol, erp, explic
                                          explicit, max_pivots, lcp_tol, pn_out, pt_out, plim_out)
         if res > fstats[0]:
             fstats[0] = res
-        vxy = ws[WS_VXY]
+        vgap = ws[WS_GAP]
         mu = model[MODEL_MU]
         for c in range(pn_out.shape[0]):
-            if -vxy[c, 1] > fstats[1]:
-                fstats[1] = -vxy[c, 1]
+            if -vgap[c] > fstats[1]:
+                fstats[1] = -vgap[c]
             if pn_out[c] > 0.0:
                 cone = abs(pt_out[c]) / (mu * pn_out[c]) - 1.0 if mu > 0.0 else 0.0
                 if cone > fstats[2]:

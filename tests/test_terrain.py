@@ -1,0 +1,163 @@
+"""The ground as a profile (model/terrain.py, issue 28): its specs, its geometry, and both backends
+stepping on it against the analytic block on an incline."""
+
+import math
+
+import numpy as np
+import pytest
+
+from prosthesis_env.config import ConfigError
+from prosthesis_env.model import terrain as tr
+from prosthesis_env.model.multibody import Body, ContactVertex, Joint, MultibodyModel
+from prosthesis_env.physics.dynamics import ground_contact
+from prosthesis_env.physics.lcp_backend import LcpBackend
+
+G = 9.81
+
+
+def _block(mu, terrain=None):
+    """A 2-kg block on two corner vertices, 20 cm long, free in x, y and pitch."""
+    return MultibodyModel(
+        "block",
+        bodies=(Body("sx", 0.0, (0, 0), 0.0), Body("sy", 0.0, (0, 0), 0.0), Body("block", 2.0, (0, 0), 0.02)),
+        joints=(Joint("x", "prismatic", -1, axis=(1, 0)), Joint("y", "prismatic", 0, axis=(0, 1)),
+                Joint("pitch", "revolute", 1)),
+        vertices=(ContactVertex("a", 2, (-0.1, -0.05)), ContactVertex("b", 2, (0.1, -0.05))),
+        mu=mu, terrain=terrain)
+
+
+def _on_incline(grade_pct, x0=1.0):
+    """A block's start resting on a grade: its pitch the slope's, its vertices on the surface."""
+    th = math.atan(grade_pct / 100.0)
+    y0 = x0 * math.tan(th) + 0.05 / math.cos(th)
+    return np.array([x0, y0, th]), th
+
+
+def _incline(grade_pct):
+    return tr.Terrain(np.array([[0.0, 0.0], [1e3, 10.0 * grade_pct]]), f"ramp:{grade_pct}")
+
+
+def test_specs_build_the_issues_courses():
+    assert tr.parse(None).is_flat and tr.parse("flat").is_flat
+    up = tr.parse("ramp:+5")
+    assert up.height(2.0) == 0.0 and up.height(3.0 + 10.0) == pytest.approx(0.5)  # 3 m flat, then 5 %
+    assert tr.parse("ramp:-5").height(13.0) == pytest.approx(-0.5)
+    rough = tr.parse("rough:0.02")
+    h = rough.height(np.linspace(3.5, 20.0, 2000))
+    assert np.abs(h).max() <= 0.02 + 1e-12 and np.ptp(h) > 0.02  # within ±2 cm, and uneven
+    assert np.array_equal(rough.points, tr.parse("rough:0.02").points)  # seeded
+    st = tr.parse("stairs:up")
+    assert st.height(3.0 + 0.5 * tr.STAIR_TREAD_M) == pytest.approx(tr.STAIR_RISE_M)
+    assert st.height(3.0 + (tr.STAIR_COUNT - 0.5) * tr.STAIR_TREAD_M) == pytest.approx(tr.STAIR_COUNT * tr.STAIR_RISE_M)
+    assert tr.parse("stairs:down").height(3.1) == pytest.approx(-tr.STAIR_RISE_M)
+    a, b = tr.parse("course:1"), tr.parse("course:2")
+    assert a.points.shape != b.points.shape or not np.array_equal(a.points, b.points)
+    assert np.array_equal(a.points, tr.parse("course:1").points)
+
+
+@pytest.mark.parametrize("spec, words", [
+    ("ramp:steep", "not a number"), ("ramp:+50", "±30"), ("rough:-0.01", "[0, 0.1]"),
+    ("stairs:sideways", "'up' or 'down'"), ("hills", "expected flat, ramp"), ("course:x", "not a number"),
+])
+def test_a_bad_spec_is_named(spec, words):
+    with pytest.raises(ConfigError, match=None) as e:
+        tr.parse(spec)
+    assert words in str(e.value)
+
+
+def test_a_profile_must_run_forward():
+    with pytest.raises(ConfigError, match="non-decreasing"):
+        tr.Terrain(np.array([[0.0, 0.0], [1.0, 0.0], [0.5, 0.1]]))
+
+
+def test_ground_contact_distance_and_normal():
+    """Signed distance and outward normal: on a 10 % grade, at a stair's nose and against its riser."""
+    ramp = np.array([[-1e4, 0.0], [0.0, 0.0], [1e4, 1e3]])
+    th = math.atan(0.1)
+    g, nx, ny = ground_contact(ramp[:, 0], ramp[:, 1], 2.0, 0.3)
+    assert g == pytest.approx((0.3 - 0.2) * math.cos(th)) and (nx, ny) == pytest.approx((-math.sin(th), math.cos(th)))
+    g, nx, ny = ground_contact(ramp[:, 0], ramp[:, 1], 2.0, 0.1)  # below the surface: negative
+    assert g == pytest.approx(-0.1 * math.cos(th))
+    step = np.array([[-1e4, 0.0], [1.0, 0.0], [1.0, 0.17], [1e4, 0.17]])  # a riser at x = 1 m
+    g, nx, ny = ground_contact(step[:, 0], step[:, 1], 0.98, 0.1)  # a toe 2 cm before the riser
+    assert g == pytest.approx(0.02) and (nx, ny) == pytest.approx((-1.0, 0.0))
+    g, nx, ny = ground_contact(step[:, 0], step[:, 1], 0.97, 0.21)  # above and before the nose
+    assert g == pytest.approx(0.05) and (nx, ny) == pytest.approx((-0.6, 0.8))
+    assert ground_contact(np.zeros(0), np.zeros(0), 3.0, 0.25) == (0.25, 0.0, 1.0)
+
+
+def test_a_flat_profile_steps_bit_for_bit_as_the_plane():
+    """A terrain of flat segments gives the plane's every step (and no terrain is the plane itself)."""
+    flat = tr.Terrain(np.array([[-5.0, 0.0], [0.0, 0.0], [5.0, 0.0]]))
+    runs = []
+    for terrain in (None, flat):
+        sim = LcpBackend(_block(0.5, terrain))
+        sim.reset([0.0, 0.06, 0.2], [1.0, 0.0, 0.0])
+        for _ in range(400):
+            sim.step()
+        runs.append(np.concatenate([sim.q, sim.v]))
+    np.testing.assert_allclose(runs[1], runs[0], rtol=0, atol=1e-12)
+
+
+@pytest.mark.parametrize("backend", ["lcp", "pybullet"])
+def test_a_block_on_an_incline_holds_or_slides_as_coulomb_says(backend):
+    """On a 30 % grade (16.7°): with μ = 0.5 > tan θ it stays; with μ = 0.2 it slides down the slope at
+    g (sin θ − μ cos θ), its friction on the cone, on either backend."""
+    grade = 30.0
+    q0, th = _on_incline(grade)
+    for mu in (0.5, 0.2):
+        model = _block(mu, _incline(grade))
+        if backend == "lcp":
+            sim = LcpBackend(model)
+        else:
+            from prosthesis_env.physics.pybullet_backend import PyBulletBackend
+            sim = PyBulletBackend(model)
+        sim.reset(q0, np.zeros(3))
+        xs = []
+        for _ in range(400):
+            sim.step()
+            xs.append(sim.q[0])
+        s = (np.array(xs) - q0[0]) / math.cos(th)  # distance along the slope, + up
+        if mu > math.tan(th):
+            assert abs(s[-1]) < 1e-4 and abs(sim.q[2] - th) < 1e-3
+        else:
+            t = np.arange(1, 401) * 1e-3
+            a = np.polyfit(t[100:], s[100:], 2)[0] * 2
+            assert a == pytest.approx(-G * (math.sin(th) - mu * math.cos(th)), rel=0.03)
+            pn, pt = sim.last_impulses
+            assert abs(pt.sum()) == pytest.approx(mu * pn.sum(), rel=1e-3)
+        if backend != "lcp":
+            sim.close()
+
+
+def test_a_block_drops_onto_a_stair_tread():
+    """Dropped above a step's tread it comes to rest on the tread, at the rise, not the floor below."""
+    steps = tr._join([tr.flat(1.0), tr.stairs("up", count=2)], x0=-2.0)
+    sim = LcpBackend(_block(0.8, steps))
+    tread_x = -1.0 + 1.5 * tr.STAIR_TREAD_M  # the middle of the second tread
+    sim.reset([tread_x, 2 * tr.STAIR_RISE_M + 0.1, 0.0], np.zeros(3))
+    for _ in range(1500):
+        sim.step()
+    vy = sim.vertex_positions()[:, 1]
+    np.testing.assert_allclose(vy, 2 * tr.STAIR_RISE_M, atol=2e-3)
+    assert np.abs(sim.v).max() < 1e-3
+
+
+def test_the_walk_takes_a_terrain_and_names_a_bad_one():
+    """`prosthesis walk --terrain SPEC` is `biped.terrain`; `flat` is the default walk bit for bit, and a
+    ramp leaves it unchanged on the flat lead-in and changes it once the patient reaches the grade (3 m)."""
+    import argparse
+
+    from prosthesis_env.commands.walk import _terrain
+    from prosthesis_env.envs.walk_run import run_walk
+
+    with pytest.raises(argparse.ArgumentTypeError, match="expected flat, ramp"):
+        _terrain("hills")
+    base = run_walk(3.5)[1].signals()
+    same = run_walk(3.5, overrides={"biped.terrain": "flat"})[1].signals()
+    up = run_walk(3.5, overrides={"biped.terrain": "ramp:+5"})[1].signals()
+    assert all(np.array_equal(same[k], base[k]) for k in base)
+    assert base["x"][-1] > 3.2  # the pelvis is past the grade's start at the end
+    flat_part = base["x"] < 2.5  # every foot still on the lead-in
+    assert all(np.array_equal(up[k][flat_part], base[k][flat_part]) for k in base)
+    assert not np.array_equal(up["grf_y_l"], base["grf_y_l"])
