@@ -157,6 +157,12 @@ class GaitParams:
     # residual hip holds the knee on its extension stop before it holds the trunk upright
     wbc_device_knee: float = 100.0
     wbc_device_trunk: float = 3.0
+    # the powered knee's thigh-driven swing keeps its toe at least wbc_toe_clear·L over the ground: the
+    # thigh's target is at least the angle at which the leg, bent as it is now, clears the toe (a transfemoral
+    # user's added hip flexion over a knee its device extends slowly: the OSL's late-swing law, 15.9 N·m/rad
+    # with 3.82 N·m·s/rad, a 0.24-s time constant, landed the toe at 60° of flexion; 0: off; the MR knee's
+    # swing, thrown through by wbc_thigh_over, is left as it is)
+    wbc_toe_clear: float = 0.0
     # how the parameters above, the reference patient's (75 kg, 1.75 m, v_ref), carry over to another
     # patient and speed (docs/walking.md, "One gait for every patient"): 0, the gains × mass × height²
     # and nothing else (the v0 and v1 gaits); 1, dynamic similarity (Hof 1996): with s the height
@@ -181,7 +187,7 @@ class GaitParams:
             raise ConfigError(f"wbc_clear_at: must be in (0, 1), got {self.wbc_clear_at!r}")
         if not 0.0 < self.wbc_thigh_at <= 1.0:
             raise ConfigError(f"wbc_thigh_at: must be in (0, 1] (a fraction of the path), got {self.wbc_thigh_at!r}")
-        for name in ("wbc_thigh_over", "wbc_land_ext", "wbc_device_knee", "wbc_device_trunk"):
+        for name in ("wbc_thigh_over", "wbc_land_ext", "wbc_device_knee", "wbc_device_trunk", "wbc_toe_clear"):
             check_nonnegative(name, getattr(self, name))
         if self.wbc_ds_end <= 0.0:
             raise ConfigError(f"wbc_ds_end: must be > 0 (a fraction of the step), got {self.wbc_ds_end!r}")

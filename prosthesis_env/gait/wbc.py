@@ -77,6 +77,7 @@ from .controller import (
     I_WBC_SWING_FREQ,
     I_WBC_THIGH_AT,
     I_WBC_THIGH_OVER,
+    I_WBC_TOE_CLEAR,
     I_WBC_TORQUE_REG,
     I_WBC_TRAIL_KNEE,
     I_WBC_TRUNK_FREQ,
@@ -258,7 +259,7 @@ def _cartesian_swing(p, cs, model, q, v, pos, ang, ao, com_x, com_vx, foot, ankl
 
 
 @njit(cache=True)
-def _thigh_swing(p, cs, q, v, pos, com_x, com_vx, side, Tm, tv, wt, nt, g, L, ws, vpos_heel):
+def _thigh_swing(p, cs, q, v, pos, ang, com_x, com_vx, side, Tm, tv, wt, nt, g, L, ws, vpos_heel, vpos_toe):
     """The swing of a leg whose knee the device drives (``semi_active``, ``powered``): the hip alone
     cannot put an ankle on a path (two coordinates, one joint), so the task is the thigh's world
     angle, from its toe-off angle to the angle of the line from the hip to the placement
@@ -295,6 +296,17 @@ def _thigh_swing(p, cs, q, v, pos, com_x, com_vx, side, Tm, tv, wt, nt, g, L, ws
     else:
         wdown = 0.1 * np.sqrt(g * L) / _leg_length(pos, bt, bs, bf)  # the Cartesian swing's reach-down pace
         th_d, thd_d, thdd_d = th_f - wdown * (t - T1), -wdown, 0.0
+    if p[I_WBC_TOE_CLEAR] > 0.0 and p[I_POWERED] > 0.0:
+        # the toe held wbc_toe_clear·L over the ground: the thigh's target at least the angle at which the
+        # leg, bent as it is now and turned about the hip as one body, holds its toe there (a transfemoral
+        # user lifts a knee still flexed, or extending too slowly, by flexing the hip further)
+        tx, ty = point_world(pos, ang, bf, vpos_toe)
+        rho = np.hypot(tx - pos[bt, 0], ty - pos[bt, 1])
+        c = (pos[bt, 1] - p[I_WBC_TOE_CLEAR] * L) / rho
+        if c < 1.0:
+            th_min = q[PEL] + q[wh] + np.arccos(max(c, -1.0)) - np.arctan2(tx - pos[bt, 0], pos[bt, 1] - ty)
+            if th_min > th_d:
+                th_d, thd_d, thdd_d = th_min, 0.0, 0.0
     Tm[nt, PEL] = L / g
     Tm[nt, wh] = L / g
     tv[nt] = (thdd_d + ws * ws * (th_d - q[PEL] - q[wh]) + 2.0 * ws * (thd_d - v[PEL] - v[wh])) * L / g
@@ -304,12 +316,13 @@ def _thigh_swing(p, cs, q, v, pos, com_x, com_vx, side, Tm, tv, wt, nt, g, L, ws
 
 @njit(cache=True)
 def _swing(p, cs, model, q, v, pos, ang, ao, com_x, com_vx, side, passive, Tm, tv, wt, nt, Jx, Jy, g, L, ws,
-           vpos_heel):
+           vpos_heel, vpos_toe):
     """The swing leg's tasks: the thigh's (:func:`_thigh_swing`) for a knee the device drives, else
     the ankle's path (:func:`_cartesian_swing`)."""
     _h, knee, ankle, _t, _s, foot = leg_joints(side)
     if passive[knee]:
-        return _thigh_swing(p, cs, q, v, pos, com_x, com_vx, side, Tm, tv, wt, nt, g, L, ws, vpos_heel)
+        return _thigh_swing(p, cs, q, v, pos, ang, com_x, com_vx, side, Tm, tv, wt, nt, g, L, ws, vpos_heel,
+                            vpos_toe)
     return _cartesian_swing(p, cs, model, q, v, pos, ang, ao, com_x, com_vx, foot, ankle, passive, Tm, tv, wt,
                             nt, Jx, Jy, g, L, ws, vpos_heel)
 
@@ -573,7 +586,7 @@ def wbc_control(p, cs, model, q, v, pos, ang, com_x, com_vx, h, tau, K, B, qref,
             # last part), instead of floating in the double support's tasks
             if nfoot_v[lead] == 0:
                 nt = _swing(p, cs, model, q, v, pos, ang, ao, com_x, com_vx, lead, passive, Tm, tv, wt, nt, Jx,
-                            Jy, g, L, ws, vpos[2 * lead])
+                            Jy, g, L, ws, vpos[2 * lead], vpos[2 * lead + 1])
             # the trailing knee flexes toward preswing_knee as it unloads
             _h, tkn, _a, _bt, _bs, _bf = leg_joints(trail)
             if not passive[tkn]:
@@ -583,7 +596,7 @@ def wbc_control(p, cs, model, q, v, pos, ang, com_x, com_vx, h, tau, K, B, qref,
                 nt += 1
         else:
             nt = _swing(p, cs, model, q, v, pos, ang, ao, com_x, com_vx, o, passive, Tm, tv, wt, nt, Jx, Jy, g, L,
-                        ws, vpos[2 * o])
+                        ws, vpos[2 * o], vpos[2 * o + 1])
 
         # each supporting leg's knee toward wbc_stance_knee of flexion, in what the pelvis tasks leave
         # free (the prosthetic leg's pylon and knee share its length); a knee the device drives is held

@@ -11,6 +11,9 @@
 # Round 7 (the device kinds, still falling within ~2-4 s): on the MR knee the swing thigh passes the placement's line
 # by wbc_thigh_over at wbc_thigh_at of the way and is braked back to it, throwing the shank through; a device leg's
 # touch is its heel strike only within wbc_land_ext of extension.
+# Round 8 (the powered kind): its stance knee is held by the device's own stance stiffness, not by the residual hip
+# against the device's 5-8 deg set-points (wbc_device_knee 0, the trunk's usual weight, wbc_device_trunk 30), and its
+# thigh-driven swing keeps the toe wbc_toe_clear over the ground (the adult's least toe clearance, ~1.3 cm).
 #   prosthesis walk --config prosthesis_env/configs/gait/wbc.yaml --prosthesis ideal
 #   python scripts/population.py --gait wbc --patients 30 --seconds 20
 gait:
@@ -40,3 +43,6 @@ gait:
   wbc_thigh_at: 0.5
   wbc_thigh_over: 0.25
   wbc_land_ext: 0.2
+  wbc_device_knee: 0
+  wbc_device_trunk: 30
+  wbc_toe_clear: 0.015
