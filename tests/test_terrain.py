@@ -161,3 +161,43 @@ def test_the_walk_takes_a_terrain_and_names_a_bad_one():
     flat_part = base["x"] < 2.5  # every foot still on the lead-in
     assert all(np.array_equal(up[k][flat_part], base[k][flat_part]) for k in base)
     assert not np.array_equal(up["grf_y_l"], base["grf_y_l"])
+
+
+@pytest.mark.parametrize("phase", ["single", "loading"])
+def test_the_whole_body_plan_is_the_same_on_raised_ground(phase):
+    """The wbc's references are over the ground (pelvis height, the swing's landing): the patient and a
+    flat ground both raised by 0.2 m get the same torques as on the plane (a plan that held y = 0 would not)."""
+    import dataclasses
+
+    from prosthesis_env.gait import controller as gc
+    from prosthesis_env.gait.walker import WalkConfig, Walker
+    from prosthesis_env.gait.wbc import wbc_control
+    from prosthesis_env.physics.dynamics import forward_kinematics
+    from prosthesis_env.physics.stepper import model_views, pack_model
+
+    w = Walker(WalkConfig.load(None, {"gait.similarity": 1, "gait.wbc": 1}), max_seconds=1.0)
+    w.reset()
+    sim, dy = w.sim, 0.2
+    cs = w.cs.copy()
+    cs[gc.S_PHASE] = gc.PH_SINGLE if phase == "single" else gc.PH_LOADING
+    cs[gc.S_T] = 0.2 if phase == "single" else 0.01
+    cs[gc.S_VC:gc.S_VC + 4] = (300.0, 300.0, 0.0, 0.0) if phase == "single" else (300.0, 300.0, 50.0, 0.0)
+    raised = dataclasses.replace(sim.model, terrain=tr.Terrain(np.array([[-50.0, dy], [50.0, dy]])))
+    taus = []
+    for model, shift in ((sim.model, 0.0), (raised, dy)):
+        views = model_views(*pack_model(model.arrays()))
+        q = sim.q.copy()
+        q[gc.BY] += shift
+        c = cs.copy()
+        c[gc.S_LIFT_Y] += shift  # the swing ankle's height at its toe-off, recorded over that ground
+        n = len(q)
+        pos, ang = np.zeros((n, 2)), np.zeros(n)
+        forward_kinematics(views[0], views[1], views[2], views[3], q, pos, ang)
+        zeros = np.zeros(n)
+        K, B, qref = (a.copy() for a in sim.combine_passive(zeros, zeros, zeros))
+        tau = np.zeros(n)
+        wbc_control(w.gp, c, views, q, sim.v, pos, ang, sim.center_of_mass()[0], 1.2, sim.h, tau, K, B,
+                    qref, np.zeros(n, dtype=np.bool_))
+        taus.append(tau)
+    assert np.abs(taus[0]).max() > 1.0  # a plan that acts
+    np.testing.assert_allclose(taus[1], taus[0], rtol=1e-6, atol=1e-6)

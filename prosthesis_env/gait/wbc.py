@@ -30,7 +30,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from ..physics.dynamics import mass_matrix_and_bias, point_jacobian, point_world
+from ..physics.dynamics import ground_height, mass_matrix_and_bias, point_jacobian, point_world
 from .controller import (
     ACT,
     ANK_L,
@@ -181,7 +181,7 @@ def _cartesian_swing(p, cs, model, q, v, pos, ang, ao, com_x, com_vx, foot, ankl
     # the ankle's height when the heel, the foot turned toe up by wbc_swing_foot, touches the ground
     hx, hy = vpos_heel[0], vpos_heel[1]
     phi = p[I_WBC_SWING_FOOT]
-    yg = -(np.sin(phi) * hx + np.cos(phi) * hy)
+    yg = -(np.sin(phi) * hx + np.cos(phi) * hy) + ground_height(model[16], model[17], xf)  # over the ground there
     clear = p[I_WBC_CLEARANCE] * L
     sp = p[I_WBC_CLEAR_AT]
     if sl < 1.0:
@@ -259,7 +259,7 @@ def _cartesian_swing(p, cs, model, q, v, pos, ang, ao, com_x, com_vx, foot, ankl
 
 
 @njit(cache=True)
-def _thigh_swing(p, cs, q, v, pos, ang, com_x, com_vx, side, Tm, tv, wt, nt, g, L, ws, vpos_heel, vpos_toe):
+def _thigh_swing(p, cs, q, v, pos, ang, com_x, com_vx, side, Tm, tv, wt, nt, g, L, ws, vpos_heel, vpos_toe, gx, gy):
     """The swing of a leg whose knee the device drives (``semi_active``, ``powered``): the hip alone
     cannot put an ankle on a path (two coordinates, one joint), so the task is the thigh's world
     angle, from its toe-off angle to the angle of the line from the hip to the placement
@@ -273,7 +273,8 @@ def _thigh_swing(p, cs, q, v, pos, ang, com_x, com_vx, side, Tm, tv, wt, nt, g, 
     t = cs[S_TSW]
     xf = _placement(p, cs, com_x, com_vx, g, L)
     phi = p[I_WBC_SWING_FOOT]
-    yg = -(np.sin(phi) * vpos_heel[0] + np.cos(phi) * vpos_heel[1])  # the ankle's height at a heel strike
+    # the ankle's height at a heel strike, over the ground at the placement
+    yg = -(np.sin(phi) * vpos_heel[0] + np.cos(phi) * vpos_heel[1]) + ground_height(gx, gy, xf)
     th_f = np.arctan2(xf - pos[bt, 0], pos[bt, 1] - yg)
     # past the line and back (wbc_thigh_over by wbc_thigh_at of the way) for an MR knee, whose shank
     # only the hip's deceleration throws through; a powered knee extends itself (its late-swing law)
@@ -302,7 +303,7 @@ def _thigh_swing(p, cs, q, v, pos, ang, com_x, com_vx, side, Tm, tv, wt, nt, g, 
         # user lifts a knee still flexed, or extending too slowly, by flexing the hip further)
         tx, ty = point_world(pos, ang, bf, vpos_toe)
         rho = np.hypot(tx - pos[bt, 0], ty - pos[bt, 1])
-        c = (pos[bt, 1] - p[I_WBC_TOE_CLEAR] * L) / rho
+        c = (pos[bt, 1] - p[I_WBC_TOE_CLEAR] * L - ground_height(gx, gy, tx)) / rho
         if c < 1.0:
             th_min = q[PEL] + q[wh] + np.arccos(max(c, -1.0)) - np.arctan2(tx - pos[bt, 0], pos[bt, 1] - ty)
             if th_min > th_d:
@@ -322,7 +323,7 @@ def _swing(p, cs, model, q, v, pos, ang, ao, com_x, com_vx, side, passive, Tm, t
     _h, knee, ankle, _t, _s, foot = leg_joints(side)
     if passive[knee]:
         return _thigh_swing(p, cs, q, v, pos, ang, com_x, com_vx, side, Tm, tv, wt, nt, g, L, ws, vpos_heel,
-                            vpos_toe)
+                            vpos_toe, model[16], model[17])
     return _cartesian_swing(p, cs, model, q, v, pos, ang, ao, com_x, com_vx, foot, ankle, passive, Tm, tv, wt,
                             nt, Jx, Jy, g, L, ws, vpos_heel)
 
@@ -335,7 +336,7 @@ def wbc_control(p, cs, model, q, v, pos, ang, com_x, com_vx, h, tau, K, B, qref,
     Returns the plan, for tests and diagnosis: (z, the task rows Tm, their targets tv and weights wt,
     the task count, the unknowns' count); z[:n] is the planned q̈."""
     (parent, jtype, origin, axis, mass, com, inertia, lower, upper, vbody, vpos, gravity, mu, eps, vstiff, vdamp,
-     _gx, _gy) = model
+     gx, gy) = model
     n = q.shape[0]
     g, L = p[I_GRAVITY], p[I_LEG_LENGTH]
     w0 = np.sqrt(g / L)
@@ -414,6 +415,14 @@ def wbc_control(p, cs, model, q, v, pos, ang, com_x, com_vx, h, tau, K, B, qref,
     else:
         y_ref = p[I_WBC_HEIGHT] * L - Aamp * np.cos(2.0 * np.pi * (1.0 - p[I_WBC_PHASE]))
         yd_ref, ydd_ref = 0.0, 0.0
+    if gx.shape[0] > 0:
+        # over the ground: the mean of its heights under the supporting feet's ankles (docs/terrain.md)
+        gsum, gnum = 0.0, 0
+        for side in range(2):
+            if support[side]:
+                gsum += ground_height(gx, gy, pos[leg_joints(side)[5], 0])
+                gnum += 1
+        y_ref += gsum / gnum
     for side in range(2):
         if support[side] and nfoot_v[side] > 0:
             _h, _k, _a, bt, bs, bf = leg_joints(side)
