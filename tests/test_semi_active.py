@@ -122,6 +122,13 @@ def test_finite_state_knee_schedule():
     assert c({**hs, "socket_force_n": 0.2 * bw, "since_prosthetic_hs_s": 0.5}) == p.swing_flexion_damping
     assert c({**hs, "socket_force_n": 0.3 * bw, "since_prosthetic_hs_s": 0.5}) == p.swing_flexion_damping
     assert c.state == "swing_flexion"
+    # still on the ground, the knee turning to extend: released, not back in stance (no touchdown)
+    ext = {**hs, "socket_force_n": 0.35 * bw, "since_prosthetic_hs_s": 0.6, "knee_velocity_rad_s": 0.5}
+    assert c(ext) == p.terminal_damping  # the knee extending near its stop
+    assert c(ext) == p.terminal_damping  # and not back in stance on the next period (it used to be)
+    # off the ground and back on: a new stance
+    c({**ext, "prosthetic_contact": 0.0, "socket_force_n": 0.0})
+    assert c({**ext, "socket_force_n": 0.5 * bw, "since_prosthetic_hs_s": 0.01}) == p.stance_damping
 
 
 def test_knee_settings_are_fitted_to_the_patient():

@@ -102,6 +102,7 @@ class FiniteStateKnee:
     def reset(self):
         self.state = "swing_extension"
         self.peak_load = 0.0
+        self.lifted = True  # the foot has been off the ground since the knee left its stance state
 
     def state_of(self, obs: dict) -> str:
         p = self.params
@@ -114,9 +115,16 @@ class FiniteStateKnee:
                 return "swing_flexion"
             return "stance"
         # a new loading of the prosthesis (after a touchdown) starts the stance; in pre-swing the foot
-        # is still on the ground, unloading, and stays released
-        if on_ground and load > p.load_on and (self.state != "swing_flexion" or obs["since_prosthetic_hs_s"] < 0.1):
+        # is still on the ground, unloading, and stays released, also once the knee turns to extend
+        # (before, a foot that had not lifted went back to stance on a load above load_on as soon as
+        # the knee's rate turned positive: the knee then flexed slowly under the hip's pull-off and
+        # the toe dragged, the semi-active kind's most common fall under the whole-body gait)
+        if not on_ground:
+            self.lifted = True
+        if on_ground and load > p.load_on and (obs["since_prosthetic_hs_s"] < 0.1 or (
+                self.state != "swing_flexion" and self.lifted)):
             self.peak_load = load
+            self.lifted = False
             return "stance"
         if self.state == "swing_flexion" and obs["knee_velocity_rad_s"] <= 0.0:
             return "swing_flexion"
