@@ -193,8 +193,9 @@ def test_the_mr_knee_s_first_swing_is_clear_and_lands_extended():
     "Round 7"): the foot off the ground for the whole swing, the MR knee flexing past 60° (the thigh
     pulled past the placement's line and braked, wbc_thigh_over) and back to extension before the
     touch that is its heel strike (wbc_land_ext: a flexed MR knee cannot take the load).  Measured:
-    0.32 s in the air, a 73.7° peak (the 50-70° band is not met), 0.4° at the touch.  The walk falls
-    later, at the second pre-swing (the sound landing's bounce keeps the prosthesis loaded)."""
+    0.33 s in the air, a ~74° peak (the 50-70° band is not met), ~0° at the touch.  (Round 8: the walk
+    goes on; the later swings scuff the toe in mid-swing, so the landing is the first touch after the
+    first lift.)"""
     from prosthesis_env.commands.walk import run_walk
     from prosthesis_env.resources import gait_config_path
 
@@ -202,7 +203,8 @@ def test_the_mr_knee_s_first_swing_is_clear_and_lands_extended():
     s = w.signals()
     on = s["grf_y_r"] > 0.0
     edges = np.flatnonzero(np.diff(on.astype(int)))
-    lift, land = [e + 1 for e in edges if not on[e + 1]][0], [e + 1 for e in edges if on[e + 1]][-1]
+    lift = [e + 1 for e in edges if not on[e + 1]][0]
+    land = [e + 1 for e in edges if on[e + 1] and e + 1 > lift][0]
     assert 0.25 < s["time"][land] - s["time"][lift] < 0.45
     knee = -np.degrees(s["knee_r"])
     assert 60.0 < knee[lift:land].max() < 80.0

@@ -163,6 +163,17 @@ class GaitParams:
     # with 3.82 N·m·s/rad, a 0.24-s time constant, landed the toe at 60° of flexion; 0: off; the MR knee's
     # swing, thrown through by wbc_thigh_over, is left as it is)
     wbc_toe_clear: float = 0.0
+    # wbc_swing_coast > 0 (semi_active only): the sound swing ankle, ahead of its path but short of the
+    # placement, coasts on (its forward acceleration's target 0, the task's weight x wbc_swing_coast)
+    # instead of being braked back to the path.  Over the MR knee's straight leg and passive foot the
+    # plan cannot pitch the trunk against the swing hip's braking (the trunk's weight 30 wins over the
+    # path's 3; the stance hip's counter-torque flexes the MR knee), so the braking the path asks for
+    # falls to the swing knee: it flexes against the shank's swing-through, which throws the thigh on
+    # up (hip 60 deg, the foot 16 cm up late in the swing), and the late catch-up then slams the foot
+    # down on an extending knee (2.4 BW).  Let coast, the shank swings through and brakes the thigh
+    # from within the leg, as in a person's terminal swing (Winter 2009: the thigh stops near 25-30 deg
+    # while the knee extends); 0: braked back to the path
+    wbc_swing_coast: float = 0.0
     # how the parameters above, the reference patient's (75 kg, 1.75 m, v_ref), carry over to another
     # patient and speed (docs/walking.md, "One gait for every patient"): 0, the gains × mass × height²
     # and nothing else (the v0 and v1 gaits); 1, dynamic similarity (Hof 1996): with s the height
@@ -187,7 +198,8 @@ class GaitParams:
             raise ConfigError(f"wbc_clear_at: must be in (0, 1), got {self.wbc_clear_at!r}")
         if not 0.0 < self.wbc_thigh_at <= 1.0:
             raise ConfigError(f"wbc_thigh_at: must be in (0, 1] (a fraction of the path), got {self.wbc_thigh_at!r}")
-        for name in ("wbc_thigh_over", "wbc_land_ext", "wbc_device_knee", "wbc_device_trunk", "wbc_toe_clear"):
+        for name in ("wbc_thigh_over", "wbc_land_ext", "wbc_device_knee", "wbc_device_trunk", "wbc_toe_clear",
+                     "wbc_swing_coast"):
             check_nonnegative(name, getattr(self, name))
         if self.wbc_ds_end <= 0.0:
             raise ConfigError(f"wbc_ds_end: must be > 0 (a fraction of the step), got {self.wbc_ds_end!r}")

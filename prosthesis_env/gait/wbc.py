@@ -73,6 +73,7 @@ from .controller import (
     I_WBC_SPEED_FREQ,
     I_WBC_STANCE_KNEE,
     I_WBC_SWING_ACC,
+    I_WBC_SWING_COAST,
     I_WBC_SWING_FOOT,
     I_WBC_SWING_FREQ,
     I_WBC_THIGH_AT,
@@ -237,6 +238,14 @@ def _cartesian_swing(p, cs, model, q, v, pos, ang, ao, com_x, com_vx, foot, ankl
     tv[nt + 1] = ay / g
     wt[nt] = 3.0
     wt[nt + 1] = 3.0
+    if p[I_WBC_SWING_COAST] > 0.0 and p[I_SEMI_ACTIVE] > 0.0 and x_d < px < xf:
+        # on the MR knee, an ankle ahead of its path but short of the placement coasts on (no forward
+        # acceleration asked, a light weight): braking it back needs the swing hip's torque, which the
+        # plan cannot react over the passive stance leg without pitching the trunk, so it fell to the
+        # knee, whose flexion against the shank's swing-through threw the thigh on up (hip 60°, foot
+        # 16 cm up, then slammed down); coasting, the shank swings through and brakes the thigh itself
+        tv[nt] = -ao[foot, 0] / g
+        wt[nt] = 3.0 * p[I_WBC_SWING_COAST]
     nt += 2
     if not passive[ankle]:
         # the foot's world pitch, from its toe-off pitch to wbc_swing_foot (toe up) over the way by a

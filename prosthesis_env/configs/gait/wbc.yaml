@@ -11,9 +11,11 @@
 # Round 7 (the device kinds, still falling within ~2-4 s): on the MR knee the swing thigh passes the placement's line
 # by wbc_thigh_over at wbc_thigh_at of the way and is braked back to it, throwing the shank through; a device leg's
 # touch is its heel strike only within wbc_land_ext of extension.
-# Round 8 (the powered kind): its stance knee is held by the device's own stance stiffness, not by the residual hip
+# Round 8, the powered kind: its stance knee is held by the device's own stance stiffness, not by the residual hip
 # against the device's 5-8 deg set-points (wbc_device_knee 0, the trunk's usual weight, wbc_device_trunk 30), and its
 # thigh-driven swing keeps the toe wbc_toe_clear over the ground (the adult's least toe clearance, ~1.3 cm).
+# Round 8, the MR knee: the sound swing ankle, ahead of its path but short of the placement, coasts on
+# (wbc_swing_coast) instead of being braked back by a hip whose reaction the passive stance leg cannot hold.
 #   prosthesis walk --config prosthesis_env/configs/gait/wbc.yaml --prosthesis ideal
 #   python scripts/population.py --gait wbc --patients 30 --seconds 20
 gait:
@@ -46,3 +48,4 @@ gait:
   wbc_device_knee: 0
   wbc_device_trunk: 30
   wbc_toe_clear: 0.015
+  wbc_swing_coast: 0.1
