@@ -61,6 +61,23 @@ def test_the_phase_exits_on_load_and_angles():
     assert step(f, 0, LSW, 0.5 * BW, r(40), 0.0, r(0)) == ES  # loaded
 
 
+def test_the_phases_hold_their_least_time_and_a_loaded_swing_is_stance():
+    """Late stance is left no sooner than its least time (a heel that touches and bounces off stays in
+    stance), and a foot loaded in early swing is back in early stance (its knee would fold under the load)."""
+    f, r = _packed(), math.radians
+    ES, LS, ESW, LSW = range(4)
+    step = pka.fsm_phase_step
+    t_ls = pka.ImpedanceFSM().min_time_s[LS]
+    assert t_ls > 0.0
+    assert step(f, 0, LS, 0.0, r(5), 0.0, r(0), 0.5 * t_ls) == LS  # unloaded, but too soon
+    assert step(f, 0, LS, 0.0, r(5), 0.0, r(0), 1.5 * t_ls) == ESW
+    assert step(f, 0, ESW, 0.5 * BW, r(20), r(100), r(0), 0.01) == ES  # loaded in early swing
+    assert step(f, 0, ESW, 0.3 * BW, r(20), r(100), r(0), 0.01) == ESW  # below load_stance_bw
+    g = _packed(swing_load_to_stance=False, min_time_s=(0.0, 0.0, 0.0, 0.0))
+    assert step(g, 0, ESW, 0.5 * BW, r(20), r(100), r(0), 0.01) == ESW  # the OSL's table alone
+    assert step(g, 0, LS, 0.0, r(5), 0.0, r(0), 0.001) == ESW
+
+
 def test_the_device_is_fitted_to_its_patient_and_validated():
     fsm = pka.ImpedanceFSM()
     small, ref = fsm.vector(50.0, 1.50, 50 * 9.81), fsm.vector(75.0, 1.75, BW)

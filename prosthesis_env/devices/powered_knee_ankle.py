@@ -16,9 +16,13 @@ late swing     knee toward extension              load > ``load_stance_bw`` or k
                                                   ``knee_stance_deg``
 =============  =================================  ===========================================
 
+Each phase is left no sooner than its ``min_time_s`` (late stance 0.1 s), and a foot loaded in early
+swing goes back to early stance (``swing_load_to_stance``): hysteresis the OSL's table lacks (design
+choices; docs/physics.md).
+
 Angles here are the device's: knee flexion +, ankle dorsiflexion +; the model's knee is flexion −
 (docs/model.md §2), so :func:`powered_joints` writes the knee's reference as −θ_eq.  The gains are
-given for the reference patient (75 kg, 1.75 m) and fitted to the patient by dynamic similarity
+given for the OSL example's 60-kg user (``gains_mass_kg``; 1.75 m) and fitted to the patient by dynamic similarity
 (``fit_to_patient``: stiffness × m·L, damping × m·L^1.5, as the semi-active knee's fit), as a
 prosthetist sets a device up for its user; the thresholds are in body weights and degrees.
 """
@@ -65,6 +69,20 @@ class ImpedanceFSM:
     knee_torque_limit_n_m: float = 142.0  # the OSL knee's peak torque (MyoSuite)
     ankle_torque_limit_n_m: float = 168.0
     fit_to_patient: bool = True
+    # the user mass the gains were set for (kg): the OSL example's table is its 60-kg user's
+    # (``BODY_WEIGHT = 60 * 9.8`` in fsm_walking_python_controller.py); the fit scales the gains by the
+    # patient's mass over it (the torque limits, the device's, by the reference patient's 75 kg)
+    gains_mass_kg: float = 60.0
+    # hysteresis (design choices; the OSL walking example has none): the least time in each phase
+    # before any of its exits (s; the Open Source Leg's FSM ``State(minimum_time_in_state=...)``,
+    # opensourceleg control/fsm.py, a state left only after it).  Late stance 0.1 s: a heel that
+    # touches and bounces off (the foot flapping on the undamped early-stance ankle) stays in
+    # stance instead of dropping to early swing within 20 ms; 0.1 s is short of any real late
+    # stance (terminal stance + pre-swing, ~30 % of a ~1-s stride; Perry & Burnfield 2010)
+    min_time_s: _PER_PHASE = (0.0, 0.1, 0.0, 0.0)
+    # a foot loaded in early swing (load > ``load_stance_bw``) is back in early stance: the knee's
+    # 60-deg early-swing law would fold under the load (design choice; False: the OSL's table alone)
+    swing_load_to_stance: bool = True
 
     def __post_init__(self):
         for f in fields(self):
@@ -73,23 +91,25 @@ class ImpedanceFSM:
                 if len(val) != len(PHASES) or not all(isinstance(x, (int, float)) and math.isfinite(x)
                                                        for x in val):
                     raise ConfigError(f"{f.name}: {len(PHASES)} finite numbers, one per phase {PHASES}, got {val!r}")
-                if f.name.endswith(("_k", "_b")) and min(val) < 0.0:
-                    raise ConfigError(f"{f.name}: gains must be >= 0, got {val!r}")
+                if f.name.endswith(("_k", "_b", "_s")) and min(val) < 0.0:
+                    raise ConfigError(f"{f.name}: gains and times must be >= 0, got {val!r}")
             elif isinstance(val, float) and not (math.isfinite(val) and val >= 0.0):
                 raise ConfigError(f"{f.name}: must be finite and >= 0, got {val!r}")
 
     def vector(self, mass_kg: float, height_m: float, body_weight_n: float) -> np.ndarray:
         """The packed parameters (:data:`FSM_NAMES`) for this patient: gains fitted, angles in rad."""
         r, s = (mass_kg / 75.0, height_m / 1.75) if self.fit_to_patient else (1.0, 1.0)
+        g = r * 75.0 / self.gains_mass_kg if self.fit_to_patient else 1.0  # the gains' mass scale
         out = []
-        out += [k * r * s for k in self.knee_k] + [b * r * s ** 1.5 for b in self.knee_b]
+        out += [k * g * s for k in self.knee_k] + [b * g * s ** 1.5 for b in self.knee_b]
         out += [math.radians(x) for x in self.knee_eq_deg]
-        out += [k * r * s for k in self.ankle_k] + [b * r * s ** 1.5 for b in self.ankle_b]
+        out += [k * g * s for k in self.ankle_k] + [b * g * s ** 1.5 for b in self.ankle_b]
         out += [math.radians(x) for x in self.ankle_eq_deg]
         out += [self.load_late_stance_bw, math.radians(self.ankle_late_stance_deg), self.load_swing_bw,
                 math.radians(self.knee_late_swing_deg), math.radians(self.knee_rate_late_swing_deg_s),
                 self.load_stance_bw, math.radians(self.knee_stance_deg),
-                self.knee_torque_limit_n_m * r * s, self.ankle_torque_limit_n_m * r * s, body_weight_n]
+                self.knee_torque_limit_n_m * r * s, self.ankle_torque_limit_n_m * r * s, body_weight_n,
+                float(self.swing_load_to_stance), *self.min_time_s]
         return np.array(out, dtype=np.float64)
 
 
@@ -98,7 +118,9 @@ FSM_NAMES = (tuple(f"knee_k_{p}" for p in PHASES) + tuple(f"knee_b_{p}" for p in
              + tuple(f"knee_eq_{p}" for p in PHASES) + tuple(f"ankle_k_{p}" for p in PHASES)
              + tuple(f"ankle_b_{p}" for p in PHASES) + tuple(f"ankle_eq_{p}" for p in PHASES)
              + ("load_late_stance", "ankle_late_stance", "load_swing", "knee_late_swing", "knee_rate_late_swing",
-                "load_stance", "knee_stance", "knee_torque_limit", "ankle_torque_limit", "body_weight"))
+                "load_stance", "knee_stance", "knee_torque_limit", "ankle_torque_limit", "body_weight",
+                "swing_load_to_stance")
+             + tuple(f"min_time_{p}" for p in PHASES))
 NFSM = len(FSM_NAMES)
 _F = {name: i for i, name in enumerate(FSM_NAMES)}
 _KNEE_K, _KNEE_B, _KNEE_EQ = _F["knee_k_early_stance"], _F["knee_b_early_stance"], _F["knee_eq_early_stance"]
@@ -107,13 +129,17 @@ _LOAD_LS, _ANK_LS, _LOAD_SW = _F["load_late_stance"], _F["ankle_late_stance"], _
 _KNEE_LSW, _RATE_LSW, _LOAD_ST, _KNEE_ST = (_F["knee_late_swing"], _F["knee_rate_late_swing"], _F["load_stance"],
                                             _F["knee_stance"])
 _BW = _F["body_weight"]
+_MIN_T, _SWING_LOAD = _F["min_time_early_stance"], _F["swing_load_to_stance"]
 I_FSM_KNEE_LIMIT, I_FSM_ANKLE_LIMIT = _F["knee_torque_limit"], _F["ankle_torque_limit"]
 
 
 @njit(cache=True)
-def fsm_phase_step(f, o, phase, load_n, knee_flex, knee_flex_rate, ankle_dorsi):
-    """The phase after this sub-step's exits (``f[o:o + NFSM]`` the packed parameters)."""
+def fsm_phase_step(f, o, phase, load_n, knee_flex, knee_flex_rate, ankle_dorsi, time_in_phase=math.inf):
+    """The phase after this sub-step's exits (``f[o:o + NFSM]`` the packed parameters;
+    ``time_in_phase`` s: none of its exits before the phase's ``min_time``)."""
     load = load_n / f[o + _BW]
+    if time_in_phase < f[o + _MIN_T + phase]:
+        return phase
     if phase == EARLY_STANCE:
         if load > f[o + _LOAD_LS] and ankle_dorsi > f[o + _ANK_LS]:
             return LATE_STANCE
@@ -121,6 +147,8 @@ def fsm_phase_step(f, o, phase, load_n, knee_flex, knee_flex_rate, ankle_dorsi):
         if load < f[o + _LOAD_SW]:
             return EARLY_SWING
     elif phase == EARLY_SWING:
+        if f[o + _SWING_LOAD] > 0.0 and load > f[o + _LOAD_ST]:
+            return EARLY_STANCE
         if knee_flex > f[o + _KNEE_LSW] and knee_flex_rate < f[o + _RATE_LSW]:
             return LATE_SWING
     else:

@@ -174,6 +174,11 @@ class GaitParams:
     # from within the leg, as in a person's terminal swing (Winter 2009: the thigh stops near 25-30 deg
     # while the knee extends); 0: braked back to the path
     wbc_swing_coast: float = 0.0
+    # a stance knee the powered device drives, flexed past wbc_device_knee_max (rad) in single support or
+    # while it leads: held back to it through the hip (weight wbc_knee_weight; a one-sided task like
+    # wbc_ankle_max's: the device's own stance stiffness keeps it below, the user's residual hip only
+    # stops it buckling; 0: off)
+    wbc_device_knee_max: float = 0.0
     # how the parameters above, the reference patient's (75 kg, 1.75 m, v_ref), carry over to another
     # patient and speed (docs/walking.md, "One gait for every patient"): 0, the gains × mass × height²
     # and nothing else (the v0 and v1 gaits); 1, dynamic similarity (Hof 1996): with s the height
@@ -199,7 +204,7 @@ class GaitParams:
         if not 0.0 < self.wbc_thigh_at <= 1.0:
             raise ConfigError(f"wbc_thigh_at: must be in (0, 1] (a fraction of the path), got {self.wbc_thigh_at!r}")
         for name in ("wbc_thigh_over", "wbc_land_ext", "wbc_device_knee", "wbc_device_trunk", "wbc_toe_clear",
-                     "wbc_swing_coast"):
+                     "wbc_swing_coast", "wbc_device_knee_max"):
             check_nonnegative(name, getattr(self, name))
         if self.wbc_ds_end <= 0.0:
             raise ConfigError(f"wbc_ds_end: must be > 0 (a fraction of the step), got {self.wbc_ds_end!r}")

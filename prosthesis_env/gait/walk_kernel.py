@@ -17,7 +17,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from ..devices.device_state import DEV_BETA, DEV_FSM_PHASE, DEV_K, DEV_KNEE_B, DEV_REST, device_substep
+from ..devices.device_state import DEV_BETA, DEV_FSM_PHASE, DEV_FSM_TIME, DEV_K, DEV_KNEE_B, DEV_REST, device_substep
 from ..devices.powered_knee_ankle import fsm_phase_step, powered_joints
 from ..physics.dynamics import (
     com_position,
@@ -144,8 +144,12 @@ def _device_joints(gp, q, v, dev, h, semi_active, tau, K, B, qref):
         # the powered knee-ankle's own controller: its phase from the pylon's load cell and the joint
         # angles, then that phase's impedance at the knee and the ankle
         load = dev[DEV_K] * (dev[DEV_REST] - q[PYL]) - dev[DEV_BETA] * v[PYL]
-        dev[DEV_FSM_PHASE] = fsm_phase_step(gp, I_FSM, int(dev[DEV_FSM_PHASE]), load, -q[KNEE_R], -v[KNEE_R],
-                                            q[ANK_R])
+        dev[DEV_FSM_TIME] += h
+        phase = fsm_phase_step(gp, I_FSM, int(dev[DEV_FSM_PHASE]), load, -q[KNEE_R], -v[KNEE_R], q[ANK_R],
+                               dev[DEV_FSM_TIME])
+        if phase != dev[DEV_FSM_PHASE]:
+            dev[DEV_FSM_TIME] = 0.0
+        dev[DEV_FSM_PHASE] = phase
         powered_joints(gp, I_FSM, dev[DEV_FSM_PHASE], KNEE_R, ANK_R, tau, K, B, qref)
     tau[PYL] = 0.0
     K[PYL] = dev[DEV_K]

@@ -79,6 +79,7 @@ from .controller import (
     I_WBC_THIGH_AT,
     I_WBC_THIGH_OVER,
     I_WBC_TOE_CLEAR,
+    I_WBC_DEVICE_KNEE_MAX,
     I_WBC_TORQUE_REG,
     I_WBC_TRAIL_KNEE,
     I_WBC_TRUNK_FREQ,
@@ -634,6 +635,13 @@ def wbc_control(p, cs, model, q, v, pos, ang, com_x, com_vx, h, tau, K, B, qref,
                 # keeps the knee on its stop with the hip, its stop's reaction making the leg a strut)
                 wt[nt] = p[I_WBC_DEVICE_KNEE] if (passive[skn] and p[I_POWERED] > 0.0) else p[I_WBC_KNEE_WEIGHT]
                 nt += 1
+                if passive[skn] and p[I_POWERED] > 0.0 and p[I_WBC_DEVICE_KNEE_MAX] > 0.0 and (
+                        -q[skn] > p[I_WBC_DEVICE_KNEE_MAX]):
+                    # buckling past wbc_device_knee_max: held back to it (one-sided)
+                    Tm[nt, skn] = L / g
+                    tv[nt] = (wk2 * wk2 * (-p[I_WBC_DEVICE_KNEE_MAX] - q[skn]) - 2.0 * wk2 * min(v[skn], 0.0)) * L / g
+                    wt[nt] = p[I_WBC_KNEE_WEIGHT]
+                    nt += 1
         # each supporting ankle dorsiflexes at most wbc_ankle_max: beyond it the heel rises (the
         # forefoot rocker; Perry & Burnfield 2010: ~10° of dorsiflexion in terminal stance)
         for side in range(2):

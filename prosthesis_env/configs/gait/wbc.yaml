@@ -16,6 +16,9 @@
 # thigh-driven swing keeps the toe wbc_toe_clear over the ground (the adult's least toe clearance, ~1.3 cm).
 # Round 8, the MR knee: the sound swing ankle, ahead of its path but short of the placement, coasts on
 # (wbc_swing_coast) instead of being braked back by a hip whose reaction the passive stance leg cannot hold.
+# Round 9, the powered kind: a stance knee the device drives that buckles past wbc_device_knee_max (0.2 rad, 11.5 deg:
+# past the device's 5-8 deg stance set-points, short of the 15-20 deg loading-response peak, Perry & Burnfield 2010)
+# in single support or while it leads is held back to it by the residual hip (a one-sided task, as wbc_ankle_max's).
 #   prosthesis walk --config prosthesis_env/configs/gait/wbc.yaml --prosthesis ideal
 #   python scripts/population.py --gait wbc --patients 30 --seconds 20
 gait:
@@ -49,3 +52,4 @@ gait:
   wbc_device_trunk: 30
   wbc_toe_clear: 0.015
   wbc_swing_coast: 0.1
+  wbc_device_knee_max: 0.2
