@@ -11,7 +11,7 @@ from prosthesis_env.gait.walker import GaitParams, WalkConfig, Walker
 
 def test_device_slots_are_named_in_order():
     assert ds.DEV == ("k", "k_target", "beta", "beta_target", "rest", "tau", "k_rate", "knee_b", "knee_b_target",
-                      "knee_tau", "fsm_phase", "fsm_time")
+                      "knee_tau", "fsm_phase", "fsm_time", "fsm_loaded")
     for i, name in enumerate(ds.DEV):
         assert getattr(ds, f"DEV_{name.upper()}") == i
     assert ds.NDEV == len(ds.DEV)

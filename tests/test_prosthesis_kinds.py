@@ -71,11 +71,17 @@ def test_the_phases_hold_their_least_time_and_a_loaded_swing_is_stance():
     assert t_ls > 0.0
     assert step(f, 0, LS, 0.0, r(5), 0.0, r(0), 0.5 * t_ls) == LS  # unloaded, but too soon
     assert step(f, 0, LS, 0.0, r(5), 0.0, r(0), 1.5 * t_ls) == ESW
-    assert step(f, 0, ESW, 0.5 * BW, r(20), r(100), r(0), 0.01) == ES  # loaded in early swing
+    assert step(f, 0, ESW, 0.5 * BW, r(20), r(100), r(0), 0.01, 1.0) == ES  # loaded in early swing
     assert step(f, 0, ESW, 0.3 * BW, r(20), r(100), r(0), 0.01) == ESW  # below load_stance_bw
     g = _packed(swing_load_to_stance=False, min_time_s=(0.0, 0.0, 0.0, 0.0))
-    assert step(g, 0, ESW, 0.5 * BW, r(20), r(100), r(0), 0.01) == ESW  # the OSL's table alone
+    assert step(g, 0, ESW, 0.5 * BW, r(20), r(100), r(0), 0.01, 1.0) == ESW  # the OSL's table alone
     assert step(g, 0, LS, 0.0, r(5), 0.0, r(0), 0.001) == ESW
+    # a swing's load exits need the load held load_hold_s (the distal mass loads the pylon in the air)
+    hold = pka.ImpedanceFSM().load_hold_s
+    assert hold > 0.0
+    assert step(f, 0, LSW, 0.5 * BW, r(40), 0.0, r(0), 0.1, 0.5 * hold) == LSW
+    assert step(f, 0, LSW, 0.5 * BW, r(40), 0.0, r(0), 0.1, hold) == ES
+    assert step(f, 0, ESW, 0.5 * BW, r(20), r(100), r(0), 0.01, 0.5 * hold) == ESW
 
 
 def test_the_device_is_fitted_to_its_patient_and_validated():

@@ -16,9 +16,9 @@ late swing     knee toward extension              load > ``load_stance_bw`` or k
                                                   ``knee_stance_deg``
 =============  =================================  ===========================================
 
-Each phase is left no sooner than its ``min_time_s`` (late stance 0.1 s), and a foot loaded in early
-swing goes back to early stance (``swing_load_to_stance``): hysteresis the OSL's table lacks (design
-choices; docs/physics.md).
+Each phase is left no sooner than its ``min_time_s`` (late stance 0.1 s), a foot loaded in early
+swing goes back to early stance (``swing_load_to_stance``) and a swing's load exits need the load held
+``load_hold_s`` (0.02 s): hysteresis the OSL's table lacks (design choices; docs/physics.md).
 
 Angles here are the device's: knee flexion +, ankle dorsiflexion +; the model's knee is flexion −
 (docs/model.md §2), so :func:`powered_joints` writes the knee's reference as −θ_eq.  The gains are
@@ -83,6 +83,11 @@ class ImpedanceFSM:
     # a foot loaded in early swing (load > ``load_stance_bw``) is back in early stance: the knee's
     # 60-deg early-swing law would fold under the load (design choice; False: the OSL's table alone)
     swing_load_to_stance: bool = True
+    # a swing's load exits (late swing's load > ``load_stance_bw``, and the one above) need the load held
+    # over it this long (s; 0: at once, the OSL's; design choice 0.02): the distal mass, whipped through
+    # the swing by the thigh, loads the pylon ~580 N (0.7 BW) for ~18 ms in the air, which read as a
+    # heel strike and sent the FSM through both stance phases mid-swing; a heel strike's load stays
+    load_hold_s: float = 0.02
 
     def __post_init__(self):
         for f in fields(self):
@@ -109,7 +114,7 @@ class ImpedanceFSM:
                 math.radians(self.knee_late_swing_deg), math.radians(self.knee_rate_late_swing_deg_s),
                 self.load_stance_bw, math.radians(self.knee_stance_deg),
                 self.knee_torque_limit_n_m * r * s, self.ankle_torque_limit_n_m * r * s, body_weight_n,
-                float(self.swing_load_to_stance), *self.min_time_s]
+                float(self.swing_load_to_stance), self.load_hold_s, *self.min_time_s]
         return np.array(out, dtype=np.float64)
 
 
@@ -119,7 +124,7 @@ FSM_NAMES = (tuple(f"knee_k_{p}" for p in PHASES) + tuple(f"knee_b_{p}" for p in
              + tuple(f"ankle_b_{p}" for p in PHASES) + tuple(f"ankle_eq_{p}" for p in PHASES)
              + ("load_late_stance", "ankle_late_stance", "load_swing", "knee_late_swing", "knee_rate_late_swing",
                 "load_stance", "knee_stance", "knee_torque_limit", "ankle_torque_limit", "body_weight",
-                "swing_load_to_stance")
+                "swing_load_to_stance", "load_hold")
              + tuple(f"min_time_{p}" for p in PHASES))
 NFSM = len(FSM_NAMES)
 _F = {name: i for i, name in enumerate(FSM_NAMES)}
@@ -129,15 +134,19 @@ _LOAD_LS, _ANK_LS, _LOAD_SW = _F["load_late_stance"], _F["ankle_late_stance"], _
 _KNEE_LSW, _RATE_LSW, _LOAD_ST, _KNEE_ST = (_F["knee_late_swing"], _F["knee_rate_late_swing"], _F["load_stance"],
                                             _F["knee_stance"])
 _BW = _F["body_weight"]
-_MIN_T, _SWING_LOAD = _F["min_time_early_stance"], _F["swing_load_to_stance"]
+_MIN_T, _SWING_LOAD, _LOAD_HOLD = _F["min_time_early_stance"], _F["swing_load_to_stance"], _F["load_hold"]
 I_FSM_KNEE_LIMIT, I_FSM_ANKLE_LIMIT = _F["knee_torque_limit"], _F["ankle_torque_limit"]
+I_FSM_LOAD_STANCE, I_FSM_BW = _LOAD_ST, _BW
 
 
 @njit(cache=True)
-def fsm_phase_step(f, o, phase, load_n, knee_flex, knee_flex_rate, ankle_dorsi, time_in_phase=math.inf):
+def fsm_phase_step(f, o, phase, load_n, knee_flex, knee_flex_rate, ankle_dorsi, time_in_phase=math.inf,
+                   loaded_time=math.inf):
     """The phase after this sub-step's exits (``f[o:o + NFSM]`` the packed parameters;
-    ``time_in_phase`` s: none of its exits before the phase's ``min_time``)."""
+    ``time_in_phase`` s: none of its exits before the phase's ``min_time``; ``loaded_time`` s: how long
+    the load has stayed over ``load_stance_bw``, the swing's load exits need ``load_hold``)."""
     load = load_n / f[o + _BW]
+    landed = load > f[o + _LOAD_ST] and loaded_time >= f[o + _LOAD_HOLD]
     if time_in_phase < f[o + _MIN_T + phase]:
         return phase
     if phase == EARLY_STANCE:
@@ -147,12 +156,12 @@ def fsm_phase_step(f, o, phase, load_n, knee_flex, knee_flex_rate, ankle_dorsi, 
         if load < f[o + _LOAD_SW]:
             return EARLY_SWING
     elif phase == EARLY_SWING:
-        if f[o + _SWING_LOAD] > 0.0 and load > f[o + _LOAD_ST]:
+        if f[o + _SWING_LOAD] > 0.0 and landed:
             return EARLY_STANCE
         if knee_flex > f[o + _KNEE_LSW] and knee_flex_rate < f[o + _RATE_LSW]:
             return LATE_SWING
     else:
-        if load > f[o + _LOAD_ST] or knee_flex < f[o + _KNEE_ST]:
+        if landed or knee_flex < f[o + _KNEE_ST]:
             return EARLY_STANCE
     return phase
 

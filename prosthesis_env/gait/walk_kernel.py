@@ -17,8 +17,17 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from ..devices.device_state import DEV_BETA, DEV_FSM_PHASE, DEV_FSM_TIME, DEV_K, DEV_KNEE_B, DEV_REST, device_substep
-from ..devices.powered_knee_ankle import fsm_phase_step, powered_joints
+from ..devices.device_state import (
+    DEV_BETA,
+    DEV_FSM_LOADED,
+    DEV_FSM_PHASE,
+    DEV_FSM_TIME,
+    DEV_K,
+    DEV_KNEE_B,
+    DEV_REST,
+    device_substep,
+)
+from ..devices.powered_knee_ankle import I_FSM_BW, I_FSM_LOAD_STANCE, fsm_phase_step, powered_joints
 from ..physics.dynamics import (
     com_position,
     forward_kinematics,
@@ -145,8 +154,11 @@ def _device_joints(gp, q, v, dev, h, semi_active, tau, K, B, qref):
         # angles, then that phase's impedance at the knee and the ankle
         load = dev[DEV_K] * (dev[DEV_REST] - q[PYL]) - dev[DEV_BETA] * v[PYL]
         dev[DEV_FSM_TIME] += h
+        # how long the load cell has read over the device's stance load (its swing's load exits)
+        loaded = load > gp[I_FSM + I_FSM_LOAD_STANCE] * gp[I_FSM + I_FSM_BW]
+        dev[DEV_FSM_LOADED] = dev[DEV_FSM_LOADED] + h if loaded else 0.0
         phase = fsm_phase_step(gp, I_FSM, int(dev[DEV_FSM_PHASE]), load, -q[KNEE_R], -v[KNEE_R], q[ANK_R],
-                               dev[DEV_FSM_TIME])
+                               dev[DEV_FSM_TIME], dev[DEV_FSM_LOADED])
         if phase != dev[DEV_FSM_PHASE]:
             dev[DEV_FSM_TIME] = 0.0
         dev[DEV_FSM_PHASE] = phase
