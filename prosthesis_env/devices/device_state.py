@@ -25,8 +25,8 @@ __all__ = ["DEV", "NDEV", "DEV_K", "DEV_K_TARGET", "DEV_BETA", "DEV_BETA_TARGET"
 #: stiffness now and commanded (N/m), its damping now and commanded (N·s/m), the spring's rest
 #: length (m), the damper's lag (s), the stiffness rate limit (N/m/s; inf: none); the knee
 #: damper's damping now and commanded (N·m·s/rad) and its lag (s); the powered knee–ankle's phase
-#: (devices/powered_knee_ankle.PHASES) and the time it has been in it (s), and the time its load cell has read over the device's
-#: load_stance_bw (s).
+#: (devices/powered_knee_ankle.PHASES) and the time it has been in it (s), and the time its load
+#: cell has read over the device's load_stance_bw (s).
 DEV = ("k", "k_target", "beta", "beta_target", "rest", "tau", "k_rate", "knee_b", "knee_b_target", "knee_tau",
        "fsm_phase", "fsm_time", "fsm_loaded")
 (DEV_K, DEV_K_TARGET, DEV_BETA, DEV_BETA_TARGET, DEV_REST, DEV_TAU, DEV_K_RATE,
