@@ -160,8 +160,9 @@ class GaitParams:
     # the powered knee's thigh-driven swing keeps its toe at least wbc_toe_clear·L over the ground: the
     # thigh's target is at least the angle at which the leg, bent as it is now, clears the toe (a transfemoral
     # user's added hip flexion over a knee its device extends slowly: the OSL's late-swing law, 15.9 N·m/rad
-    # with 3.82 N·m·s/rad, a 0.24-s time constant, landed the toe at 60° of flexion; 0: off; the MR knee's
-    # swing, thrown through by wbc_thigh_over, is left as it is)
+    # with 3.82 N·m·s/rad, a 0.24-s time constant, landed the toe at 60° of flexion; 0: off).  On the MR
+    # knee (semi_active) too, its thigh's target raised but the path's rate and acceleration kept: the
+    # thrown shank passes its toe's lowest point with the thigh short of its path, and the toe scuffed
     wbc_toe_clear: float = 0.0
     # wbc_swing_coast > 0 (semi_active only): the sound swing ankle, ahead of its path but short of the
     # placement, coasts on (its forward acceleration's target 0, the task's weight x wbc_swing_coast)

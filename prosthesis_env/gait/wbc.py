@@ -307,17 +307,24 @@ def _thigh_swing(p, cs, q, v, pos, ang, com_x, com_vx, side, Tm, tv, wt, nt, g, 
     else:
         wdown = 0.1 * np.sqrt(g * L) / _leg_length(pos, bt, bs, bf)  # the Cartesian swing's reach-down pace
         th_d, thd_d, thdd_d = th_f - wdown * (t - T1), -wdown, 0.0
-    if p[I_WBC_TOE_CLEAR] > 0.0 and p[I_POWERED] > 0.0:
+    if p[I_WBC_TOE_CLEAR] > 0.0 and (p[I_POWERED] > 0.0 or semi):
         # the toe held wbc_toe_clear·L over the ground: the thigh's target at least the angle at which the
         # leg, bent as it is now and turned about the hip as one body, holds its toe there (a transfemoral
-        # user lifts a knee still flexed, or extending too slowly, by flexing the hip further)
+        # user lifts a knee still flexed, or extending too slowly, by flexing the hip further).  On the MR
+        # knee (round 9) only the target is raised, the path's rate and acceleration kept: the swing starts
+        # from the pre-swing's thigh rate, which a target at rest would brake (the default patient then fell
+        # at 2.5 s); without it the shank, thrown through, passes ~22 deg behind vertical (its toe lowest)
+        # with the thigh ~32 deg forward, short of the path, and the toe scuffs ~0.1 s after every lift
         tx, ty = point_world(pos, ang, bf, vpos_toe)
         rho = np.hypot(tx - pos[bt, 0], ty - pos[bt, 1])
         c = (pos[bt, 1] - p[I_WBC_TOE_CLEAR] * L - ground_height(gx, gy, tx)) / rho
         if c < 1.0:
             th_min = q[PEL] + q[wh] + np.arccos(max(c, -1.0)) - np.arctan2(tx - pos[bt, 0], pos[bt, 1] - ty)
             if th_min > th_d:
-                th_d, thd_d, thdd_d = th_min, 0.0, 0.0
+                if semi:
+                    th_d = th_min
+                else:
+                    th_d, thd_d, thdd_d = th_min, 0.0, 0.0
     Tm[nt, PEL] = L / g
     Tm[nt, wh] = L / g
     tv[nt] = (thdd_d + ws * ws * (th_d - q[PEL] - q[wh]) + 2.0 * ws * (thd_d - v[PEL] - v[wh])) * L / g

@@ -19,6 +19,8 @@
 # Round 9, the powered kind: a stance knee the device drives that buckles past wbc_device_knee_max (0.2 rad, 11.5 deg:
 # past the device's 5-8 deg stance set-points, short of the 15-20 deg loading-response peak, Perry & Burnfield 2010)
 # in single support or while it leads is held back to it by the residual hip (a one-sided task, as wbc_ankle_max's).
+# Round 9, the MR knee: its thigh swing keeps the toe wbc_toe_clear over the ground too (the target raised, the
+# path's rate and acceleration kept): the thrown shank no longer scuffs the toe ~0.1 s after every lift.
 #   prosthesis walk --config prosthesis_env/configs/gait/wbc.yaml --prosthesis ideal
 #   python scripts/population.py --gait wbc --patients 30 --seconds 20
 gait:
