@@ -210,3 +210,16 @@ def test_the_mr_knee_s_first_swing_is_clear_and_lands_extended():
     knee = -np.degrees(s["knee_r"])
     assert 60.0 < knee[lift:land].max() < 90.0
     assert knee[land] < np.degrees(0.2)
+
+
+@pytest.mark.parametrize("kind, floor_s", [("semi_active", 6.0), ("powered", 6.0)])
+def test_the_default_patient_walks_past_its_first_steps_on_each_device(kind, floor_s):
+    """Rounds 8-9 (docs/walking.md): the default patient walks ~8-9 s on each device kind under the wbc gait
+    (round 7: ~3 and ~2 s).  A guard against losing that, not a target: the issue's is 60 s with no fall
+    (the score over patients is scripts/population.py's "seconds walked")."""
+    from prosthesis_env.envs.walk_run import run_walk
+    from prosthesis_env.resources import gait_config_path
+
+    m = run_walk(12.0, controller="fsm" if kind == "semi_active" else "constant", prosthesis=kind,
+                 config=gait_config_path("wbc"))[0]
+    assert m["seconds"] >= floor_s
