@@ -89,6 +89,9 @@ def test_the_device_is_fitted_to_its_patient_and_validated():
     small, ref = fsm.vector(50.0, 1.50, 50 * 9.81), fsm.vector(75.0, 1.75, BW)
     i = pka.FSM_NAMES.index("knee_k_early_stance")
     assert small[i] / ref[i] == pytest.approx((50 / 75) * (1.50 / 1.75))
+    assert ref[i] == pytest.approx(fsm.knee_k[0] * 75.0 / fsm.gains_mass_kg)  # the table is its 60-kg user's
+    with pytest.raises(ConfigError, match="gains_mass_kg"):
+        pka.ImpedanceFSM(gains_mass_kg=0.0)
     with pytest.raises(ConfigError, match="knee_k"):
         pka.ImpedanceFSM(knee_k=(1.0, 2.0, 3.0))
     with pytest.raises(ConfigError, match="ankle_b"):

@@ -69,8 +69,8 @@ class ImpedanceFSM:
     knee_torque_limit_n_m: float = 142.0  # the OSL knee's peak torque (MyoSuite)
     ankle_torque_limit_n_m: float = 168.0
     fit_to_patient: bool = True
-    # the user mass the gains were set for (kg): the OSL example's table is its 60-kg user's
-    # (``BODY_WEIGHT = 60 * 9.8`` in fsm_walking_python_controller.py); the fit scales the gains by the
+    # the user mass the gains were set for (kg): the OSL example's table is taken as its 60-kg user's (its
+    # thresholds are set from ``BODY_WEIGHT = 60.0  # kg``; docs/physics.md); the fit scales the gains by the
     # patient's mass over it (the torque limits, the device's, by the reference patient's 75 kg)
     gains_mass_kg: float = 60.0
     # hysteresis (design choices; the OSL walking example has none): the least time in each phase
@@ -100,6 +100,8 @@ class ImpedanceFSM:
                     raise ConfigError(f"{f.name}: gains and times must be >= 0, got {val!r}")
             elif isinstance(val, float) and not (math.isfinite(val) and val >= 0.0):
                 raise ConfigError(f"{f.name}: must be finite and >= 0, got {val!r}")
+        if not self.gains_mass_kg > 0.0:
+            raise ConfigError(f"gains_mass_kg: the gains' user mass must be > 0 kg, got {self.gains_mass_kg!r}")
 
     def vector(self, mass_kg: float, height_m: float, body_weight_n: float) -> np.ndarray:
         """The packed parameters (:data:`FSM_NAMES`) for this patient: gains fitted, angles in rad."""
