@@ -180,6 +180,14 @@ class GaitParams:
     # wbc_ankle_max's: the device's own stance stiffness keeps it below, the user's residual hip only
     # stops it buckling; 0: off)
     wbc_device_knee_max: float = 0.0
+    # wbc_sound_land in [0, 1] (semi_active only): the sound swing's ankle path reaches the placement by this
+    # fraction of the swing time instead of wbc_land, and so reaches down sooner.  Over the MR knee's straight
+    # leg and passive foot the body slows all through the single support (0.93 -> 0.50 m/s, the passive
+    # foot's centre of pressure at its toe, the ground's force braking at 0.1 BW), and the sound swing,
+    # thrown at its lift, is past the placement within ~0.25 s and then flails over the ground (thigh to
+    # 80 deg, toe 0.3 m up) for 0.3-0.5 s more before it lands: the sound foot set down sooner shortens the
+    # single support over the prosthesis, as a transfemoral user's shorter prosthetic stance (0: wbc_land)
+    wbc_sound_land: float = 0.0
     # how the parameters above, the reference patient's (75 kg, 1.75 m, v_ref), carry over to another
     # patient and speed (docs/walking.md, "One gait for every patient"): 0, the gains × mass × height²
     # and nothing else (the v0 and v1 gaits); 1, dynamic similarity (Hof 1996): with s the height
@@ -207,6 +215,8 @@ class GaitParams:
         for name in ("wbc_thigh_over", "wbc_land_ext", "wbc_device_knee", "wbc_device_trunk", "wbc_toe_clear",
                      "wbc_swing_coast", "wbc_device_knee_max"):
             check_nonnegative(name, getattr(self, name))
+        if not 0.0 <= self.wbc_sound_land <= 1.0:
+            raise ConfigError(f"wbc_sound_land: must be in [0, 1] (a fraction of the swing), got {self.wbc_sound_land!r}")
         if self.wbc_ds_end <= 0.0:
             raise ConfigError(f"wbc_ds_end: must be > 0 (a fraction of the step), got {self.wbc_ds_end!r}")
         if not 0.0 < self.land_phase < 1.0:

@@ -75,6 +75,7 @@ from .controller import (
     I_WBC_STANCE_KNEE,
     I_WBC_SWING_ACC,
     I_WBC_SWING_COAST,
+    I_WBC_SOUND_LAND,
     I_WBC_SWING_FOOT,
     I_WBC_SWING_FREQ,
     I_WBC_THIGH_AT,
@@ -169,6 +170,10 @@ def _cartesian_swing(p, cs, model, q, v, pos, ang, ao, com_x, com_vx, foot, ankl
     Tsw = p[I_SWING_TIME]
     t = cs[S_TSW]
     land = p[I_WBC_LAND]
+    if p[I_SEMI_ACTIVE] > 0.0 and p[I_WBC_SOUND_LAND] > 0.0:
+        # the MR kind's sound swing (its prosthetic leg swings by the thigh): the placement reached
+        # sooner, the foot set down sooner, the single support over the straight prosthetic leg shorter
+        land = p[I_WBC_SOUND_LAND]
     sl = t / (land * Tsw)
     x0, y0 = cs[S_LIFT_AX], cs[S_LIFT_Y]
     xf = _placement(p, cs, com_x, com_vx, g, L)

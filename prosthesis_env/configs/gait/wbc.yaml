@@ -21,6 +21,8 @@
 # in single support or while it leads is held back to it by the residual hip (a one-sided task, as wbc_ankle_max's).
 # Round 9, the MR knee: its thigh swing keeps the toe wbc_toe_clear over the ground too (the target raised, the
 # path's rate and acceleration kept): the thrown shank no longer scuffs the toe ~0.1 s after every lift.
+# Round 10, the MR knee: its sound swing's path reaches the placement by wbc_sound_land (0.55) of the swing time, not
+# wbc_land's 0.85: the sound foot set down sooner, the single support over the straight prosthetic leg shorter.
 #   prosthesis walk --config prosthesis_env/configs/gait/wbc.yaml --prosthesis ideal
 #   python scripts/population.py --gait wbc --patients 30 --seconds 20
 gait:
@@ -55,3 +57,4 @@ gait:
   wbc_toe_clear: 0.015
   wbc_swing_coast: 0.1
   wbc_device_knee_max: 0.2
+  wbc_sound_land: 0.55
