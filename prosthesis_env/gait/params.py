@@ -188,6 +188,8 @@ class GaitParams:
     # 80 deg, toe 0.3 m up) for 0.3-0.5 s more before it lands: the sound foot set down sooner shortens the
     # single support over the prosthesis, as a transfemoral user's shorter prosthetic stance (0: wbc_land)
     wbc_sound_land: float = 0.0
+    # the placement's lead for a powered leg's landing (in place of wbc_place_lead; 0: off, wbc_place_lead)
+    wbc_device_lead: float = 0.0
     # how the parameters above, the reference patient's (75 kg, 1.75 m, v_ref), carry over to another
     # patient and speed (docs/walking.md, "One gait for every patient"): 0, the gains × mass × height²
     # and nothing else (the v0 and v1 gaits); 1, dynamic similarity (Hof 1996): with s the height
@@ -213,7 +215,7 @@ class GaitParams:
         if not 0.0 < self.wbc_thigh_at <= 1.0:
             raise ConfigError(f"wbc_thigh_at: must be in (0, 1] (a fraction of the path), got {self.wbc_thigh_at!r}")
         for name in ("wbc_thigh_over", "wbc_land_ext", "wbc_device_knee", "wbc_device_trunk", "wbc_toe_clear",
-                     "wbc_swing_coast", "wbc_device_knee_max"):
+                     "wbc_swing_coast", "wbc_device_knee_max", "wbc_device_lead"):
             check_nonnegative(name, getattr(self, name))
         if not 0.0 <= self.wbc_sound_land <= 1.0:
             raise ConfigError(f"wbc_sound_land: must be in [0, 1] (a fraction of the swing), got {self.wbc_sound_land!r}")

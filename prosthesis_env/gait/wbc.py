@@ -56,6 +56,7 @@ from .controller import (
     I_WBC_COP_SPEED,
     I_WBC_DEVICE_KNEE,
     I_WBC_DEVICE_KNEE_MAX,
+    I_WBC_DEVICE_LEAD,
     I_WBC_DEVICE_TRUNK,
     I_WBC_DS,
     I_WBC_EFFORT_REG,
@@ -147,13 +148,17 @@ def _path(a, b, s, T):
 
 
 @njit(cache=True)
-def _placement(p, cs, com_x, com_vx, g, L):
+def _placement(p, cs, com_x, com_vx, g, L, device=False):
     """Where the swing foot lands (x, m): x_com + ``wbc_place_lead``·v̄·T_step +
-    ``wbc_place_gain``·(v − v_target)·√(L/g) (Raibert's rule: half a step ahead, more when too fast)."""
+    ``wbc_place_gain``·(v − v_target)·√(L/g) (Raibert's rule: half a step ahead, more when too fast);
+    a powered leg's at ``wbc_device_lead`` instead, where that is > 0."""
+    lead = p[I_WBC_PLACE_LEAD]
+    if device and p[I_POWERED] > 0.0 and p[I_WBC_DEVICE_LEAD] > 0.0:
+        lead = p[I_WBC_DEVICE_LEAD]
     # half a step at the stride's mean speed, not the speed of the moment: with legs unlike each other
     # the speed swings within a stride, and a step set by it repeats the swing (step lengths 30-55 %
     # apart on the ideal kind, docs/walking.md)
-    return com_x + p[I_WBC_PLACE_LEAD] * cs[S_VBAR] * p[I_STEP_TIME] + p[I_WBC_PLACE_GAIN] * (
+    return com_x + lead * cs[S_VBAR] * p[I_STEP_TIME] + p[I_WBC_PLACE_GAIN] * (
         com_vx - p[I_V_TARGET]) * np.sqrt(L / g)
 
 
@@ -286,7 +291,7 @@ def _thigh_swing(p, cs, q, v, pos, ang, com_x, com_vx, side, Tm, tv, wt, nt, g, 
     wh, _k, _a, bt, bs, bf = leg_joints(side)
     T1 = p[I_WBC_LAND] * p[I_SWING_TIME]
     t = cs[S_TSW]
-    xf = _placement(p, cs, com_x, com_vx, g, L)
+    xf = _placement(p, cs, com_x, com_vx, g, L, True)
     phi = p[I_WBC_SWING_FOOT]
     # the ankle's height at a heel strike, over the ground at the placement
     yg = -(np.sin(phi) * vpos_heel[0] + np.cos(phi) * vpos_heel[1]) + ground_height(gx, gy, xf)

@@ -23,6 +23,9 @@
 # path's rate and acceleration kept): the thrown shank no longer scuffs the toe ~0.1 s after every lift.
 # Round 10, the MR knee: its sound swing's path reaches the placement by wbc_sound_land (0.55) of the swing time, not
 # wbc_land's 0.85: the sound foot set down sooner, the single support over the straight prosthetic leg shorter.
+# Round 10, the powered kind: the powered leg lands at wbc_device_lead 0.6 of v_bar*T_step ahead of the centre of
+# mass, not wbc_place_lead's 0.5 (a longer prosthetic step, as transfemoral users take; a design choice, measured:
+# 20 patients median/mean 8.26/11.07 -> 11.65/13.14 s; 0.525: 7.78/9.54, 0.65: 4.42/5.45, sensitive).
 #   prosthesis walk --config prosthesis_env/configs/gait/wbc.yaml --prosthesis ideal
 #   python scripts/population.py --gait wbc --patients 30 --seconds 20
 gait:
@@ -58,3 +61,4 @@ gait:
   wbc_swing_coast: 0.1
   wbc_device_knee_max: 0.2
   wbc_sound_land: 0.55
+  wbc_device_lead: 0.6
