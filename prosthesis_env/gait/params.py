@@ -218,7 +218,7 @@ class GaitParams:
                      "wbc_swing_coast", "wbc_device_knee_max", "wbc_device_lead"):
             check_nonnegative(name, getattr(self, name))
         if not 0.0 <= self.wbc_sound_land <= 1.0:
-            raise ConfigError(f"wbc_sound_land: must be in [0, 1] (a fraction of the swing), got {self.wbc_sound_land!r}")
+            raise ConfigError(f"wbc_sound_land: must be in [0, 1] (of the swing), got {self.wbc_sound_land!r}")
         if self.wbc_ds_end <= 0.0:
             raise ConfigError(f"wbc_ds_end: must be > 0 (a fraction of the step), got {self.wbc_ds_end!r}")
         if not 0.0 < self.land_phase < 1.0:
