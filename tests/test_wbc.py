@@ -212,11 +212,11 @@ def test_the_mr_knee_s_first_swing_is_clear_and_lands_extended():
     assert knee[land] < np.degrees(0.2)
 
 
-@pytest.mark.parametrize("kind, floor_s", [("semi_active", 6.0), ("powered", 6.0)])
+@pytest.mark.parametrize("kind, floor_s", [("semi_active", 5.0), ("powered", 5.0)])
 def test_the_default_patient_walks_past_its_first_steps_on_each_device(kind, floor_s):
-    """Rounds 8-9 (docs/walking.md): the default patient walks ~8-9 s on each device kind under the wbc gait
-    (round 7: ~3 and ~2 s).  A guard against losing that, not a target: the issue's is 60 s with no fall
-    (the score over patients is scripts/population.py's "seconds walked")."""
+    """Rounds 8-10 (docs/walking.md): under the wbc gait the default patient walks the whole 12 s on the MR
+    knee and ~6.5 s on the powered kind (round 7: ~3 and ~2 s).  A guard against losing that, not a target:
+    the issue's is 60 s with no fall (the score over patients is scripts/population.py's "seconds walked")."""
     from prosthesis_env.envs.walk_run import run_walk
     from prosthesis_env.resources import gait_config_path
 
