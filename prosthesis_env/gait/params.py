@@ -190,6 +190,13 @@ class GaitParams:
     wbc_sound_land: float = 0.0
     # the placement's lead for a powered leg's landing (in place of wbc_place_lead; 0: off, wbc_place_lead)
     wbc_device_lead: float = 0.0
+    # wbc_lift_rest in [0, 1] (semi_active only): the sound swing's ankle path starts at this fraction of the
+    # stride's mean speed behind the centre of mass (1: the foot at rest in the world at its toe-off, as it
+    # is), a quintic blend bringing it to rest at the placement; 0: the path starts at rest in the centre of
+    # mass's frame, moving forward with the body from the lift, so the toe-off's foot (at rest on the ground)
+    # lags it by the body's speed and the path's feedback throws it forward at the lift (the toe dragging
+    # under the swing hip's pull)
+    wbc_lift_rest: float = 0.0
     # how the parameters above, the reference patient's (75 kg, 1.75 m, v_ref), carry over to another
     # patient and speed (docs/walking.md, "One gait for every patient"): 0, the gains × mass × height²
     # and nothing else (the v0 and v1 gaits); 1, dynamic similarity (Hof 1996): with s the height
@@ -217,6 +224,8 @@ class GaitParams:
         for name in ("wbc_thigh_over", "wbc_land_ext", "wbc_device_knee", "wbc_device_trunk", "wbc_toe_clear",
                      "wbc_swing_coast", "wbc_device_knee_max", "wbc_device_lead"):
             check_nonnegative(name, getattr(self, name))
+        if not 0.0 <= self.wbc_lift_rest <= 1.0:
+            raise ConfigError(f"wbc_lift_rest: must be in [0, 1] (of the mean speed), got {self.wbc_lift_rest!r}")
         if not 0.0 <= self.wbc_sound_land <= 1.0:
             raise ConfigError(f"wbc_sound_land: must be in [0, 1] (of the swing), got {self.wbc_sound_land!r}")
         if self.wbc_ds_end <= 0.0:

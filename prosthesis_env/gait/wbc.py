@@ -57,6 +57,7 @@ from .controller import (
     I_WBC_DEVICE_KNEE,
     I_WBC_DEVICE_KNEE_MAX,
     I_WBC_DEVICE_LEAD,
+    I_WBC_LIFT_REST,
     I_WBC_DEVICE_TRUNK,
     I_WBC_DS,
     I_WBC_EFFORT_REG,
@@ -189,6 +190,20 @@ def _cartesian_swing(p, cs, model, q, v, pos, ang, ao, com_x, com_vx, foot, ankl
     # peaking late; docs/walking.md, round 5)
     x0 += com_x - cs[S_LIFT_COM]
     x_d, xd_d, xdd_d = _path(x0, xf, sl, T1)
+    if p[I_SEMI_ACTIVE] > 0.0 and p[I_WBC_LIFT_REST] > 0.0 and sl < 1.0:
+        # the MR kind's sound swing: the path starts with the toe-off's foot at rest in the world (in the
+        # centre of mass's frame moving back at the body's speed, wbc_lift_rest of v-bar), blended by a
+        # quintic h(s) = s - 6s^3 + 8s^4 - 3s^5 (h(0) = 0, h'(0) = 1, h''(0) = 0, and h, h', h'' = 0 at 1)
+        # so that it still reaches the placement at rest; without it the path runs ahead of the foot
+        # from its first instant and its feedback throws the foot forward while the toe is still down
+        vl = -p[I_WBC_LIFT_REST] * cs[S_VBAR]
+        s2 = sl * sl
+        h = sl - 6.0 * s2 * sl + 8.0 * s2 * s2 - 3.0 * s2 * s2 * sl
+        dh = 1.0 - 18.0 * s2 + 32.0 * s2 * sl - 15.0 * s2 * s2
+        ddh = -36.0 * sl + 96.0 * s2 - 60.0 * s2 * sl
+        x_d += vl * T1 * h
+        xd_d += vl * dh
+        xdd_d += vl * ddh / T1
     xd_d += com_vx
     # the ankle's height when the heel, the foot turned toe up by wbc_swing_foot, touches the ground
     hx, hy = vpos_heel[0], vpos_heel[1]

@@ -27,6 +27,10 @@
 # mass, not wbc_place_lead's 0.5 (a longer prosthetic step, as transfemoral users take; a design choice, measured:
 # 20 patients median/mean 8.26/11.07 -> 11.65/13.14 s; 0.525: 7.78/9.54, 0.65: 4.42/5.45, sensitive).
 #   prosthesis walk --config prosthesis_env/configs/gait/wbc.yaml --prosthesis ideal
+# Round 11, the MR knee: the sound swing's path starts wbc_lift_rest (0.5) of v_bar behind the centre of mass, not at
+# rest in its frame (the toe-off's foot is at rest on the ground; a path moving with the body threw it at the lift);
+# a design choice from a scan (20 patients, median / mean: 0 11.91 / 12.14, 0.4 14.98 / 14.05, 0.5 15.93 / 14.56,
+# 0.6 12.58 / 13.38; 10 patients: 0.25 12.67 / 12.27, 0.75 8.51 / 10.30, 1 5.45 / 8.12).
 #   python scripts/population.py --gait wbc --patients 30 --seconds 20
 gait:
   similarity: 1
@@ -62,3 +66,4 @@ gait:
   wbc_device_knee_max: 0.2
   wbc_sound_land: 0.55
   wbc_device_lead: 0.6
+  wbc_lift_rest: 0.5
