@@ -15,6 +15,15 @@ from prosthesis_env.physics.lcp_backend import LcpBackend
 G = 9.81
 
 
+def _height(terrain, x):
+    """The ground's height at x as the kernels see it (dynamics.ground_height on the packed profile)."""
+    from prosthesis_env.model.multibody import _ground_points
+    from prosthesis_env.physics.dynamics import ground_height
+
+    pts = _ground_points(terrain)
+    return np.array([ground_height(pts[:, 0], pts[:, 1], float(xi)) for xi in np.atleast_1d(x)])
+
+
 def _block(mu, terrain=None):
     """A 2-kg block on two corner vertices, 20 cm long, free in x, y and pitch."""
     return MultibodyModel(
@@ -40,16 +49,17 @@ def _incline(grade_pct):
 def test_specs_build_the_issues_courses():
     assert tr.parse(None).is_flat and tr.parse("flat").is_flat
     up = tr.parse("ramp:+5")
-    assert up.height(2.0) == 0.0 and up.height(3.0 + 10.0) == pytest.approx(0.5)  # 3 m flat, then 5 %
-    assert tr.parse("ramp:-5").height(13.0) == pytest.approx(-0.5)
+    assert _height(up, 2.0)[0] == 0.0 and _height(up, 3.0 + 10.0)[0] == pytest.approx(0.5)  # 3 m flat, then 5 %
+    assert _height(tr.parse("ramp:-5"), 13.0)[0] == pytest.approx(-0.5)
     rough = tr.parse("rough:0.02")
-    h = rough.height(np.linspace(3.5, 20.0, 2000))
+    h = _height(rough, np.linspace(3.5, 20.0, 2000))
     assert np.abs(h).max() <= 0.02 + 1e-12 and np.ptp(h) > 0.02  # within ±2 cm, and uneven
     assert np.array_equal(rough.points, tr.parse("rough:0.02").points)  # seeded
     st = tr.parse("stairs:up")
-    assert st.height(3.0 + 0.5 * tr.STAIR_TREAD_M) == pytest.approx(tr.STAIR_RISE_M)
-    assert st.height(3.0 + (tr.STAIR_COUNT - 0.5) * tr.STAIR_TREAD_M) == pytest.approx(tr.STAIR_COUNT * tr.STAIR_RISE_M)
-    assert tr.parse("stairs:down").height(3.1) == pytest.approx(-tr.STAIR_RISE_M)
+    assert _height(st, 3.0 + 0.5 * tr.STAIR_TREAD_M)[0] == pytest.approx(tr.STAIR_RISE_M)
+    top = tr.STAIR_COUNT * tr.STAIR_RISE_M
+    assert _height(st, 3.0 + (tr.STAIR_COUNT - 0.5) * tr.STAIR_TREAD_M)[0] == pytest.approx(top)
+    assert _height(tr.parse("stairs:down"), 3.1)[0] == pytest.approx(-tr.STAIR_RISE_M)
     a, b = tr.parse("course:1"), tr.parse("course:2")
     assert a.points.shape != b.points.shape or not np.array_equal(a.points, b.points)
     assert np.array_equal(a.points, tr.parse("course:1").points)

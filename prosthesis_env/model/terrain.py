@@ -14,8 +14,9 @@ starting where the last ended, or from a spec string (:func:`parse`), the form t
 * ``stairs:up`` / ``stairs:down``: 3 m of flat, then a flight of 17 cm by 28 cm steps;
 * ``course:SEED``: a mixed course, its sections and their difficulty drawn from the seed.
 
-The contact geometry the stepper uses (signed distance to the polyline and its normal) is
-:func:`~prosthesis_env.physics.dynamics.ground_contact`.
+The geometry the kernels use (the height at x, the signed distance to the polyline and its normal) is
+:func:`~prosthesis_env.physics.dynamics.ground_height` and :func:`~prosthesis_env.physics.dynamics.ground_contact`,
+on the points of :attr:`~prosthesis_env.model.multibody.ModelArrays.ground`.
 """
 
 from __future__ import annotations
@@ -59,21 +60,6 @@ class Terrain:
     @property
     def is_flat(self) -> bool:
         return self.points.shape[0] == 0
-
-    def height(self, x) -> np.ndarray:
-        """The ground's height at x (m); at a riser's own x, the height after it."""
-        x = np.asarray(x, dtype=float)
-        if self.is_flat:
-            return np.zeros_like(x)
-        px, py = self.points[:, 0], self.points[:, 1]
-        # the last point at or left of x (a riser's upper end when x is exactly at it), then linear
-        i = np.clip(np.searchsorted(px, x, side="right") - 1, 0, len(px) - 1)
-        j = np.minimum(i + 1, len(px) - 1)
-        dx = px[j] - px[i]
-        t = np.where(dx > 0, (x - px[i]) / np.where(dx > 0, dx, 1.0), 0.0)
-        y = py[i] + np.clip(t, 0.0, 1.0) * (py[j] - py[i])
-        y = np.where(x <= px[0], py[0], y)
-        return np.where(x >= px[-1], py[-1], y)
 
 
 def _join(sections, x0: float = 0.0, name: str = "course") -> Terrain:

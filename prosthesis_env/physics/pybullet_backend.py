@@ -261,7 +261,9 @@ class PyBulletBackend:
         self.body = _load_urdf_text(self.urdf, self._client, p.URDF_USE_INERTIA_FROM_FILE)
         if p.getNumJoints(self.body, **c) != self.n:
             raise RuntimeError("the Bullet multibody does not have one joint per model coordinate")
-        self.ground = self._build_ground(model.arrays().ground)
+        ground = model.arrays().ground
+        self._terrain = ground.shape[0] > 0
+        self.ground = self._build_ground(ground)
         p.changeDynamics(self.ground, -1, lateralFriction=model.mu, restitution=model.restitution,
                          rollingFriction=0.0, spinningFriction=0.0, **c)
         self.joints = list(range(self.n))
@@ -323,7 +325,6 @@ class PyBulletBackend:
         self._zero_list = [0.0] * self.n
         self._pn = np.zeros(self.nv)
         self._pt = np.zeros(self.nv)
-        self._terrain = model.arrays().ground.shape[0] > 0
         self._vn = np.tile([0.0, 1.0], (self.nv, 1))  # each vertex's last contact normal (model x, y)
 
     def _build_ground(self, ground):
